@@ -1,9 +1,12 @@
-"""Every stored map is reproduced bit for bit with another chunking.
+"""Every regression case comes out bit for bit the same with another chunking.
 
-The sweep promises results independent of --jobs and chunk size; that holds
-only if each model's batched arithmetic is pointwise (no sum, norm or shared
-step size across the points of a batch).  This runs each regression case
-with 7-point chunks and compares with the stored reference at zero tolerance.
+The sweep promises results independent of --jobs and chunk size on one
+machine; that holds only if each model's batched arithmetic is pointwise (no
+sum, norm or shared step size across the points of a batch).  This runs each
+regression case with 7-point chunks and compares it at zero tolerance with
+the default-chunk run made in the same session on the same machine — never
+with the stored reference, which was written on another machine
+(``test_regression.py`` compares with that at a tolerance).
 """
 
 from __future__ import annotations
@@ -12,23 +15,15 @@ from pathlib import Path
 
 import pytest
 
-from stabmap.case import load_case
 from stabmap.compare import compare_results
-from stabmap.store import read_result, write_result
-from stabmap.sweep.engine import Engine
+from stabmap.result import Result
 
-HERE = Path(__file__).parent
-CASES = sorted((HERE / "cases").glob("*.yaml"))
+from .conftest import CASES, run_case
 
 
 @pytest.mark.parametrize("case_file", CASES, ids=[case.stem for case in CASES])
 def test_other_chunking_gives_identical_map(case_file: Path, tmp_path: Path,
-                                            monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.chdir(tmp_path)
-    case = load_case(case_file)
-    output = tmp_path / "rechunked.h5"
-    engine = Engine(case, jobs=1, chunk_size=7)
-    write_result(engine.run(output), output)
-    reference = HERE / "reference" / f"{case_file.stem}.h5"
-    report = compare_results(read_result(output), read_result(reference), 0.0, 0.0)
+                                            fresh_runs: dict[str, Result]) -> None:
+    rechunked = run_case(case_file, tmp_path, chunk_size=7)
+    report = compare_results(rechunked, fresh_runs[case_file.stem], 0.0, 0.0)
     assert report.equal, report.text()

@@ -4,6 +4,10 @@ Each ``tests/regression/cases/<name>.yaml`` has a reference
 ``tests/regression/reference/<name>.h5`` made by ``make update-reference``.
 A difference means the numbers changed: either a regression, or an intended
 change whose commit must say why the reference was regenerated.
+
+The references were written on another machine (another CPU, another BLAS
+kernel), so the comparison is never at zero tolerance; what is bitwise on one
+machine is held by ``test_chunk_independence.py`` against a run made here.
 """
 
 from __future__ import annotations
@@ -12,18 +16,30 @@ from pathlib import Path
 
 import pytest
 
-from stabmap.case import load_case
 from stabmap.compare import compare_results
-from stabmap.store import read_result, write_result
-from stabmap.sweep.engine import Engine
+from stabmap.result import Result
+from stabmap.store import read_result
 
-HERE = Path(__file__).parent
-CASES = sorted((HERE / "cases").glob("*.yaml"))
+from .conftest import CASES, HERE
 
-# Same code, same platform: agreement should be to rounding.  1e-9 relative
-# leaves room for a different LAPACK build ordering its sums differently
-# (eigenvalues of the small matrices here vary at ~1e-13 between builds)
-# while any change of model, solver setting or algorithm shows up far above it.
+# Why 1e-9 relative / 1e-12 absolute is the right width for a map written on
+# another machine:
+# - eigenvalues of the small (<= 10 x 10) matrices here and Floquet multipliers
+#   differ between BLAS kernels (FMA or not, SIMD width, summation order) at
+#   ~1e-13 relative (measured: 5.3e-14 in omega_sq_real, 1.5e-16 in z_error
+#   between Intel/Haswell-FMA and AMD/Prescott runs);
+# - located edges stop at the case's bracket tolerance, chosen 1e-11 in the
+#   pulsating case, so rounding can move an edge by <= 2e-11, not by 1e-9
+#   (measured across kernels: 4.6e-12 in unstable_hi); the spinning-rocket
+#   edges are Brent roots of a smooth indicator located to 1e-12;
+# - the wing-rock simulation runs DOP853 at rtol 1e-8 on a *stable* limit
+#   cycle: round-off differences of 1e-16 in the right-hand side stay at the
+#   1e-15 level in the measured amplitudes (measured: 5.5e-15), far below the
+#   integrator's own error, which is the same on every machine because the
+#   step sequence is;
+# while any change of model, solver setting or algorithm moves these values
+# by orders of magnitude more than 1e-9.  Integer variables (status, stable,
+# region and instability types) must agree exactly.
 RTOL, ATOL = 1e-9, 1e-12
 
 
@@ -34,15 +50,9 @@ def test_every_case_has_a_reference() -> None:
 
 
 @pytest.mark.parametrize("case_file", CASES, ids=[case.stem for case in CASES])
-def test_reference_map_reproduces(case_file: Path, tmp_path: Path,
-                                  monkeypatch: pytest.MonkeyPatch) -> None:
+def test_reference_map_reproduces(case_file: Path, fresh_runs: dict[str, Result]) -> None:
     reference = HERE / "reference" / f"{case_file.stem}.h5"
     if not reference.is_file():
         pytest.fail(f"no reference for {case_file.stem}; run `make update-reference`")
-    monkeypatch.chdir(tmp_path)
-    case = load_case(case_file)
-    output = tmp_path / "recomputed.h5"
-    engine = Engine(case, jobs=1)
-    write_result(engine.run(output), output)
-    report = compare_results(read_result(output), read_result(reference), RTOL, ATOL)
+    report = compare_results(fresh_runs[case_file.stem], read_result(reference), RTOL, ATOL)
     assert report.equal, report.text()
