@@ -1,0 +1,78 @@
+"""The stored maps hold on another BLAS kernel, not only on the one here.
+
+A green ``test_regression.py`` on the machine that wrote the references proves
+little about another machine.  This reruns it in a subprocess under other
+OpenBLAS kernels (``OPENBLAS_CORETYPE``: another SIMD width, no FMA) and
+checks that the kernel really changed before trusting the pass.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+
+PROBE = (
+    "import numpy, scipy.linalg\n"
+    "from threadpoolctl import threadpool_info\n"
+    "import json\n"
+    "print(json.dumps(sorted({i.get('architecture', '?') for i in threadpool_info()"
+    " if i.get('internal_api') == 'openblas'})))\n"
+)
+
+
+def _openblas_kernels(environment: dict[str, str]) -> list[str]:
+    done = subprocess.run([sys.executable, "-c", PROBE], env=environment, cwd=ROOT,
+                          capture_output=True, text=True, timeout=120, check=True)
+    return list(json.loads(done.stdout.strip().splitlines()[-1]))
+
+
+def _cpu_flags() -> set[str]:
+    try:
+        text = Path("/proc/cpuinfo").read_text()
+    except OSError:
+        return set()
+    for line in text.splitlines():
+        if line.startswith("flags"):
+            return set(line.split(":", 1)[1].split())
+    return set()
+
+
+def _kernels_to_try() -> list[str]:
+    """Prescott (SSE3, no AVX, no FMA) everywhere on x86-64, plus Sandybridge
+    (AVX without FMA) where the CPU has AVX, else Nehalem (SSE4.2)."""
+    return ["Prescott", "Sandybridge" if "avx" in _cpu_flags() else "Nehalem"]
+
+
+def _environment(coretype: str | None) -> dict[str, str]:
+    environment = {key: value for key, value in os.environ.items()
+                   if key not in ("OPENBLAS_CORETYPE", "OPENBLAS_L2_SIZE")}
+    if coretype is not None:
+        environment["OPENBLAS_CORETYPE"] = coretype
+    return environment
+
+
+@pytest.mark.skipif(platform.machine().lower() not in ("x86_64", "amd64"),
+                    reason="OPENBLAS_CORETYPE names x86-64 kernels")
+@pytest.mark.parametrize("coretype", _kernels_to_try())
+def test_stored_maps_hold_on_another_blas_kernel(coretype: str) -> None:
+    native = _openblas_kernels(_environment(None))
+    if not native:
+        pytest.skip("numpy/scipy are not linked to OpenBLAS here")
+    environment = _environment(coretype)
+    forced = _openblas_kernels(environment)
+    assert forced and set(forced).isdisjoint(native), (
+        f"OPENBLAS_CORETYPE={coretype} did not change the kernel: {native} -> {forced}")
+    done = subprocess.run(
+        [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider",
+         "tests/regression/test_regression.py"],
+        env=environment, cwd=ROOT, capture_output=True, text=True, timeout=900)
+    assert done.returncode == 0, (
+        f"under {coretype} ({forced}) the stored maps differ:\n{done.stdout[-4000:]}")
