@@ -25,7 +25,7 @@ p3, p4, q3 and q4 carry misprints that are corrected here.
 References
 ----------
 "Analysis of the Two-Degree-of-Freedom Wing Rock in Advanced Aircraft"
-(source paper ``/work/shared/seeds/001_5902ea7ec39d67da.txt``).
+(the source paper; its OCR text is the project seed ``001_5902ea7ec39d67da.txt``).
 """
 
 from __future__ import annotations

@@ -29,7 +29,7 @@ does not say how β̇ is made nondimensional:
 
 References
 ----------
-Appendix B of the source paper (``/work/shared/seeds/001_5902ea7ec39d67da.txt``):
+Appendix B of the source paper (OCR text: the project seed ``001_5902ea7ec39d67da.txt``):
 "Analysis of the Two-Degree-of-Freedom Wing Rock in Advanced Aircraft".
 """
 
