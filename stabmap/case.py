@@ -281,10 +281,17 @@ class AxisSpec(_Strict):
 
 
 class OutputSpec(_Strict):
-    """Where results go (relative to the working directory)."""
+    """Where results go (relative to the working directory) and how the figure looks.
+
+    ``style``: ``paper`` (journal column/page widths, 8 pt text) or ``slide``
+    (large fonts).  ``figure_slice``: sweep axis -> one of its values; the
+    figure shows the result at that value (instead of one panel per value).
+    """
 
     file: str | None = None
     figure: str | None = None
+    style: Literal["paper", "slide"] = "paper"
+    figure_slice: dict[str, Number] = pydantic.Field(default_factory=dict)
 
 
 class CaseSpec(_Strict):
@@ -608,6 +615,27 @@ def _refuse_clobbering(output_file: Path, figure_file: Path, source: _Source,
                     "expected a different path")
 
 
+def _validate_figure_slice(chosen: Mapping[str, float], axes: Mapping[str, np.ndarray],
+                           source: _Source) -> None:
+    """Each ``output.figure_slice`` key is a sweep axis, its value one of the axis values."""
+    for name, value in chosen.items():
+        location = ("output", "figure_slice", name)
+        if name not in axes:
+            raise _fail(source, location, f"is not a sweep axis; expected one of: "
+                        f"{', '.join(axes)}")
+        values = np.asarray(axes[name], dtype=float)
+        # a value as written in the case file: equal to a grid value up to the
+        # rounding of the grid's own construction (linspace/geomspace)
+        scale = max(float(np.max(np.abs(values))), 1e-300)
+        if not np.any(np.abs(values - value) <= 1e-9 * scale):
+            shown = ", ".join(f"{v:g}" for v in values[:8]) + (", ..." if values.size > 8 else "")
+            raise _fail(source, location, f"expected one of the axis values ({shown}); "
+                        f"got {value:g}")
+    if chosen and len(chosen) >= len(axes):
+        raise _fail(source, ("output", "figure_slice"), f"fixes every sweep axis; expected "
+                    f"at most {len(axes) - 1} of: {', '.join(axes)}")
+
+
 def validate_case(data: Any, source: _Source, text: str,
                   working: Path | None = None) -> Case:
     """Validate parsed case data into a :class:`Case`."""
@@ -656,6 +684,7 @@ def validate_case(data: Any, source: _Source, text: str,
     figure_file = _output_path(spec.output.figure, str(output_file.with_suffix(".png")),
                                source, ("output", "figure"), working)
     _refuse_clobbering(output_file, figure_file, source, working)
+    _validate_figure_slice(spec.output.figure_slice, axes, source)
     return Case(name=name, model=model, analysis=analysis, fixed=fixed, axes=axes,
                 solver=solver, output_file=output_file, figure_file=figure_file,
                 text=text, source_path=source.path)
