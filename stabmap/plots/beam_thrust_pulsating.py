@@ -1,29 +1,60 @@
 """Stability chart of the ``beam-thrust`` ``pulsating`` analysis (Beal Figs. 7-9).
 
-Reads a stored :class:`stabmap.result.Result`; recomputes nothing.
+Reads a stored :class:`stabmap.result.Result`; recomputes nothing.  The chart
+is the forcing frequency Ω̄ across against the other swept axis (thrust,
+thrust ratio, ...) up; a third axis gives one panel per value (or the value
+chosen by ``output.figure_slice``); a sweep without ``forcing_frequency``, or
+with one axis only, draws the growth rate as lines or a map.
 """
 
 from __future__ import annotations
 
 import re
 from pathlib import Path
+from typing import Any
 
 import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.cm import ScalarMappable
 from matplotlib.colors import LogNorm
 from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
 
+from stabmap.plots.common import (
+    DPI,
+    FigureOptions,
+    apply_figure_slice,
+    axis_label,
+    draw_generic,
+    figure_options,
+    fixed_text,
+    ordered,
+    parameter_text,
+    place_labels,
+    set_scale,
+    slice_result,
+    slice_title,
+    style_context,
+    two_lines,
+)
 from stabmap.result import Result
 
-_AXIS_LABELS = {
-    "thrust": r"thrust $\bar T_0 = T_0 l^2/EI$",
-    "thrust_ratio": r"thrust ratio $\gamma = T_1/T_0$",
-    "forcing_frequency": r"forcing frequency $\bar\Omega = \Omega/\omega_1$",
-}
+_FIXED = ("modes", "thrust", "thrust_ratio", "control_gain", "sensor_station",
+          "longitudinal_frequency", "forcing_frequency")
+_GROWTH_LABEL = r"growth rate $\max\,\ln|\rho|/T$ per unit $\tau$"
+_CMAP = "YlOrRd"
 
 
 def locus_mathtext(label: str) -> str:
-    """``2*omega(1)`` -> ``$2\\omega_{(1)}$``, ``2*omega_L`` -> ``$2\\omega_L$``."""
-    text = label.replace("*", "")
+    """Mettler locus as mathtext: ``2*omega(1)`` -> ``$2\\omega_{(1)}$``.
+
+    ``(2*omega(1))/2`` simplifies to ``$\\omega_{(1)}$``; ``2*omega_L`` ->
+    ``$2\\omega_L$``.
+    """
+    text = label.replace(" ", "")
+    text = re.sub(r"^\(2\*(omega\(\w+\))\)/2$", r"\1", text)
+    text = re.sub(r"^\(2\*(omega_L)\)/2$", r"\1", text)
+    text = text.replace("*", "")
     text = re.sub(r"omega\((\w+)\)", r"\\omega_{(\1)}", text)
     text = text.replace("omega_L", r"\omega_L")
     return f"${text}$"
@@ -33,95 +64,188 @@ def _as_text(value: object) -> str:
     return value.decode() if isinstance(value, bytes) else str(value)
 
 
-def plot_pulsating(result: Result, path: str | Path) -> None:
-    """Draw the chart: slow axis (thrust) against Ω̄, regions from located edges.
+def _growth_norm(result: Result) -> LogNorm | None:
+    """One log colour scale for the growth rate of every unstable grid point."""
+    growth = np.asarray(result.data["growth_rate"], dtype=float)
+    stable = np.asarray(result.data["stable"])
+    shaded = growth[(stable == 0) & np.isfinite(growth) & (growth > 0)]
+    if not shaded.size:
+        return None
+    high = float(shaded.max())
+    # at most 4 decades: fainter growth is indistinguishable from the edge
+    return LogNorm(vmin=max(float(shaded.min()), 1e-4 * high), vmax=high)
 
-    Unstable intervals (``unstable_lo``/``unstable_hi``) are filled black per
-    row, so that regions narrower than the grid step still show as solid
-    curves; the growth rate of unstable grid points is shaded underneath;
-    every Mettler locus is dashed and labelled, resonance loci dotted, and
-    the Part-I critical thrust marked.
-    """
+
+def _draw_chart(ax: Axes, result: Result, options: FigureOptions, slow_name: str,
+                norm: LogNorm | None) -> int:
+    """One chart panel; returns the number of loci drawn."""
     data = result.data
     x = np.asarray(data["forcing_frequency"], dtype=float)
-    # the grid variables' own dims give the axis order
-    grid_dims = tuple(result.dims.get("growth_rate", result.axes))
-    slow_name = next((name for name in grid_dims if name != "forcing_frequency"),
-                     "forcing_frequency")
-    # a bare Figure (no pyplot): no backend or global state is touched
-    figure = Figure(figsize=(8.0, 6.0), layout="constrained")
-    axes = figure.add_subplot()
-    if slow_name == "forcing_frequency" or slow_name not in data:
-        axes.plot(x, np.asarray(data["growth_rate"], dtype=float).ravel())
-        axes.set_xlabel(_AXIS_LABELS["forcing_frequency"])
-        axes.set_ylabel("growth rate per unit tau")
-        figure.savefig(path, dpi=130)
-        return
     y = np.asarray(data[slow_name], dtype=float)
-    growth = np.asarray(data["growth_rate"], dtype=float)
-    stable = np.asarray(data["stable"])
-    if grid_dims[0] == "forcing_frequency":
-        growth, stable = growth.T, stable.T
-    shaded = np.where((stable == 0) & (growth > 0), growth, np.nan)
-    if np.isfinite(shaded).any():
-        mesh = axes.pcolormesh(x, y, shaded, shading="nearest", cmap="Oranges",
-                               norm=LogNorm(vmin=max(np.nanmin(shaded), 1e-6),
-                                            vmax=np.nanmax(shaded)), alpha=0.8)
-        figure.colorbar(mesh, ax=axes, label=r"growth rate $\max\ln|\rho|/T$ per unit $\tau$")
-
+    growth = ordered(result, "growth_rate", [slow_name, "forcing_frequency"]).astype(float)
+    stable = ordered(result, "stable", [slow_name, "forcing_frequency"])
+    if norm is not None:
+        # the growth rate of each unstable grid point, the colour bar's quantity
+        shaded = np.where((stable == 0) & (growth > 0), growth, np.nan)
+        ax.pcolormesh(x, y, shaded, shading="nearest", cmap=_CMAP, norm=norm,
+                      rasterized=True, antialiased=False)
     if "unstable_lo" in data:
+        # located interval of each row as a thin line: regions narrower than a
+        # grid step still show; the row lines are what was computed (no staircase)
         lower = np.asarray(data["unstable_lo"], dtype=float)
         upper = np.asarray(data["unstable_hi"], dtype=float)
-        spacing = np.gradient(y) if y.size > 1 else np.ones(1)
-        for row in range(lower.shape[0]):
-            finite = np.isfinite(lower[row]) & np.isfinite(upper[row])
-            bars = [(lo, hi - lo) for lo, hi in zip(lower[row][finite], upper[row][finite],
-                                                    strict=True)]
-            if bars:
-                axes.broken_barh(bars, (y[row] - 0.5 * spacing[row], spacing[row]),
-                                 facecolors="black", edgecolors="black", linewidth=0.6)
+        rows = np.broadcast_to(y[:, None], lower.shape)
+        finite = np.isfinite(lower) & np.isfinite(upper)
+        ax.hlines(rows[finite], lower[finite], upper[finite], colors="black",
+                  linewidth=0.5, zorder=3, antialiased=False)
+        # edge dots: a region narrower than the line width still shows
+        ax.plot(np.concatenate([lower[finite], upper[finite]]),
+                np.concatenate([rows[finite], rows[finite]]), "k.", markersize=0.9,
+                markeredgewidth=0, zorder=3, antialiased=False)
 
     labels = _as_text(result.attrs.get("locus_labels", "")).split(";")
     kinds = [int(k) for k in _as_text(result.attrs.get("locus_kinds", "")).split(";") if k]
+    drawn = 0
     if "locus_frequency" in data and labels != [""]:
-        loci = np.asarray(data["locus_frequency"], dtype=float)
-        for index, label in enumerate(labels):
+        loci = ordered(result, "locus_frequency", [slow_name, "locus"]).astype(float)
+        positions, numbers = [], []
+        for index, _label in enumerate(labels):
             curve = loci[:, index]
             visible = np.isfinite(curve) & (curve >= x[0]) & (curve <= x[-1])
             if not visible.any():
                 continue
             resonance = index < len(kinds) and kinds[index] == 0
-            axes.plot(curve, y, linestyle=":" if resonance else "--", color="tab:blue",
-                      linewidth=0.8)
-            # labels along the bottom edge, where the loci are farthest apart
-            # and clear of the title
+            ax.plot(curve, y, linestyle=":" if resonance else "--", color="#0072B2",
+                    linewidth=0.6, zorder=2)
+            # numbered below the frame at the lowest row, where the loci are
+            # farthest apart; the key under the chart spells them out
             first = np.nonzero(visible)[0][0]
-            axes.annotate(locus_mathtext(label), (curve[first], y[first]), xytext=(2, 4),
-                          textcoords="offset points", fontsize=7, color="tab:blue",
-                          rotation=90, va="bottom")
+            positions.append(float(curve[first]))
+            numbers.append(str(index + 1))
+            drawn += 1
+        place_labels(ax, positions, numbers, "#0072B2", options.style.small, side="bottom")
+        # the frequency scale goes on top, clear of the numbers
+        ax.xaxis.set_ticks_position("both")
+        ax.xaxis.set_tick_params(labeltop=True, labelbottom=False)
+        ax.xaxis.set_label_position("top")
 
     critical = result.attrs.get("critical_thrust")
-    if slow_name == "thrust" and critical is not None and np.isfinite(float(critical)):
-        axes.axhline(float(critical), color="tab:red", linewidth=1.0)
-        axes.annotate(rf"critical thrust (Part I) $\bar T_0 = {float(critical):.2f}$",
-                      (x[-1], float(critical)), xytext=(-3, 3), textcoords="offset points",
-                      ha="right", va="bottom", fontsize=8, color="tab:red",
-                      bbox={"facecolor": "white", "edgecolor": "none", "pad": 1.0})
-    axes.set_xlim(x[0], x[-1])
-    # the rows' bars extend half a row spacing either side
-    half_row = 0.5 * (y[1] - y[0]) if y.size > 1 else 0.0
+    if slow_name == "thrust" and critical is not None and np.isfinite(float(critical)) \
+            and y[0] <= float(critical) <= y[-1] + 0.1 * (y[-1] - y[0]):
+        ax.axhline(float(critical), color="#D55E00", linewidth=0.9)
+        ax.annotate(rf"critical thrust (Part I) $\bar T_0 = {float(critical):.2f}$",
+                    (x[-1], float(critical)), xytext=(-3, -3), textcoords="offset points",
+                    ha="right", va="top", fontsize=options.style.small, color="#D55E00",
+                    bbox={"facecolor": "white", "edgecolor": "none", "pad": 0.8},
+                    zorder=4)
+    ax.set_xlim(x[0], x[-1])
+    half_row = 0.5 * (y[1] - y[0]) if y.size > 1 else 0.5
     low, high = y[0] - half_row, y[-1] + half_row
-    if slow_name == "thrust" and critical is not None and np.isfinite(float(critical)):
-        high = max(high, float(critical) * 1.05)  # room for the label
-    axes.set_ylim(low, high)
-    axes.set_xlabel(_AXIS_LABELS["forcing_frequency"])
-    axes.set_ylabel(_AXIS_LABELS.get(slow_name, slow_name))
-    parameters = result.parameters
-    title = "Stability under pulsating thrust"
-    details = [f"{name}={parameters[name]}" for name in
-               ("modes", "thrust_ratio", "control_gain", "sensor_station",
-                "longitudinal_frequency") if name in parameters]
-    if parameters.get("basis", "free-free") != "free-free":
-        details.append(f"basis={parameters['basis']}")
-    axes.set_title(title + ("\n" + ", ".join(details) if details else ""), fontsize=9)
-    figure.savefig(path, dpi=130)
+    near = critical is not None and np.isfinite(float(critical)) and \
+        float(critical) <= high + 0.1 * (high - low)
+    if slow_name == "thrust" and near and critical is not None:
+        high = max(high, float(critical) * 1.02)
+    ax.set_ylim(low, high)
+    if not (np.asarray(stable) == 0).any() and "unstable_lo" not in data:
+        ax.text(0.5, 0.5, "no unstable grid point", transform=ax.transAxes, ha="center",
+                va="center", fontsize=options.style.small, color="0.4")
+    ax.set_xlabel(axis_label(result, "forcing_frequency"))
+    ax.set_ylabel(axis_label(result, slow_name))
+    set_scale(ax, options, x="forcing_frequency", y=slow_name)
+    return drawn
+
+
+def _locus_key(figure: Figure, result: Result, columns: int) -> None:
+    """The numbered loci spelled out: a legend table under the chart."""
+    labels = _as_text(result.attrs.get("locus_labels", "")).split(";")
+    kinds = [int(k) for k in _as_text(result.attrs.get("locus_kinds", "")).split(";") if k]
+    if "locus_frequency" not in result.data or labels == [""]:
+        return
+    x = np.asarray(result.data["forcing_frequency"], dtype=float)
+    loci = np.asarray(result.data["locus_frequency"], dtype=float)
+    locus_axis = result.dims["locus_frequency"].index("locus")
+    handles: list[Any] = []
+    for index, label in enumerate(labels):
+        curve = np.take(loci, index, axis=locus_axis)
+        if not (np.isfinite(curve) & (curve >= x[0]) & (curve <= x[-1])).any():
+            continue
+        handles.append(Line2D([], [], ls="none",
+                              label=f"{index + 1}: $\\bar\\Omega$ = {locus_mathtext(label)}"))
+    resonance = any(k == 0 for k in kinds)
+    handles += [Line2D([], [], color="#0072B2", ls="--", lw=0.6, label="Mettler locus")]
+    if resonance:
+        handles.append(Line2D([], [], color="#0072B2", ls=":", lw=0.6, label="resonance"))
+    handles.append(Line2D([], [], color="black", lw=0.5,
+                          label="unstable interval of a row (located edges)"))
+    figure.legend(handles=handles, loc="outside lower center", ncol=columns, frameon=False,
+                  handlelength=1.2, columnspacing=1.0, handletextpad=0.3)
+
+
+def _title(result: Result) -> str:
+    details = fixed_text(result, _FIXED)
+    if result.parameters.get("basis", "free-free") != "free-free":
+        details += f", {result.parameters['basis']} basis"
+    extra = slice_title(result)
+    return two_lines("Stability under pulsating thrust",
+                     ", ".join(p for p in (details, extra) if p))
+
+
+def draw_pulsating(result: Result, options: FigureOptions) -> Figure:
+    """Draw the chart: Ω̄ across, the other axis up, regions from located edges.
+
+    The growth rate of each unstable grid point is shaded (log colour bar);
+    the located unstable interval of every row is a thin black line with dots
+    at its edges, so regions narrower than the grid step still show; Mettler
+    loci are dashed (resonances dotted), numbered above the frame and spelled
+    out below; the Part-I critical thrust is marked.
+    """
+    result = apply_figure_slice(result, options)
+    axes_names = list(result.dims.get("growth_rate", result.axes))
+    if "forcing_frequency" not in axes_names or len(axes_names) == 1:
+        return draw_generic(result, options, "growth_rate", _title(result),
+                            x_axis="forcing_frequency")
+    others = [name for name in axes_names if name != "forcing_frequency"]
+    slow_name = others[-1]
+    norm = _growth_norm(result)
+    if len(others) == 1:
+        figure = Figure(figsize=(options.style.page_width, 0.7 * options.style.page_width),
+                        layout="constrained")
+        ax = figure.add_subplot()
+        _draw_chart(ax, result, options, slow_name, norm)
+        panels = [ax]
+    else:
+        panel_axis = others[0]
+        values = np.asarray(result.data[panel_axis])
+        columns = min(values.size, 2)
+        rows = int(np.ceil(values.size / columns))
+        figure = Figure(figsize=(options.style.page_width,
+                                 rows * 0.42 * options.style.page_width + 1.2),
+                        layout="constrained")
+        grid = figure.subplots(rows, columns, squeeze=False, sharex=True, sharey=True)
+        panels = []
+        for index, ax in enumerate(grid.flat):
+            if index >= values.size:
+                ax.set_visible(False)
+                continue
+            part = slice_result(result, panel_axis, index)
+            _draw_chart(ax, part, options, slow_name, norm)
+            ax.set_title(parameter_text(panel_axis, part.parameters[panel_axis], result),
+                         pad=2.5 * options.style.small)
+            if index % columns:
+                ax.set_ylabel("")
+            if index >= columns:
+                ax.set_xlabel("")
+            panels.append(ax)
+    if norm is not None:
+        figure.colorbar(ScalarMappable(norm=norm, cmap=_CMAP), ax=panels,
+                        label=_GROWTH_LABEL, shrink=0.9)
+    _locus_key(figure, result, columns=4 if options.style.name == "paper" else 3)
+    figure.suptitle(_title(result))
+    return figure
+
+
+def plot_pulsating(result: Result, path: str | Path) -> None:
+    """Draw :func:`draw_pulsating` into ``path``."""
+    options = figure_options(result)
+    with style_context(options):
+        draw_pulsating(result, options).savefig(path, dpi=DPI)
