@@ -17,6 +17,7 @@ import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
+from matplotlib.ticker import MaxNLocator
 
 from stabmap.plots.common import (
     DPI,
@@ -76,8 +77,12 @@ def _family_styles(count: int) -> list[dict[str, Any]]:
 
 def _draw_thrust_panel(ax: Axes, result: Result, families: list[tuple[int, ...]],
                        others: list[str], options: FigureOptions,
-                       styles: list[dict[str, Any]]) -> tuple[float, int, float]:
-    """Frequency curves of each family on one panel; returns (y_top, clipped, y_cap)."""
+                       styles: list[dict[str, Any]]) -> tuple[float, int, set[str]]:
+    """Frequency curves of each family on one panel.
+
+    Returns the y range wanted, the number of curves starting above it and
+    which of "coalesced"/"critical" were drawn (legend entries only for those).
+    """
     thrust = np.asarray(result.data["thrust"], dtype=float)
     order = others + ["thrust", "mode"]
     real = ordered(result, "omega_sq_real", order)
@@ -86,6 +91,8 @@ def _draw_thrust_panel(ax: Axes, result: Result, families: list[tuple[int, ...]]
         result.data else None
     y_top, starts = 0.0, []
     marks: dict[str, list[int]] = {}
+    drawn: set[str] = set()
+    ends: list[tuple[float, float, str]] = []  # curve names of a single family
     for family, style in zip(families, styles, strict=True):
         re, im = real[family], imag[family]
         frequency, coalesced, complex_ = _frequency_curves(re, im)
@@ -100,6 +107,18 @@ def _draw_thrust_panel(ax: Axes, result: Result, families: list[tuple[int, ...]]
             first = frequency[0, mode]
             if np.isfinite(first):
                 starts.append(float(first))
+            if np.isfinite(coalesced[:, mode]).any():
+                drawn.add("coalesced")
+            finite = np.nonzero(np.isfinite(frequency[:, mode]))[0]
+            if len(families) == 1 and finite.size:
+                # Beal's names: (B) the control (rigid-body) root rising from 0,
+                # (1), (2) ... the elastic ones in order of their start
+                start = float(frequency[finite[0], mode])
+                # elastic roots start at ω̄ >= 1 (ω̄ = ω/ω1), the control root near 0
+                rank = sum(1 for _, s0, _ in ends if s0 >= 0.5) + 1
+                name = "B" if start < 0.5 else str(rank)
+                ends.append((float(thrust[finite[0]]), start,
+                             rf"$\bar\omega_{{({name})}}$"))
         # marker glyphs along the lowest curve only: tell families apart in greyscale
         if style["marker"] is not None:
             lowest = np.nanmin(np.where(np.isfinite(frequency), frequency, np.inf), axis=1)
@@ -109,6 +128,7 @@ def _draw_thrust_panel(ax: Axes, result: Result, families: list[tuple[int, ...]]
         if critical is not None and np.isfinite(critical[family]):
             value = float(critical[family])
             ax.axvline(value, color=style["color"], ls="-.", lw=0.6)
+            drawn.add("critical")
             marks.setdefault(f"{value:.2f}", []).append(families.index(family))
         # y range: up to the start of the highest curve that ever coalesces
         # (slots ascend at the first thrust), at least the two lowest curves
@@ -117,6 +137,13 @@ def _draw_thrust_panel(ax: Axes, result: Result, families: list[tuple[int, ...]]
         highest = max(coalescing.max() if coalescing.size else 0, 2)
         y_top = max(y_top, 1.15 * float(np.max(start[: highest + 1], initial=0.0)),
                     1.15 * float(np.nanmax(coalesced, initial=0.0)))
+    # each curve named where it starts (the curves are farthest apart at zero
+    # thrust); curves starting above the frame are counted in the legend instead
+    for x_start, y_start, text in ends:
+        if y_start <= y_top:
+            ax.annotate(text, (x_start, y_start), textcoords="offset points",
+                        xytext=(3, 1.5), va="bottom", ha="left",
+                        fontsize=options.style.small, color=styles[0]["color"])
     euler = float(result.attrs.get("euler_load", np.pi**2))
     ax.set_xlim(thrust[0], thrust[-1])
     if thrust[0] <= euler <= thrust[-1]:
@@ -137,7 +164,7 @@ def _draw_thrust_panel(ax: Axes, result: Result, families: list[tuple[int, ...]]
     ax.set_xlabel(axis_label(result, "thrust"))
     set_scale(ax, options, x="thrust")
     ax.grid(alpha=0.3)
-    return y_top, clipped, y_top
+    return y_top, clipped, drawn
 
 
 def _draw_against_thrust(result: Result, options: FigureOptions) -> Figure:
@@ -157,6 +184,7 @@ def _draw_against_thrust(result: Result, options: FigureOptions) -> Figure:
     colour_count = int(np.prod([len(result.data[n]) for n in colour_axes], dtype=int))
     styles = _family_styles(colour_count)
     y_top, clipped = 0.0, 0
+    shown: set[str] = set()
     for p in range(rows * columns):
         ax = axes.flat[p]
         if p >= count:
@@ -164,7 +192,9 @@ def _draw_against_thrust(result: Result, options: FigureOptions) -> Figure:
             continue
         families = list(itertools.product(*[range(len(result.data[n])) for n in others]))
         families = [f for f in families if panel_axis is None or f[0] == p]
-        top, hidden, _ = _draw_thrust_panel(ax, result, families, others, options, styles)
+        top, hidden, kinds = _draw_thrust_panel(ax, result, families, others, options,
+                                                styles)
+        shown |= kinds
         y_top, clipped = max(y_top, top), max(clipped, hidden)
         if panel_axis:
             ax.set_title(parameter_text(panel_axis, panel_values[p], result), pad=
@@ -182,13 +212,18 @@ def _draw_against_thrust(result: Result, options: FigureOptions) -> Figure:
                               for n, i in zip(colour_axes, family, strict=True))
             handles.append(Line2D([], [], color=style["color"], marker=style["marker"],
                                   mfc="none", ms=3.0, label=label))
-    handles += [Line2D([], [], color="0.3", ls=":", label="coalesced pair, Re $\\bar\\omega$"),
-                Line2D([], [], color="0.3", ls="-.", lw=0.6, label="critical thrust")]
+    if "coalesced" in shown:
+        handles.append(Line2D([], [], color="0.3", ls=":",
+                              label="coalesced pair, Re $\\bar\\omega$"))
+    if "critical" in shown:
+        handles.append(Line2D([], [], color="0.3", ls="-.", lw=0.6, label="critical thrust"))
     if clipped:
-        handles.append(Line2D([], [], ls="none", label=f"{clipped} higher curve"
-                              f"{'s' if clipped > 1 else ''} not shown"))
-    figure.legend(handles=handles, loc="outside lower center",
-                  ncol=2 if count == 1 else 4, frameon=False)
+        handles.append(Line2D([], [], ls="none", label=f"{clipped} curve"
+                              f"{'s' if clipped > 1 else ''} start above "
+                              rf"$\bar\omega$ = {y_top:.3g}"))
+    if handles:
+        figure.legend(handles=handles, loc="outside lower center",
+                      ncol=2 if count == 1 else 4, frameon=False)
     figure.suptitle(_title(result, "Frequency against thrust", slice_title(result)))
     return figure
 
@@ -296,11 +331,14 @@ def draw_critical(result: Result, options: FigureOptions) -> Figure:
                       ("silverberg_limit", r"Silverberg limit, $N\to\infty$")):
         if key in result.attrs:
             ax.axhline(float(result.attrs[key]), color="0.5", ls="--", lw=0.6)
+            # below its line: the controlled beam's curve converges onto it from above
             ax.annotate(f"{text} = {float(result.attrs[key]):.2f}",
                         (1.0, float(result.attrs[key])), xycoords=("axes fraction", "data"),
-                        textcoords="offset points", xytext=(-2, 2), ha="right",
+                        textcoords="offset points", xytext=(-2, -2), ha="right", va="top",
                         color="0.3", fontsize=options.style.small)
     ax.set_xlabel(axis_label(result, x_name))
+    if x_name == "modes":
+        ax.xaxis.set_major_locator(MaxNLocator(integer=True))
     ax.set_ylabel(r"critical thrust $\bar T_{cr}$")
     finite = critical[np.isfinite(critical)]
     if x_name in options.log_axes:

@@ -17,6 +17,7 @@ import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.colors import BoundaryNorm, ListedColormap
 from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 
 from stabmap.plots.common import (
@@ -56,7 +57,7 @@ _OVERLAYS: dict[str, str] = {
 _TYPE_COLOURS = ("#ffffff", "#f4a582", "#92c5de", "#c2a5cf")
 _TYPE_NAMES = ("stable", "divergence", "flutter", "whirl")
 _EQUATIONS = {"tomita-printed": "equations as printed by Tomita",
-              "corrected": "re-derived (corrected) equations"}
+              "whirl-corrected": "equations with the whirl velocity restored"}
 _SPEED = r"flight speed $U/(\omega_B l)$"
 _SPIN = r"spin rate $P/\omega_B$"
 
@@ -107,6 +108,14 @@ def _overlay_styles(result: Result) -> dict[str, dict[str, Any]]:
     return dict(zip(present, line_styles(len(present)), strict=True))
 
 
+def _line_handles(axis: Axes) -> list[Any]:
+    """The panel's labelled lines; the tiny edge dots get a visible legend marker."""
+    handles, labels = axis.get_legend_handles_labels()
+    return [Line2D([], [], color="k", marker=".", ls="none", ms=4, label=label)
+            if label == "located edge" else handle
+            for handle, label in zip(handles, labels, strict=True)]
+
+
 def _type_handles(kinds: np.ndarray) -> list[Any]:
     """Legend patches for the region types that appear on the chart only."""
     present = {int(k) for k in np.unique(kinds[np.isfinite(kinds)])}
@@ -145,7 +154,7 @@ def _chart(result: Result, options: FigureOptions) -> Figure:
                              r"$P_0 = \omega_B$ (Eq. 47)")
         axes[0, 1].set_xlabel(r"$U/U_{cr,P=0}$")
         axes[0, 1].set_ylabel(r"$P/P_{cr,U=0}$")
-    handles, _ = axes[0, 0].get_legend_handles_labels()
+    handles = _line_handles(axes[0, 0])
     handles += _type_handles(_kinds(result, "spin", "speed"))
     figure.legend(handles=handles, loc="outside lower center", ncol=4 if panels == 2 else 2,
                   frameon=False)
@@ -177,7 +186,7 @@ def _small_multiples(result: Result, options: FigureOptions, panel_axis: str) ->
         if index + columns >= values.size:
             ax.set_xlabel(_SPEED)
         if index == 0:
-            handles, _ = ax.get_legend_handles_labels()
+            handles = _line_handles(ax)
     figure.legend(handles=handles + _type_handles(kinds), loc="outside lower center", ncol=4,
                   frameon=False)
     figure.suptitle(_title(result, "Spinning elastic rocket: stability chart"))

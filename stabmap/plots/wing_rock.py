@@ -233,7 +233,8 @@ def draw_amplitude(result: Result, options: FigureOptions) -> Figure:
                ncol=2, frameon=False)
     bottom.legend(lower, [line.get_label() for line in lower], loc="upper center",
                   bbox_to_anchor=(0.5, -0.2), ncol=3, frameon=False)
-    top.set_title("bifurcation diagram of the roll limit cycle")
+    top.set_title("bifurcation diagram of the roll limit cycle" if x_name == "alpha0_deg"
+                  else "roll limit-cycle amplitude")
     bottom.set_title("roll damping and cubic coefficient (paper Fig. 5)")
     figure.suptitle(_title(result, "Wing rock"))
     return figure
@@ -293,11 +294,11 @@ def draw_response(result: Result, options: FigureOptions) -> Figure:
         whole, roll, pitch = (grid[3 * block + row, place] for row in range(3))
         numerical = series("roll_deg", combination)
         analytic = series("roll_mts_deg", combination)
-        whole.plot(time, numerical, color="k", linewidth=0.3)
+        whole.plot(time, numerical, color="0.45", linewidth=0.3)
         if "roll_amplitude_mts_deg" in result:
             envelope = series("roll_amplitude_mts_deg", combination)
-            whole.plot(time, envelope, color="#D55E00", ls="--", lw=0.8)
-            whole.plot(time, -envelope, color="#D55E00", ls="--", lw=0.8)
+            whole.plot(time, envelope, color="#D55E00", ls=":", lw=1.2)
+            whole.plot(time, -envelope, color="#D55E00", ls=":", lw=1.2)
         frequency = float(np.asarray(result["natural_roll_frequency"], dtype=float)[
             combination]) if "natural_roll_frequency" in result else np.nan
         near_end = _window(time, frequency)
@@ -323,7 +324,7 @@ def draw_response(result: Result, options: FigureOptions) -> Figure:
             grid[3 * block + row, place].set_visible(False)
     handles = [Line2D([], [], color="k", lw=1.4, label="numerical integration"),
                Line2D([], [], color="#D55E00", ls="--", lw=0.8, label="MTS solution"),
-               Line2D([], [], color="#D55E00", ls="--", lw=0.8,
+               Line2D([], [], color="#D55E00", ls=":", lw=1.2,
                       label=r"MTS envelope $\pm A_1(t)$ (top row)")]
     if "roll_amplitude_mts_deg" not in result:
         handles = handles[:2]
