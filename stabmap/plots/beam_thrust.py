@@ -132,10 +132,10 @@ def _draw_thrust_panel(ax: Axes, result: Result, families: list[tuple[int, ...]]
             marks.setdefault(f"{value:.2f}", []).append(families.index(family))
         # y range: up to the start of the highest curve that ever coalesces
         # (slots ascend at the first thrust), at least the two lowest curves
-        start = np.where(np.isfinite(frequency[0]), frequency[0], 0.0)
+        initial = np.where(np.isfinite(frequency[0]), frequency[0], 0.0)
         coalescing = np.nonzero(complex_.any(axis=0))[0]
         highest = max(coalescing.max() if coalescing.size else 0, 2)
-        y_top = max(y_top, 1.15 * float(np.max(start[: highest + 1], initial=0.0)),
+        y_top = max(y_top, 1.15 * float(np.max(initial[: highest + 1], initial=0.0)),
                     1.15 * float(np.nanmax(coalesced, initial=0.0)))
     # each curve named where it starts (the curves are farthest apart at zero
     # thrust); curves starting above the frame are counted in the legend instead
