@@ -98,9 +98,11 @@ def _draw_chart(ax: Axes, result: Result, options: FigureOptions, slow_name: str
         finite = np.isfinite(lower) & np.isfinite(upper)
         ax.hlines(rows[finite], lower[finite], upper[finite], colors="black",
                   linewidth=0.5, zorder=3, antialiased=False)
-        # edge dots: a region narrower than the line width still shows
-        ax.plot(np.concatenate([lower[finite], upper[finite]]),
-                np.concatenate([rows[finite], rows[finite]]), "k.", markersize=0.9,
+        # a dot on each interval narrower than a grid step: it still shows
+        # where its line is shorter than the line width
+        step = float(np.min(np.diff(x))) if x.size > 1 else np.inf
+        narrow = finite & (upper - lower < step)
+        ax.plot(0.5 * (lower[narrow] + upper[narrow]), rows[narrow], "k.", markersize=1.2,
                 markeredgewidth=0, zorder=3, antialiased=False)
 
     labels = _as_text(result.attrs.get("locus_labels", "")).split(";")
