@@ -285,7 +285,8 @@ def draw_response(result: Result, options: FigureOptions) -> Figure:
 
     def series(name: str, combination: tuple[int, ...]) -> np.ndarray:
         values = np.asarray(result[name], dtype=float)
-        dims = list(result.dims[name])
+        # a stored result names its dims; a hand-built one has the contract's order
+        dims = list(result.dims.get(name, (*axes_names, "time")))
         order = [dims.index(a) for a in axes_names] + [dims.index("time")]
         return np.transpose(values, order)[combination]
 
