@@ -77,37 +77,25 @@ def _growth_norm(result: Result) -> LogNorm | None:
 
 
 def _draw_chart(ax: Axes, result: Result, options: FigureOptions, slow_name: str,
-                norm: LogNorm | None) -> int:
-    """One chart panel; returns the number of loci drawn."""
+                norm: LogNorm | None) -> bool:
+    """One chart panel; True if an interval's growth rate was not sampled (grey)."""
     data = result.data
     x = np.asarray(data["forcing_frequency"], dtype=float)
     y = np.asarray(data[slow_name], dtype=float)
     growth = ordered(result, "growth_rate", [slow_name, "forcing_frequency"]).astype(float)
     stable = ordered(result, "stable", [slow_name, "forcing_frequency"])
-    if norm is not None:
-        # the growth rate of each unstable grid point, the colour bar's quantity
-        shaded = np.where((stable == 0) & (growth > 0), growth, np.nan)
+    unstable = (stable == 0) & (growth > 0)
+    unsampled = False
+    if "unstable_lo" in data:
+        unsampled = _draw_intervals(ax, data, x, y, growth, unstable, norm)
+    elif norm is not None:
+        # no located edges (a 3-axis sweep): the unstable grid points themselves
+        shaded = np.where(unstable, growth, np.nan)
         ax.pcolormesh(x, y, shaded, shading="nearest", cmap=_CMAP, norm=norm,
                       rasterized=True, antialiased=False)
-    if "unstable_lo" in data:
-        # located interval of each row as a thin line: regions narrower than a
-        # grid step still show; the row lines are what was computed (no staircase)
-        lower = np.asarray(data["unstable_lo"], dtype=float)
-        upper = np.asarray(data["unstable_hi"], dtype=float)
-        rows = np.broadcast_to(y[:, None], lower.shape)
-        finite = np.isfinite(lower) & np.isfinite(upper)
-        ax.hlines(rows[finite], lower[finite], upper[finite], colors="black",
-                  linewidth=0.5, zorder=3, antialiased=False)
-        # a dot on each interval narrower than a grid step: it still shows
-        # where its line is shorter than the line width
-        step = float(np.min(np.diff(x))) if x.size > 1 else np.inf
-        narrow = finite & (upper - lower < step)
-        ax.plot(0.5 * (lower[narrow] + upper[narrow]), rows[narrow], "k.", markersize=1.2,
-                markeredgewidth=0, zorder=3, antialiased=False)
 
     labels = _as_text(result.attrs.get("locus_labels", "")).split(";")
     kinds = [int(k) for k in _as_text(result.attrs.get("locus_kinds", "")).split(";") if k]
-    drawn = 0
     if "locus_frequency" in data and labels != [""]:
         loci = ordered(result, "locus_frequency", [slow_name, "locus"]).astype(float)
         positions, numbers = [], []
@@ -124,7 +112,6 @@ def _draw_chart(ax: Axes, result: Result, options: FigureOptions, slow_name: str
             first = np.nonzero(visible)[0][0]
             positions.append(float(curve[first]))
             numbers.append(str(index + 1))
-            drawn += 1
         place_labels(ax, positions, numbers, "#0072B2", options.style.small, side="bottom")
         # the frequency scale goes on top, clear of the numbers
         ax.xaxis.set_ticks_position("both")
@@ -154,10 +141,57 @@ def _draw_chart(ax: Axes, result: Result, options: FigureOptions, slow_name: str
     ax.set_xlabel(axis_label(result, "forcing_frequency"))
     ax.set_ylabel(axis_label(result, slow_name))
     set_scale(ax, options, x="forcing_frequency", y=slow_name)
-    return drawn
+    return unsampled
 
 
-def _locus_key(figure: Figure, result: Result, columns: int) -> None:
+def _draw_intervals(ax: Axes, data: dict[str, np.ndarray], x: np.ndarray, y: np.ndarray,
+                    growth: np.ndarray, unstable: np.ndarray, norm: LogNorm | None) -> bool:
+    """Each row's located unstable intervals as a bar coloured by its growth rate.
+
+    A bar is as thick as the row spacing allows (at most 4 pt), so fine rows
+    merge into regions while coarse rows stay separate lines: what was
+    computed, with no staircase between rows.  Its colour is the largest growth
+    rate at the grid points inside it (or at the nearest grid point, for an
+    interval narrower than the grid step); the edges are black dots, so a
+    region narrower than a bar's length still shows.
+    """
+    from matplotlib import colormaps
+    from matplotlib.collections import LineCollection
+
+    lower = np.asarray(data["unstable_lo"], dtype=float)
+    upper = np.asarray(data["unstable_hi"], dtype=float)
+    rows = np.broadcast_to(y[:, None], lower.shape)
+    finite = np.isfinite(lower) & np.isfinite(upper)
+    values = np.full(lower.shape, np.nan)
+    for row, slot in zip(*np.nonzero(finite), strict=True):
+        inside = (x >= lower[row, slot]) & (x <= upper[row, slot]) & unstable[row]
+        if inside.any():
+            values[row, slot] = growth[row, inside].max()
+        else:
+            nearest = int(np.argmin(np.abs(x - 0.5 * (lower[row, slot] + upper[row, slot]))))
+            if unstable[row, nearest]:
+                values[row, slot] = growth[row, nearest]
+    figure = ax.get_figure()
+    height_points = ax.get_position().height * figure.get_figheight() * 72.0  # type: ignore[union-attr]
+    spacing = float(np.min(np.diff(y))) if y.size > 1 else 1.0
+    span = float(y[-1] - y[0]) + spacing
+    width = float(np.clip(0.9 * height_points * spacing / span, 0.8, 4.0))
+    segments = np.stack([np.stack([lower[finite], rows[finite]], axis=-1),
+                         np.stack([upper[finite], rows[finite]], axis=-1)], axis=1)
+    # growth unknown between grid points: dark grey
+    cmap = colormaps[_CMAP].with_extremes(bad="0.25")
+    bars = LineCollection(list(segments), linewidths=width, capstyle="butt", cmap=cmap,
+                          norm=norm, zorder=3, antialiased=False)
+    bars.set_array(np.ma.masked_invalid(values[finite]))
+    ax.add_collection(bars)
+    unsampled = bool(np.isnan(values[finite]).any())
+    ax.plot(np.concatenate([lower[finite], upper[finite]]),
+            np.concatenate([rows[finite], rows[finite]]), "k.", markersize=1.0,
+            markeredgewidth=0, zorder=4, antialiased=False)
+    return unsampled
+
+
+def _locus_key(figure: Figure, result: Result, columns: int, unsampled: bool) -> None:
     """The numbered loci spelled out: a legend table under the chart."""
     labels = _as_text(result.attrs.get("locus_labels", "")).split(";")
     kinds = [int(k) for k in _as_text(result.attrs.get("locus_kinds", "")).split(";") if k]
@@ -177,8 +211,11 @@ def _locus_key(figure: Figure, result: Result, columns: int) -> None:
     handles += [Line2D([], [], color="#0072B2", ls="--", lw=0.6, label="Mettler locus")]
     if resonance:
         handles.append(Line2D([], [], color="#0072B2", ls=":", lw=0.6, label="resonance"))
-    handles.append(Line2D([], [], color="black", lw=0.5,
-                          label="unstable interval of a row (located edges)"))
+    handles.append(Line2D([], [], color="#D7301F", lw=2.5, marker=".", ms=2.5, mfc="black",
+                          mec="black", label="located unstable interval of a row"))
+    if unsampled:
+        handles.append(Line2D([], [], color="0.25", lw=2.5,
+                              label="interval between grid points (growth not sampled)"))
     figure.legend(handles=handles, loc="outside lower center", ncol=columns, frameon=False,
                   handlelength=1.2, columnspacing=1.0, handletextpad=0.3)
 
@@ -213,7 +250,7 @@ def draw_pulsating(result: Result, options: FigureOptions) -> Figure:
         figure = Figure(figsize=(options.style.page_width, 0.7 * options.style.page_width),
                         layout="constrained")
         ax = figure.add_subplot()
-        _draw_chart(ax, result, options, slow_name, norm)
+        unsampled = _draw_chart(ax, result, options, slow_name, norm)
         panels = [ax]
     else:
         panel_axis = others[0]
@@ -225,12 +262,13 @@ def draw_pulsating(result: Result, options: FigureOptions) -> Figure:
                         layout="constrained")
         grid = figure.subplots(rows, columns, squeeze=False, sharex=True, sharey=True)
         panels = []
+        unsampled = False
         for index, ax in enumerate(grid.flat):
             if index >= values.size:
                 ax.set_visible(False)
                 continue
             part = slice_result(result, panel_axis, index)
-            _draw_chart(ax, part, options, slow_name, norm)
+            unsampled = _draw_chart(ax, part, options, slow_name, norm) or unsampled
             ax.set_title(parameter_text(panel_axis, part.parameters[panel_axis], result),
                          pad=2.5 * options.style.small)
             if index % columns:
@@ -241,7 +279,8 @@ def draw_pulsating(result: Result, options: FigureOptions) -> Figure:
     if norm is not None:
         figure.colorbar(ScalarMappable(norm=norm, cmap=_CMAP), ax=panels,
                         label=_GROWTH_LABEL, shrink=0.9)
-    _locus_key(figure, result, columns=4 if options.style.name == "paper" else 3)
+    _locus_key(figure, result, columns=4 if options.style.name == "paper" else 3,
+               unsampled=unsampled)
     figure.suptitle(_title(result))
     return figure
 

@@ -226,16 +226,19 @@ def test_pulsating_chart_colour_bar_describes_visible_shading(
                      root)
     figure = draw(result)
     chart = figure.axes[0]
-    meshes = [c for c in chart.collections if c.__class__.__name__ == "QuadMesh"]
-    assert meshes, "no growth-rate shading"
-    shading_z = max(m.get_zorder() for m in meshes)
+    colour_bars = [ax for ax in figure.axes if ax.get_label() == "<colorbar>"]
+    assert len(colour_bars) == 1
+    # the shading is the located intervals themselves, coloured on the colour
+    # bar's scale and drawn on top: nothing covers it
+    shaded = [c for c in chart.collections if c.get_array() is not None]
+    assert shaded and np.isfinite(np.ma.filled(shaded[0].get_array(), np.nan)).any()
+    shading_z = max(c.get_zorder() for c in shaded)
     for collection in chart.collections:
-        if collection in meshes:
+        if collection in shaded:
             continue
         faces = collection.get_facecolor()
-        opaque_fill = len(faces) and np.any(faces[:, 3] > 0) and \
-            collection.__class__.__name__ in ("PolyCollection", "BrokenBarHCollection")
-        assert not (opaque_fill and collection.get_zorder() >= shading_z), \
+        assert not (len(faces) and np.any(faces[:, 3] > 0)
+                    and collection.get_zorder() >= shading_z), \
             "a filled region hides the shading the colour bar describes"
     # numbered loci spelled out in a key; no two numbers overlap
     numbers = [t for t in chart.texts if t.get_text().isdigit()]
