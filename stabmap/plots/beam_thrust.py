@@ -219,7 +219,7 @@ def _draw_against_thrust(result: Result, options: FigureOptions) -> Figure:
         handles.append(Line2D([], [], color="0.3", ls="-.", lw=0.6, label="critical thrust"))
     if clipped:
         handles.append(Line2D([], [], ls="none", label=f"{clipped} curve"
-                              f"{'s' if clipped > 1 else ''} start above "
+                              f"{'s start' if clipped > 1 else ' starts'} above "
                               rf"$\bar\omega$ = {y_top:.3g}"))
     if handles:
         figure.legend(handles=handles, loc="outside lower center",
