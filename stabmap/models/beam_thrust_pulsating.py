@@ -62,7 +62,7 @@ from stabmap.numerics.floquet import (
     stability_margin,
     z_tolerance,
 )
-from stabmap.numerics.hill import hill_floquet
+from stabmap.numerics.hill import hill_floquet, hill_harmonics, hill_matrix_size
 
 
 class PulsatingOptions(pydantic.BaseModel):
@@ -91,6 +91,18 @@ class PulsatingOptions(pydantic.BaseModel):
         bound.
     refinements
         Floquet: step doublings allowed per point (see ``max_z_error``).
+    max_steps
+        Floquet: step budget, the most steps one integration over a half
+        period may take.  A point that needs more (large thrust, very low
+        forcing frequency: the steps grow like ``sqrt(||F||) / Ω̄``) is not
+        integrated and is recorded as not converged (status 3) at once; a
+        refinement that would exceed the budget is not made (the point stays
+        status 3 if its error is still above ``max_z_error``).
+    max_matrix_size
+        Hill: the largest truncated Hill matrix, of order ``(2H + 1) 2m``
+        with the check harmonics included (its eigenvalues cost
+        ``O(size^3)``); a point that needs a larger one is recorded as not
+        converged (status 3) without being computed.
     resonance_tolerance
         Points with ``|sin(π σ̄)|`` below this are at longitudinal
         resonance, where G is unbounded: status 4, no values.
@@ -123,6 +135,11 @@ class PulsatingOptions(pydantic.BaseModel):
     check_harmonics: int = pydantic.Field(4, ge=1, le=50)
     max_z_error: float = pydantic.Field(1e-7, gt=0.0)
     refinements: int = pydantic.Field(3, ge=0, le=10)
+    # ~3 s per point at two modes; the Fig. 7-9 charts need at most 236
+    # (1.9e3 after three refinements), far inside the budget
+    max_steps: int = pydantic.Field(100_000, ge=16, le=100_000_000)
+    # a complex eigenproblem of order 1200 takes ~1 s; the Fig. 7-9 charts need <= 468
+    max_matrix_size: int = pydantic.Field(1200, ge=16, le=20_000)
     resonance_tolerance: float = pydantic.Field(1e-9, gt=0.0, lt=0.1)
     loci_order: int = pydantic.Field(1, ge=1, le=4)
     edge_tolerance: float = pydantic.Field(1e-8, gt=0.0, le=1e-2)
@@ -170,11 +187,33 @@ def at_resonance(ratio: np.ndarray, tolerance: float) -> np.ndarray:
     return (ratio > 0.5) & (np.abs(np.sin(np.pi * ratio)) < tolerance)
 
 
+def _floquet_steps(mean: np.ndarray, amplitude: np.ndarray, frequency: np.ndarray,
+                   solver: PulsatingOptions) -> np.ndarray:
+    """Half-period step counts; above ``solver.max_steps`` where over budget."""
+    with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
+        period = 2.0 * np.pi / frequency
+        norm = np.linalg.norm(mean, axis=(-2, -1)) + np.linalg.norm(amplitude, axis=(-2, -1))
+    return half_period_steps(period, norm, solver.steps_per_radian, solver.minimum_steps,
+                             limit=solver.max_steps)
+
+
+def _floquet_affordable(mean: np.ndarray, amplitude: np.ndarray, frequency: np.ndarray,
+                        solver: PulsatingOptions) -> np.ndarray:
+    return _floquet_steps(mean, amplitude, frequency, solver) <= solver.max_steps
+
+
+def _hill_affordable(mean: np.ndarray, amplitude: np.ndarray, frequency: np.ndarray,
+                     solver: PulsatingOptions) -> np.ndarray:
+    harmonics = hill_harmonics(mean, frequency, solver.extra_harmonics,
+                               limit=solver.max_matrix_size)
+    size = hill_matrix_size(harmonics + solver.check_harmonics, mean.shape[-1])
+    return size <= solver.max_matrix_size
+
+
 def _floquet_method(mean: np.ndarray, amplitude: np.ndarray, frequency: np.ndarray,
                     solver: PulsatingOptions) -> PointStability:
     period = 2.0 * np.pi / frequency
-    norm = np.linalg.norm(mean, axis=(-2, -1)) + np.linalg.norm(amplitude, axis=(-2, -1))
-    steps = half_period_steps(period, norm, solver.steps_per_radian, solver.minimum_steps)
+    steps = _floquet_steps(mean, amplitude, frequency, solver)
     stiffness = cosine_stiffness(mean, amplitude, frequency)
     result = floquet_even(stiffness, period, steps)
     z, z_error = result.z.copy(), result.z_error.copy()
@@ -182,7 +221,8 @@ def _floquet_method(mean: np.ndarray, amplitude: np.ndarray, frequency: np.ndarr
     # longitudinal resonance) are redone with twice the steps, each on its
     # own: the outcome of a point never depends on the rest of the batch
     for _ in range(solver.refinements):
-        retry = np.nonzero(~(z_error <= solver.max_z_error * (1.0 + np.abs(z).max(axis=-1))))[0]
+        retry = np.nonzero(~(z_error <= solver.max_z_error * (1.0 + np.abs(z).max(axis=-1)))
+                           & (2 * steps <= solver.max_steps))[0]
         if retry.size == 0:
             break
         steps = steps.copy()
@@ -204,6 +244,13 @@ METHODS: dict[str, Callable[..., PointStability]] = {
     "hill": _hill_method,
 }
 """Solver method name -> ``method(F, γG, Ω̄, solver) -> PointStability``."""
+
+AFFORDABLE: dict[str, Callable[..., np.ndarray]] = {
+    "floquet": _floquet_affordable,
+    "hill": _hill_affordable,
+}
+"""Solver method name -> ``affordable(F, γG, Ω̄, solver)``: True where the point
+fits the method's budget (``max_steps``, ``max_matrix_size``)."""
 
 
 def _outputs(fixed: Mapping[str, Any], axes: Mapping[str, np.ndarray],
@@ -284,9 +331,15 @@ def evaluate_points(points: Mapping[str, np.ndarray], solver: PulsatingOptions
         finite = np.isfinite(amplitude).all(axis=(-2, -1)) & np.isfinite(mean).all(axis=(-2, -1))
         status[index[~finite]] = STATUS_SINGULAR
         index, mean, amplitude = index[finite], mean[finite], amplitude[finite]
+        frequency = omega[~singular][finite]
+        # over the step / matrix budget: not computed, never a made-up monodromy
+        affordable = AFFORDABLE[solver.method](mean, amplitude, frequency, solver)
+        status[index[~affordable]] = STATUS_NOT_CONVERGED
+        index, mean, amplitude = index[affordable], mean[affordable], amplitude[affordable]
+        frequency = frequency[affordable]
         if index.size == 0:
             continue
-        result = method(mean, amplitude, omega[~singular][finite], solver)
+        result = method(mean, amplitude, frequency, solver)
         tolerance = z_tolerance(result.z_error, result.z)
         growth[index] = growth_rate_from_z(result.z, result.period)
         kind[index] = region_type(result.z, tolerance)

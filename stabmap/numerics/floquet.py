@@ -572,6 +572,7 @@ def half_period_steps(
     steps_per_radian: float,
     minimum_steps: int,
     granularity: float = 2.0**0.125,
+    limit: int = 2**40,
 ) -> np.ndarray:
     """Half-period step counts from the phase advanced by the fastest mode.
 
@@ -589,11 +590,18 @@ def half_period_steps(
     granularity
         Counts are rounded up to even numbers on a geometric ladder with this
         ratio, so that a batch falls into few groups.
+    limit
+        Largest count returned as is.  A count above it, or one that cannot
+        be computed (inf or NaN phase), is returned as the even number
+        ``limit + 2 - limit % 2``, so ``steps > limit`` tells the caller
+        which points exceed its step budget; the float count is clipped
+        before the integer conversion, so it never wraps around (a count
+        past 2^63 used to become negative: no step, identity monodromy).
 
     Returns
     -------
     numpy.ndarray
-        int, shape (n,), even.
+        int64, shape (n,), even.
 
     Notes
     -----
@@ -606,5 +614,9 @@ def half_period_steps(
     phase = half * np.sqrt(np.asarray(stiffness_norm, dtype=float))
     needed = np.maximum(steps_per_radian * phase, max(minimum_steps, 2))
     rung = np.ceil(np.log(needed) / np.log(granularity) - 1e-9)
-    count = np.ceil(granularity**rung - 1e-9)
-    return (2 * np.ceil(count / 2)).astype(int)
+    with np.errstate(over="ignore", invalid="ignore"):
+        count = np.ceil(granularity**rung - 1e-9)
+        count = 2.0 * np.ceil(count / 2.0)
+    beyond = float(limit + 2 - limit % 2)
+    count = np.where(np.isfinite(count) & (count <= limit), count, beyond)
+    return count.astype(np.int64)

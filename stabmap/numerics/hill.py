@@ -204,14 +204,25 @@ def set_distance(first: np.ndarray, second: np.ndarray) -> np.ndarray:
     return np.maximum(distance.min(axis=2).max(axis=1), distance.min(axis=1).max(axis=1))
 
 
-def hill_harmonics(mean: np.ndarray, frequency: np.ndarray, extra: int) -> np.ndarray:
+def hill_harmonics(mean: np.ndarray, frequency: np.ndarray, extra: int,
+                   limit: int = 2**40) -> np.ndarray:
     """Truncation order per point: the fastest mode's harmonic plus ``extra``.
 
     A mode of frequency ``w`` couples most to harmonics near ``w / W``, so
-    ``H = ceil(sqrt(||F||) / W) + extra``.
+    ``H = ceil(sqrt(||F||) / W) + extra``.  Orders above ``limit`` (or not
+    computable: inf, NaN) are returned as ``limit + 1``, clipped in floating
+    point before the integer conversion so that they never wrap around.
     """
     norm = np.linalg.norm(mean, ord=2, axis=(-2, -1))
-    return (np.ceil(np.sqrt(norm) / frequency) + extra).astype(int)
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+        order = np.ceil(np.sqrt(norm) / frequency) + extra
+    order = np.where(np.isfinite(order) & (order <= limit), order, float(limit + 1))
+    return order.astype(np.int64)
+
+
+def hill_matrix_size(harmonics: np.ndarray, modes: int) -> np.ndarray:
+    """Order ``(2H + 1) 2m`` of the truncated Hill matrix (see :func:`hill_matrix`)."""
+    return (2 * np.asarray(harmonics, dtype=np.int64) + 1) * 2 * modes
 
 
 def hill_floquet(
