@@ -61,7 +61,7 @@ Institute, University of Tokyo (1964), Eqs. (23)-(85).
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from typing import Any, Literal
 
 import numpy as np
@@ -636,8 +636,9 @@ def finalize(axes: Mapping[str, np.ndarray], fixed: Mapping[str, Any], solver: B
     vehicle = SUM_NAMES + ("mu", "gyration_sq", "magnus_force", "magnus_moment",
                            "magnus_mode", "inertia_ratio")
     closed_forms = all(name in params for name in vehicle)
+    safe = _ClosedForms(out)
     if closed_forms:
-        _closed_form_attributes(params, out)
+        _closed_form_attributes(params, out, safe)
     else:
         out.attributes["overlays"] = ("not computed: a vehicle parameter is swept ("
                                       + ", ".join(n for n in vehicle if n not in params) + ")")
@@ -672,26 +673,62 @@ def finalize(axes: Mapping[str, np.ndarray], fixed: Mapping[str, Any], solver: B
                      "lowest spin P/omega_B (in the swept range) at which the rocket is unstable",
                      dims=tuple(others), grid=False))
     if closed_forms and ("spin" in axes or "speed" in axes):
-        _overlays(params, axes, solver, out)
+        _overlays(params, axes, solver, out, safe)
     return out
 
 
-def _closed_form_attributes(params: Mapping[str, Any], out: Finalized) -> None:
-    exact = closed.divergence_speed_exact(params)
-    eq29 = closed.divergence_speed_eq29(params)
-    rows = _p0_quartic_of_w(params)
-    F1, F2 = closed.flutter_coefficients_eq30(rows, float(params["mu"]))
-    flutter1, flutter2 = closed.flutter_speeds_eq32(F1, F2, float(params["mu"]))
+class _ClosedForms:
+    """Evaluates closed forms for finalize: NaN and a recorded reason, never a raise.
+
+    A closed form divides by sums the user may set to 0 (``Cm_sum = 0``, a
+    neutrally stable rocket) or overflows in Python floats (``mu = 1e160``):
+    it is then not evaluable.  Finalize runs after every point is computed
+    and again on every ``--resume``, so it must not raise; the value is NaN
+    and the file's ``closed_form_failures`` attribute names the closed form
+    and the error.
+    """
+
+    def __init__(self, out: Finalized) -> None:
+        self.out = out
+        self.reasons: dict[str, str] = {}
+
+    def __call__(self, name: str, function: Callable[..., Any], *args: Any,
+                 shape: tuple[int, ...] = (), **kwargs: Any) -> Any:
+        try:
+            with np.errstate(all="ignore"):
+                return function(*args, **kwargs)
+        except (ArithmeticError, ValueError, np.linalg.LinAlgError) as error:
+            self.reasons.setdefault(name, f"{type(error).__name__}: {error}")
+            self.out.attributes["closed_form_failures"] = "; ".join(
+                f"{key}: {value}" for key, value in self.reasons.items())
+            return np.full(shape, np.nan) if shape else float("nan")
+
+
+def _closed_form_attributes(params: Mapping[str, Any], out: Finalized,
+                            safe: _ClosedForms) -> None:
+    exact = safe("divergence_speed_exact", closed.divergence_speed_exact, params)
+    eq29 = safe("divergence_speed_eq29", closed.divergence_speed_eq29, params)
+    mu = float(params["mu"])
+    rows = safe("flutter_F1", _p0_quartic_of_w, params, shape=(4, 2))
+    F1, F2 = safe("flutter_F1", closed.flutter_coefficients_eq30, rows, mu, shape=(2,))
+    flutter1, flutter2 = safe("flutter_speed_eq32", closed.flutter_speeds_eq32, F1, F2, mu,
+                              shape=(2,))
+    with np.errstate(all="ignore"):
+        discriminant = float(np.float64(F1) ** 2 - 4.0 * np.float64(F2))
     out.attributes.update({
         "divergence_speed_exact": exact,
         "divergence_speed_eq29": eq29,
-        "flutter_F1": F1,
-        "flutter_F1_squared_minus_4F2": F1**2 - 4.0 * F2,
-        "flutter_speed_eq32_low": flutter1,
-        "flutter_speed_eq32_high": flutter2,
-        "rigid_flutter_ratio_eq40": closed.rigid_flutter_ratio_eq40(params),
-        "rigid_flutter_ratio_corrected": closed.rigid_flutter_ratio_eq40(params, corrected=True),
-        "rigid_flutter_ratio_eq42": closed.rigid_flutter_ratio_eq42(params),
+        "flutter_F1": float(F1),
+        "flutter_F1_squared_minus_4F2": discriminant,
+        "flutter_speed_eq32_low": float(flutter1),
+        "flutter_speed_eq32_high": float(flutter2),
+        "rigid_flutter_ratio_eq40": safe("rigid_flutter_ratio_eq40",
+                                         closed.rigid_flutter_ratio_eq40, params),
+        "rigid_flutter_ratio_corrected": safe("rigid_flutter_ratio_corrected",
+                                              closed.rigid_flutter_ratio_eq40, params,
+                                              corrected=True),
+        "rigid_flutter_ratio_eq42": safe("rigid_flutter_ratio_eq42",
+                                         closed.rigid_flutter_ratio_eq42, params),
         "whirl_spin_eq47": 1.0,
         "spin_scale_PcrU0": 1.0,
         "speed_scale_UcrP0": exact,
@@ -717,7 +754,7 @@ def _p0_quartic_of_w(params: Mapping[str, Any]) -> np.ndarray:
 
 
 def _overlays(params: Mapping[str, Any], axes: Mapping[str, np.ndarray],
-              solver: BoundarySolver, out: Finalized) -> None:
+              solver: BoundarySolver, out: Finalized, safe: _ClosedForms) -> None:
     count = solver.overlay_points
     spin_values = axes.get("spin", np.array([0.0, 1.0]))
     speed_values = axes.get("speed", np.array([0.0, 3.0]))
@@ -729,28 +766,41 @@ def _overlays(params: Mapping[str, Any], axes: Mapping[str, np.ndarray],
     exact = out.attributes.get("divergence_speed_exact", np.nan)
     ratio40 = out.attributes.get("rigid_flutter_ratio_eq40", np.nan)
     ratio_c = out.attributes.get("rigid_flutter_ratio_corrected", np.nan)
+    shape = (count,)
+    with np.errstate(all="ignore"):
+        rigid40, rigid_c = ratio40 * spin, ratio_c * spin
     curves: dict[str, tuple[np.ndarray, str, str]] = {
-        "overlay_divergence_eq29": (np.full(count, closed.divergence_speed_eq29(params)),
+        "overlay_divergence_eq29": (np.full(count, out.attributes.get(
+                                        "divergence_speed_eq29", np.nan)),
                                     "overlay_spin", "Eq. (29) divergence speed (P = 0)"),
         "overlay_divergence_exact": (np.full(count, exact), "overlay_spin",
                                      "exact P = 0 divergence speed (root of exact A0)"),
-        "overlay_rigid_eq40": (ratio40 * spin, "overlay_spin",
+        "overlay_rigid_eq40": (rigid40, "overlay_spin",
                                "Eq. (40) rigid-body flutter speed, as printed"),
-        "overlay_rigid_corrected": (ratio_c * spin, "overlay_spin",
+        "overlay_rigid_corrected": (rigid_c, "overlay_spin",
                                     "rigid-body flutter speed re-derived from Eq. (37)"),
-        "overlay_rigid_eq42": (closed.rigid_flutter_ratio_eq42(params) * spin, "overlay_spin",
+        "overlay_rigid_eq42": (safe("overlay_rigid_eq42", lambda: closed.rigid_flutter_ratio_eq42(
+                                   params) * spin, shape=shape), "overlay_spin",
                                "Eq. (42) rigid-body flutter speed (i0 -> 0)"),
-        "overlay_low_speed_eq52": (closed.low_speed_ratio_eq52(params) * spin, "overlay_spin",
+        "overlay_low_speed_eq52": (safe("overlay_low_speed_eq52",
+                                        lambda: closed.low_speed_ratio_eq52(params) * spin,
+                                        shape=shape), "overlay_spin",
                                    "Eq. (52) low-speed rigid-body critical speed"),
-        "overlay_small_spin_eq69": (closed.small_spin_rigid_eq69(params, spin), "overlay_spin",
+        "overlay_small_spin_eq69": (safe("overlay_small_spin_eq69", closed.small_spin_rigid_eq69,
+                                         params, spin, shape=shape), "overlay_spin",
                                     "Eq. (69) A-type speed, small spin"),
-        "overlay_small_spin_eq70": (closed.small_spin_divergence_eq70(params, spin),
+        "overlay_small_spin_eq70": (safe("overlay_small_spin_eq70",
+                                         closed.small_spin_divergence_eq70, params, spin,
+                                         shape=shape),
                                     "overlay_spin", "Eq. (70) B-type speed, small spin"),
-        "overlay_empirical_eq84": (closed.empirical_eq84(spin, 1.0, exact), "overlay_spin",
+        "overlay_empirical_eq84": (safe("overlay_empirical_eq84", closed.empirical_eq84, spin,
+                                        1.0, exact, shape=shape), "overlay_spin",
                                    "Eq. (84) empirical (P/P0)^1.5 + (U/U0)^1.5 = 1"),
-        "overlay_empirical_eq85": (closed.empirical_eq85(params, spin, solver.eq85_constant),
+        "overlay_empirical_eq85": (safe("overlay_empirical_eq85", closed.empirical_eq85, params,
+                                        spin, solver.eq85_constant, shape=shape),
                                    "overlay_spin", "Eq. (85) empirical rigid-body boundary"),
-        "overlay_whirl_eq54": (closed.whirl_spin_eq54(params, speed), "overlay_speed",
+        "overlay_whirl_eq54": (safe("overlay_whirl_eq54", closed.whirl_spin_eq54, params, speed,
+                                    shape=shape), "overlay_speed",
                                "Eq. (54) whirl spin P/omega_B at low speed"),
     }
     for name, (values, dim, long_name) in curves.items():

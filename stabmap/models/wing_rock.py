@@ -39,6 +39,7 @@ import pydantic
 
 from stabmap.models.base import (
     STATUS_DIVERGED,
+    STATUS_NOT_CONVERGED,
     STATUS_OK,
     STATUS_SINGULAR,
     Analysis,
@@ -752,7 +753,7 @@ def integrate(
     rtol: float = 1e-10,
     atol: float = 1e-12,
     divergence_bound: float = 1.5,
-) -> tuple[np.ndarray, np.ndarray]:
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Integrate the exact equations for a batch, sampled at ``time``.
 
     Parameters
@@ -771,8 +772,10 @@ def integrate(
 
     Returns
     -------
-    states, diverged
-        States of shape (4, n, len(time)) and a flag per point.
+    states, diverged, failed
+        States of shape (4, n, len(time)), and two flags per point: diverged
+        (beyond ``divergence_bound``), failed (the integrator stopped before
+        the last time: step-size underflow or its step limit; NaN after).
 
     Notes
     -----
@@ -781,7 +784,12 @@ def integrate(
     the other points of the batch (chunk size, ``--jobs``, order).  A point that
     fails (step-size underflow) is NaN from there on.
     """
-    from stabmap.numerics.batched_ode import STATUS_DIVERGED, integrate_batch
+    from stabmap.numerics.batched_ode import (
+        STATUS_DIVERGED,
+        STATUS_MAX_STEPS,
+        STATUS_STEP_UNDERFLOW,
+        integrate_batch,
+    )
 
     cache: dict[str, Any] = {"index": None, "field": None}
 
@@ -807,7 +815,10 @@ def integrate(
     diverged = (result.status == STATUS_DIVERGED) | np.any(
         (np.abs(states[0]) >= divergence_bound) | (np.abs(states[2]) >= divergence_bound), axis=1
     )
-    return states, diverged
+    # the integrator's own failure codes, kept apart from divergence: such a
+    # point has NaN samples after the failure and must never be called ok
+    failed = np.isin(result.status, (STATUS_STEP_UNDERFLOW, STATUS_MAX_STEPS)) & ~diverged
+    return states, diverged, failed
 
 
 def _peaks(signal: np.ndarray, sign: float) -> np.ndarray:
@@ -898,6 +909,10 @@ class SettledResponse:
         Simulated time at which the point was declared settled (or stopped) [s].
     final_state
         State at ``settle_time``, shape (4, n) (a point on the attractor).
+    failed
+        The integrator stopped early (step-size underflow, step limit) or
+        returned NaN; such a point's measures are NaN and it is neither
+        settled nor diverged.
     """
 
     measures: CycleMeasures
@@ -905,6 +920,7 @@ class SettledResponse:
     settled: np.ndarray
     settle_time: np.ndarray
     final_state: np.ndarray
+    failed: np.ndarray
 
 
 def simulate_to_attractor(
@@ -934,16 +950,21 @@ def simulate_to_attractor(
     keys = CycleMeasures.__dataclass_fields__
     result = {k: np.full(n, np.nan) for k in keys}
     diverged = np.zeros(n, dtype=bool)
+    failed = np.zeros(n, dtype=bool)
     settled = np.zeros(n, dtype=bool)
     settle_time = np.full(n, np.nan)
     samples = int(round(segment / sample_interval)) + 1
     start = 0.0
     while active.size and start < max_duration - 1e-9:
         time = start + np.linspace(0.0, segment, samples)
-        states, went = integrate(
+        states, went, broke = integrate(
             system.subset(active), state[:, active], time, rtol, atol, divergence_bound
         )
-        went |= ~np.all(np.isfinite(states), axis=(0, 2))
+        # an integrator failure (or any NaN) ends the point like a divergence
+        # (NaN measures) but is recorded apart as a failure, not a divergence
+        broke |= ~went & ~np.all(np.isfinite(states), axis=(0, 2))
+        failed[active[broke]] = True
+        went |= broke
         measures = measure_cycle(time, states[0], states[2])
         done = went.copy()
         if previous is not None:
@@ -959,13 +980,13 @@ def simulate_to_attractor(
         for key in keys:
             values = getattr(measures, key)
             result[key][active[record]] = np.where(went[record], np.nan, values[record])
-        diverged[active[went]] = True
+        diverged[active[went & ~broke]] = True
         settle_time[active[record]] = start
         state[:, active] = states[:, :, -1]
         keep = ~done
         previous = CycleMeasures(**{k: getattr(measures, k)[keep] for k in keys})
         active = active[keep]
-    return SettledResponse(CycleMeasures(**result), diverged, settled, settle_time, state)
+    return SettledResponse(CycleMeasures(**result), diverged, settled, settle_time, state, failed)
 
 
 # --------------------------------------------------------------------------------------
@@ -1284,6 +1305,7 @@ def evaluate_amplitude(points: dict[str, Any], solver: AmplitudeOptions) -> dict
         out["settle_time"] = run.settle_time
         status[~run.settled] = STATUS_NOT_SETTLED
         status[run.diverged] = STATUS_DIVERGED
+        status[run.failed] = STATUS_NOT_CONVERGED
     status[resonance] = STATUS_INTERNAL_RESONANCE
     status[no_roll_mode] = STATUS_NO_ROLL_OSCILLATION
     out["status"] = status
@@ -1919,14 +1941,12 @@ def _response_outputs(fixed: Any, axes: Any, solver: Any) -> list[Variable]:
             "deg",
             "roll angle phi, numerical integration",
             dims=time,
-            allow_nonfinite=True,
         ),
         _v(
             "pitch_deg",
             "deg",
             "pitch angle theta, numerical integration",
             dims=time,
-            allow_nonfinite=True,
         ),
         _v(
             "roll_mts_deg",
@@ -1970,7 +1990,7 @@ def evaluate_response(points: dict[str, Any], solver: ResponseOptions) -> dict[s
         mts = mts_coefficients(model)
         analytic = mts_response(model, mts, time, initial)
         amplitude = mts_amplitude(model.roll_damping, mts.p1)
-    states, diverged = integrate(
+    states, diverged, failed = integrate(
         exact_system(aero, vehicle, alpha0),
         initial,
         time,
@@ -1980,6 +2000,7 @@ def evaluate_response(points: dict[str, Any], solver: ResponseOptions) -> dict[s
     )
     status = np.full(alpha0.size, STATUS_OK, dtype=np.int8)
     status[diverged] = STATUS_DIVERGED
+    status[failed] = STATUS_NOT_CONVERGED
     status[~(model.omega_sq > 0)] = STATUS_NO_ROLL_OSCILLATION
     return {
         "roll_deg": np.degrees(states[0]),

@@ -92,3 +92,71 @@ def test_pulsating_budget_is_a_solver_option(tmp_path: Path) -> None:
     hill = run_case(tmp_path, pulsating([20.0], [0.2], method="hill", max_matrix_size=16),
                     "hill")
     assert hill.variables["status"].ravel().tolist() == [STATUS_NOT_CONVERGED]
+
+
+# --------------------------------------------------------------------------
+# 3. a failed integration is never status 0
+# --------------------------------------------------------------------------
+
+@pytest.mark.parametrize("inertia", [1.0, 0.01])
+def test_wing_rock_response_failed_integration_is_not_ok(tmp_path: Path, inertia: float) -> None:
+    result = run_case(tmp_path, {
+        "model": "wing-rock", "analysis": "response",
+        "parameters": {"Ixx": inertia},
+        "sweep": {"alpha0_deg": {"values": [25.0, 31.0]}},
+        "solver": {"duration": 5.0, "samples": 51},
+    })
+    status = result.variables["status"]
+    roll = result.variables["roll_deg"]
+    # the integrator stopped (step underflow) and left NaN after that time
+    assert np.isnan(roll).any()
+    for point in range(status.size):
+        if np.isnan(roll[point]).any() or np.isnan(result.variables["pitch_deg"][point]).any():
+            assert status[point] != STATUS_OK, (point, status)
+
+
+
+def test_wing_rock_amplitude_failed_simulation_is_not_ok(tmp_path: Path) -> None:
+    result = run_case(tmp_path, {
+        "model": "wing-rock", "analysis": "amplitude",
+        "parameters": {"Ixx": 1.0},
+        "sweep": {"alpha0_deg": {"values": [25.0, 31.0]}},
+        "solver": {"simulation": {"segment": 5.0, "max_duration": 10.0}},
+    })
+    status = result.variables["status"]
+    simulated = result.variables["amplitude_simulated_deg"]
+    assert np.isnan(simulated).any()
+    assert (status[np.isnan(simulated)] == STATUS_NOT_CONVERGED).all(), status
+
+
+# --------------------------------------------------------------------------
+# 4. finalize never raises on valid input; a closed form that cannot be
+#    evaluated is NaN with its reason
+# --------------------------------------------------------------------------
+
+def rocket(parameters: dict[str, Any], spin: dict[str, Any] | None = None,
+           speed: dict[str, Any] | None = None) -> dict[str, Any]:
+    return {
+        "model": "spinning-rocket", "analysis": "boundary",
+        "parameters": parameters,
+        "sweep": {"spin": spin or {"start": 0.0, "stop": 1.5, "num": 7},
+                  "speed": speed or {"start": 0.0, "stop": 4.0, "num": 9}},
+    }
+
+
+@pytest.mark.parametrize("parameters", [
+    {"Cm_sum": 0.0}, {"mu": 1.0e160}, {"mu": 1.0e-300}, {"Cm_sum": 1.0e-300},
+    {"Cm_sum": 1.0e300}, {"CL_sum": 0.0, "Cm_d_sum": 0.0}, {"magnus_moment": 1.0e300},
+])
+def test_spinning_rocket_closed_forms_never_raise(tmp_path: Path,
+                                                  parameters: dict[str, Any]) -> None:
+    result = run_case(tmp_path, rocket(parameters))
+    for name, value in result.variables.items():
+        assert np.asarray(value).size, name
+    reasons = str(result.attributes.get("closed_form_failures", ""))
+    if "Cm_sum" in parameters and parameters["Cm_sum"] == 0.0:
+        # Eq. (29) divides by sum Cm: not evaluable, NaN with its reason
+        assert np.isnan(result.attributes["divergence_speed_eq29"])
+        assert "divergence_speed_eq29: ZeroDivisionError" in reasons
+    # the grid itself is untouched by what the closed forms could not do
+    assert result.variables["status"].size == 7 * 9
