@@ -145,7 +145,11 @@ class Analysis:
         points: ``evaluate(points)`` where ``points`` holds 1-D arrays for
         the parameters that vary (the rest are filled from the fixed values);
         the engine may spread a large batch over its workers.  Finalize
-        variables replace grid variables of the same name.
+        variables replace grid variables of the same name.  ``axes`` and
+        ``grid`` always come with every axis ascending (the engine sorts a
+        descending axis and puts the finalize variables that carry an axis
+        back into the case's order), so finalize may assume increasing
+        abscissae.
     prepare
         Optional ``prepare(fixed) -> fixed``: derive or cross-check fixed
         parameters (raise ``ValueError("field: message")`` on bad input).

@@ -38,6 +38,7 @@ from stabmap.models.base import (
     STATUS_OK,
     Analysis,
     Coordinate,
+    Finalized,
     Variable,
 )
 from stabmap.sweep.checkpoint import Checkpoint
@@ -187,6 +188,49 @@ def _worker(analysis_key: tuple[str, str], fixed: Mapping[str, Any], solver: Any
 
     analysis = get_analysis(*analysis_key)
     return index, evaluate_chunk(analysis, fixed, solver, points, descriptions, shapes)
+
+
+def finalize_ascending(analysis: Analysis, axes: dict[str, np.ndarray], fixed: Mapping[str, Any],
+                       solver: Any, grid: dict[str, np.ndarray], evaluate: Any,
+                       grid_descriptions: Mapping[str, Variable]) -> Finalized:
+    """Run ``analysis.finalize`` on ascending axes and map its outputs back.
+
+    Every finalize (edge brackets, critical curves, onsets, continuation) is
+    written for increasing abscissae; a case may give an axis descending
+    (``start > stop``, or ``values`` listed downwards).  The grid is handed
+    over on a sorted view of each axis, and every finalize variable that
+    carries a swept axis among its dimensions is put back into the case's
+    order, so the result is that of the ascending run of the same grid.
+    """
+    order = {name: np.argsort(values, kind="stable") for name, values in axes.items()}
+    order = {name: index for name, index in order.items()
+             if not np.array_equal(index, np.arange(index.size))}
+    if not order:
+        return analysis.finalize(axes, fixed, solver, grid, evaluate)  # type: ignore[misc]
+    names = list(axes)
+    sorted_axes = {name: values[order[name]] if name in order else values
+                   for name, values in axes.items()}
+    sorted_grid = dict(grid)
+    for key, value in grid.items():
+        for name, index in order.items():
+            sorted_grid[key] = np.take(sorted_grid[key], index, axis=names.index(name))
+    extra = analysis.finalize(sorted_axes, fixed, solver,  # type: ignore[misc]
+                              sorted_grid, evaluate)
+    described = {d.name: d for d in extra.descriptions}
+    for key, value in extra.variables.items():
+        description = described.get(key, grid_descriptions.get(key))
+        if description is None:
+            continue
+        dims = (tuple(names) + tuple(description.dims) if description.grid
+                else tuple(description.dims))
+        value = np.asarray(value)
+        for name, index in order.items():
+            if name in dims and value.ndim == len(dims):
+                position = dims.index(name)
+                if value.shape[position] == index.size:
+                    value = np.take(value, np.argsort(index), axis=position)
+        extra.variables[key] = value
+    return extra
 
 
 class Engine:
@@ -363,9 +407,9 @@ class Engine:
         if exceptions:
             attributes["solver_exceptions"] = json.dumps(exceptions)
         if self.analysis.finalize is not None:
-            extra = self.analysis.finalize(dict(self.case.axes), self.case.fixed,
-                                           self.case.solver, dict(variables),
-                                           self._evaluator(parallel))
+            extra = finalize_ascending(self.analysis, dict(self.case.axes), self.case.fixed,
+                                       self.case.solver, dict(variables),
+                                       self._evaluator(parallel), descriptions)
             variables.update(extra.variables)
             descriptions.update({d.name: d for d in extra.descriptions})
             coordinates.update({c.name: c for c in extra.coordinates})

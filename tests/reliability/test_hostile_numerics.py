@@ -160,3 +160,98 @@ def test_spinning_rocket_closed_forms_never_raise(tmp_path: Path,
         assert "divergence_speed_eq29: ZeroDivisionError" in reasons
     # the grid itself is untouched by what the closed forms could not do
     assert result.variables["status"].size == 7 * 9
+
+
+# --------------------------------------------------------------------------
+# 2. a descending axis gives the result of the ascending one
+# --------------------------------------------------------------------------
+
+# Same code on the same machine, but the points fall into other chunks, and
+# LAPACK may order a batch's sums differently (eigenvalues of these small
+# matrices move by ~1e-13); the finalize bisection stops within its
+# tolerance of the edge either way.  1e-9 relative is far below any wrong
+# edge the descending axes gave (4.0 instead of 2.85).
+RTOL, ATOL = 1e-9, 1e-9
+
+
+def reverse(axis: dict[str, Any]) -> dict[str, Any]:
+    """The same samples in the opposite order."""
+    if "values" in axis:
+        return {"values": list(reversed(axis["values"]))}
+    return {**axis, "start": axis["stop"], "stop": axis["start"]}
+
+
+def assert_same_as_ascending(ascending: SweepResult, descending: SweepResult,
+                             reversed_axes: set[str]) -> None:
+    axes = list(ascending.case.axes)
+    assert set(ascending.variables) == set(descending.variables)
+    for name, value in ascending.variables.items():
+        description = ascending.descriptions.get(name)  # status has none: a grid variable
+        dims = (tuple(axes) if description is None
+                else tuple(axes) + tuple(description.dims) if description.grid
+                else tuple(description.dims))
+        expected = np.asarray(value)
+        for axis in reversed_axes:
+            if axis in dims:
+                expected = np.flip(expected, axis=dims.index(axis))
+        actual = np.asarray(descending.variables[name])
+        assert actual.shape == expected.shape, name
+        if expected.dtype.kind == "f":
+            np.testing.assert_allclose(actual, expected, rtol=RTOL, atol=ATOL, err_msg=name)
+        else:
+            np.testing.assert_array_equal(actual, expected, err_msg=name)
+    for key, value in ascending.attributes.items():
+        if isinstance(value, float):
+            np.testing.assert_allclose(descending.attributes[key], value, rtol=RTOL, atol=ATOL,
+                                       err_msg=key)
+
+
+def compare_reversed(tmp_path: Path, case: dict[str, Any], axes: set[str]) -> SweepResult:
+    ascending = run_case(tmp_path, case, "ascending")
+    flipped = {**case, "sweep": {name: reverse(spec) if name in axes else spec
+                                 for name, spec in case["sweep"].items()}}
+    descending = run_case(tmp_path, flipped, "descending")
+    assert_same_as_ascending(ascending, descending, axes)
+    return descending
+
+
+@pytest.mark.parametrize("axes", [{"spin", "speed"}, {"spin"}, {"speed"}])
+def test_spinning_rocket_descending_axes(tmp_path: Path, axes: set[str]) -> None:
+    case = rocket({}, spin={"start": 0.0, "stop": 1.5, "num": 31},
+                  speed={"start": 0.0, "stop": 4.0, "num": 41})
+    result = compare_reversed(tmp_path, case, axes)
+    critical = result.variables["critical_speed"]
+    spin = result.case.axes["spin"]
+    # the issue's numbers: at spin 0 the critical speed is 2.84930, not 4.0
+    assert critical[np.argmin(np.abs(spin))] == pytest.approx(2.84930, abs=1e-4)
+    lo, hi = result.variables["unstable_lo"], result.variables["unstable_hi"]
+    assert not (lo > hi).any()
+
+
+def test_beam_thrust_constant_descending_thrust(tmp_path: Path) -> None:
+    case = {"model": "beam-thrust", "analysis": "constant",
+            "parameters": {"modes": 2, "control_gain": 1.0, "sensor_station": 0.5},
+            "sweep": {"thrust": {"start": 0.0, "stop": 30.0, "num": 61}}}
+    result = compare_reversed(tmp_path, case, {"thrust"})
+    assert np.isfinite(np.asarray(result.variables["critical_thrust"])).all()
+
+
+def test_beam_thrust_constant_descending_values_list_and_log_axis(tmp_path: Path) -> None:
+    case = {"model": "beam-thrust", "analysis": "constant",
+            "parameters": {"modes": 2, "sensor_station": 0.5},
+            "sweep": {"thrust": {"values": [0.5, 2.0, 5.0, 9.0, 14.0, 20.0, 27.0]},
+                      "control_gain": {"start": 0.1, "stop": 10.0, "num": 5,
+                                       "spacing": "log"}}}
+    compare_reversed(tmp_path, case, {"thrust", "control_gain"})
+
+
+def test_beam_thrust_pulsating_descending_axes(tmp_path: Path) -> None:
+    case = pulsating([2.0, 6.0, 10.0], [float(v) for v in np.linspace(0.3, 3.0, 28)])
+    compare_reversed(tmp_path, case, {"thrust", "forcing_frequency"})
+
+
+def test_wing_rock_amplitude_descending_alpha(tmp_path: Path) -> None:
+    case = {"model": "wing-rock", "analysis": "amplitude",
+            "sweep": {"alpha0_deg": {"start": 20.0, "stop": 40.0, "num": 11}},
+            "solver": {"simulate": False}}
+    compare_reversed(tmp_path, case, {"alpha0_deg"})
