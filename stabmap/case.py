@@ -125,6 +125,14 @@ def _fail(source: _Source, location: Sequence[Any], message: str) -> CaseError:
     return CaseError(prefix + (f"{dotted}: {message}" if dotted else message))
 
 
+def _field_error(source: _Source, message: str) -> CaseError:
+    """A model's ``"dotted.path: message"`` refusal, with the line of that path."""
+    path, separator, rest = message.partition(": ")
+    if separator and re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)*", path):
+        return _fail(source, tuple(path.split(".")), rest)
+    return CaseError(f"{source.path}: {message}")
+
+
 def _dotted(location: Sequence[Any]) -> str:
     text = ""
     for part in location:
@@ -647,6 +655,11 @@ def validate_case(data: Any, source: _Source, text: str,
     except pydantic.ValidationError as error:
         _raise_pydantic(source, ("solver",), error,
                         allowed=list(analysis.solver_options.model_fields))
+    if analysis.check_sweep is not None:
+        try:
+            analysis.check_sweep(fixed, axes, solver)
+        except ValueError as error:
+            raise _field_error(source, str(error)) from None
     name = spec.name or Path(source.path).stem
     if not re.fullmatch(r"[A-Za-z0-9_.\-]+", name):
         raise _fail(source, ("name",), f"expected letters, digits, '-', '_' or '.'; "

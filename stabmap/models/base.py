@@ -155,6 +155,11 @@ class Analysis:
         parameters (raise ``ValueError("field: message")`` on bad input).
     status_codes
         Model-specific status codes (>= 10) and their meanings.
+    check_sweep
+        Optional ``check_sweep(fixed, axes, solver)``: refuse, at validation
+        and before any work, a case whose sweep the analysis (typically its
+        finalize) cannot handle; raise ``ValueError("dotted.path: message")``
+        naming the case-file field (``stabmap validate`` exits 2 with it).
     """
 
     model: str
@@ -168,3 +173,4 @@ class Analysis:
     prepare: Callable[[dict[str, Any]], dict[str, Any]] | None = None
     status_codes: Mapping[int, str] = field(default_factory=dict)
     description: str = ""
+    check_sweep: Callable[[Mapping[str, Any], Mapping[str, np.ndarray], Any], None] | None = None

@@ -904,6 +904,26 @@ def assign_loci(lower: np.ndarray, upper: np.ndarray, loci: np.ndarray) -> np.nd
     return np.where(none, -1, nearest).astype(np.int16)
 
 
+def _boundaries_drawn(names: list[str]) -> bool:
+    """Whether finalize locates the boundaries: forcing_frequency and one other axis."""
+    return "forcing_frequency" in names and len(names) == 2 and "modes" not in names
+
+
+def check_sweep(fixed: Mapping[str, Any], axes: Mapping[str, np.ndarray],
+                solver: PulsatingOptions) -> None:
+    """Refuse at validation what :func:`_finalize` cannot do (see ``Analysis.check_sweep``).
+
+    The Mettler loci the boundary search starts from depend on the
+    longitudinal frequency (σ̄ = Ω̄/ω̄L), one value per chart.
+    """
+    if _boundaries_drawn(list(axes)) and "longitudinal_frequency" in axes:
+        raise ValueError(
+            "sweep.longitudinal_frequency: the pulsating boundaries over forcing_frequency "
+            "need one longitudinal frequency per chart; expected a fixed "
+            "longitudinal_frequency under parameters (or sweep thrust or thrust_ratio "
+            "beside forcing_frequency)")
+
+
 def _finalize(axes: Mapping[str, np.ndarray], fixed: Mapping[str, Any],
               solver: PulsatingOptions, grid: Mapping[str, np.ndarray],
               evaluate: Callable[[Mapping[str, np.ndarray]], dict[str, np.ndarray]]
@@ -917,7 +937,7 @@ def _finalize(axes: Mapping[str, np.ndarray], fixed: Mapping[str, Any],
         attributes["critical_thrust"] = critical_thrust(
             int(constant["modes"]), float(constant["control_gain"]),
             float(constant["sensor_station"]), basis=basis)
-    if "forcing_frequency" not in names or len(names) != 2 or "modes" in names:
+    if not _boundaries_drawn(names):
         return Finalized(attributes=attributes)
     fast = names.index("forcing_frequency")
     slow_name = names[1 - fast]
@@ -1039,6 +1059,7 @@ PULSATING = Analysis(
     solver_options=PulsatingOptions,
     finalize=_finalize,
     status_codes=STATUS_CODES,
+    check_sweep=check_sweep,
     description=(
         "Floquet stability chart of q'' + (F + gamma cos(Omega tau) G) q = 0 (Beal 1965, "
         "Part II): growth rate, Mettler region type, located edges of every unstable "

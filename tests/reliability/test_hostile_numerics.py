@@ -255,3 +255,44 @@ def test_wing_rock_amplitude_descending_alpha(tmp_path: Path) -> None:
             "sweep": {"alpha0_deg": {"start": 20.0, "stop": 40.0, "num": 11}},
             "solver": {"simulate": False}}
     compare_reversed(tmp_path, case, {"alpha0_deg"})
+
+
+# --------------------------------------------------------------------------
+# 5. what finalize cannot do is refused by validation, before any work
+# --------------------------------------------------------------------------
+
+def _pulsating_longitudinal_swept() -> dict[str, Any]:
+    case = pulsating([10.0], [0.5, 1.0])
+    del case["parameters"]["longitudinal_frequency"]
+    case["parameters"]["thrust"] = 10.0
+    case["sweep"] = {"longitudinal_frequency": {"values": [50.0, 100.0]},
+                     "forcing_frequency": {"values": [0.5, 1.0]}}
+    return case
+
+
+# (the critical analysis over thrust is already refused: thrust is not
+# sweepable there)
+LATE_REFUSALS = {
+    "pulsating_longitudinal_swept": (
+        _pulsating_longitudinal_swept(), "sweep.longitudinal_frequency",
+        "expected a fixed longitudinal_frequency"),
+}
+
+
+@pytest.mark.parametrize("name", sorted(LATE_REFUSALS))
+def test_finalize_refusals_come_from_validate(tmp_path: Path, name: str) -> None:
+    from typer.testing import CliRunner
+
+    from stabmap.cli import app
+    case, where, expected = LATE_REFUSALS[name]
+    path = tmp_path / f"{name}.yaml"
+    path.write_text(yaml.safe_dump({**case, "output": {"file": f"{name}.h5"}}))
+    for command in ("validate", "run"):
+        outcome = CliRunner().invoke(app, [command, str(path)])
+        assert outcome.exit_code == 2, (command, outcome.output)
+        lines = outcome.output.strip().splitlines()
+        assert len(lines) == 1, outcome.output
+        assert where in lines[0] and expected in lines[0], lines[0]
+        assert f"{name}.yaml:" in lines[0]  # the line of the field is named
+    assert not (tmp_path / f"{name}.h5").exists()
+    assert not list(tmp_path.glob(f"{name}.h5*"))
