@@ -797,6 +797,10 @@ CRITICAL_STATUS_CODES: dict[int, str] = {
 }
 
 
+MAX_THRUST_SAMPLES = 1.0e6
+"""Most scan samples of the critical analysis (``max_thrust / thrust_step``)."""
+
+
 class CriticalOptions(pydantic.BaseModel):
     """Solver options of the ``critical`` analysis.
 
@@ -828,6 +832,11 @@ class CriticalOptions(pydantic.BaseModel):
     def _step_below_maximum(self) -> CriticalOptions:
         if self.thrust_step >= self.max_thrust:
             raise ValueError("thrust_step must be smaller than max_thrust")
+        # the scan evaluates every sample at every point: 1e6 samples is
+        # already minutes per point; 1e300 / 0.5 could not even be allocated
+        if not self.max_thrust / self.thrust_step <= MAX_THRUST_SAMPLES:
+            raise ValueError(f"expected max_thrust / thrust_step <= {MAX_THRUST_SAMPLES:.0e}; "
+                             f"got {self.max_thrust / self.thrust_step:.3g}")
         return self
 
 

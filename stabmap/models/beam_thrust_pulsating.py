@@ -150,6 +150,11 @@ class PulsatingOptions(pydantic.BaseModel):
     max_intervals: int = pydantic.Field(24, ge=1, le=1000)
 
 
+MAX_FREQUENCY_RATIO = 1.0e4
+"""Largest σ̄ = Ω̄/ω̄L whose G is computed: its Gauss-Legendre quadrature takes
+about π σ̄ / 2 nodes (1.6e4 here); beyond, the point is not converged (status
+3), instead of a quadrature order that cannot be allocated."""
+
 STATUS_CODES: dict[int, str] = {}
 """No model-specific codes: longitudinal resonance is ``STATUS_SINGULAR`` (4),
 an error estimate above ``max_z_error`` is ``STATUS_NOT_CONVERGED`` (3)."""
@@ -319,19 +324,23 @@ def evaluate_points(points: Mapping[str, np.ndarray], solver: PulsatingOptions
         ratio = frequency_ratio(omega, np.asarray(points["longitudinal_frequency"])[group])
         singular = at_resonance(ratio, solver.resonance_tolerance)
         status[group[singular]] = STATUS_SINGULAR
-        index = group[~singular]
+        # G's quadrature needs ~ π σ̄ / 2 nodes: beyond the budget not computed
+        too_fast = ~singular & ~(np.abs(ratio) <= MAX_FREQUENCY_RATIO)
+        status[group[too_fast]] = STATUS_NOT_CONVERGED
+        keep = ~singular & ~too_fast
+        index = group[keep]
         if index.size == 0:
             continue
         arguments = (modes, thrust[index], np.asarray(points["control_gain"])[index],
                      np.asarray(points["sensor_station"])[index])
         mean = constant_thrust_matrix(*arguments, basis=basis)
         amplitude = np.asarray(points["thrust_ratio"], dtype=float)[index, None, None] * (
-            pulsating_thrust_matrix(*arguments, ratio[~singular], basis=basis)
+            pulsating_thrust_matrix(*arguments, ratio[keep], basis=basis)
         )
         finite = np.isfinite(amplitude).all(axis=(-2, -1)) & np.isfinite(mean).all(axis=(-2, -1))
         status[index[~finite]] = STATUS_SINGULAR
         index, mean, amplitude = index[finite], mean[finite], amplitude[finite]
-        frequency = omega[~singular][finite]
+        frequency = omega[keep][finite]
         # over the step / matrix budget: not computed, never a made-up monodromy
         affordable = AFFORDABLE[solver.method](mean, amplitude, frequency, solver)
         status[index[~affordable]] = STATUS_NOT_CONVERGED
@@ -462,7 +471,13 @@ def mettler_loci(frequencies: np.ndarray, order: int, longitudinal_frequency: fl
                 add(wrap(f"omega({names[j]})-omega({names[i]})"),
                     np.abs(frequencies[:, j] - frequencies[:, i]) / k, 2)
     if np.isfinite(longitudinal_frequency):
-        for k in range(1, int(np.floor(frequency_max / longitudinal_frequency)) + 1):
+        # resonances k = σ̄ beyond MAX_FREQUENCY_RATIO lie where no point is
+        # computed; the cap also keeps ω̄L = 1e-300 from asking for 1e300 loci
+        with np.errstate(over="ignore", divide="ignore"):
+            count = np.floor(frequency_max / longitudinal_frequency)
+        count = int(min(count, MAX_FREQUENCY_RATIO)) if np.isfinite(count) else int(
+            MAX_FREQUENCY_RATIO)
+        for k in range(1, count + 1):
             add("omega_L" if k == 1 else f"{k}*omega_L",
                 np.full(rows, k * longitudinal_frequency), 0)
     frequency = np.stack(columns, axis=1) if columns else np.zeros((rows, 0))

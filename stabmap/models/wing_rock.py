@@ -1176,13 +1176,11 @@ AMPLITUDE_VARIABLES: tuple[Variable, ...] = (
         "p1",
         "s-1 rad-2",
         "cubic amplitude coefficient p1~ (Eq. 34), dA1/dt = mu~A1/2 + p1~A1^3",
-        allow_nonfinite=True,
     ),
     _v(
         "p1_averaged",
         "s-1 rad-2",
         "p1~ by numerical averaging of Eq. (16) (second route)",
-        allow_nonfinite=True,
     ),
     _v(
         "p1_normal_form",
@@ -1190,7 +1188,8 @@ AMPLITUDE_VARIABLES: tuple[Variable, ...] = (
         "p1~ from the first Lyapunov coefficient of Eq. (16) with mu~ = nu~ = 0 (third route)",
         allow_nonfinite=True,
     ),
-    _v("natural_roll_frequency", "rad s-1", "omega, linear roll frequency", allow_nonfinite=True),
+    # NaN only where omega^2 <= 0, which has its own status (11)
+    _v("natural_roll_frequency", "rad s-1", "omega, linear roll frequency"),
     _v("pitch_frequency", "rad s-1", "Omega, linear pitch frequency", allow_nonfinite=True),
     _v("pitch_damping", "s-1", "pitch damping parameter nu~ (Eq. 16)"),
     _v(

@@ -211,7 +211,7 @@ def finalize_ascending(analysis: Analysis, axes: dict[str, np.ndarray], fixed: M
     sorted_axes = {name: values[order[name]] if name in order else values
                    for name, values in axes.items()}
     sorted_grid = dict(grid)
-    for key, value in grid.items():
+    for key in grid:
         for name, index in order.items():
             sorted_grid[key] = np.take(sorted_grid[key], index, axis=names.index(name))
     extra = analysis.finalize(sorted_axes, fixed, solver,  # type: ignore[misc]

@@ -296,3 +296,40 @@ def test_finalize_refusals_come_from_validate(tmp_path: Path, name: str) -> None
         assert f"{name}.yaml:" in lines[0]  # the line of the field is named
     assert not (tmp_path / f"{name}.h5").exists()
     assert not list(tmp_path.glob(f"{name}.h5*"))
+
+
+def test_pulsating_frequency_ratio_beyond_quadrature_budget(tmp_path: Path) -> None:
+    # σ̄ = Ω̄/ω̄L = 1e300: the quadrature order of G used to overflow (status 1)
+    case = pulsating([10.0], [1.0, 2.0])
+    case["parameters"]["longitudinal_frequency"] = 1.0e-300
+    result = run_case(tmp_path, case)
+    assert (result.variables["status"] == STATUS_NOT_CONVERGED).all()
+    assert "solver_exceptions" not in result.attributes
+
+
+@pytest.mark.parametrize("solver", [{"max_thrust": 1.0e300}, {"thrust_step": 1.0e-300}])
+def test_critical_scan_too_long_is_refused_by_validate(tmp_path: Path,
+                                                       solver: dict[str, Any]) -> None:
+    from typer.testing import CliRunner
+
+    from stabmap.cli import app
+    path = tmp_path / "critical.yaml"
+    path.write_text(yaml.safe_dump({
+        "model": "beam-thrust", "analysis": "critical", "parameters": {"modes": 2},
+        "sweep": {"control_gain": {"values": [1.0]}}, "solver": solver,
+        "output": {"file": "critical.h5"}}))
+    outcome = CliRunner().invoke(app, ["validate", str(path)])
+    assert outcome.exit_code == 2, outcome.output
+    assert "max_thrust / thrust_step <= 1e+06" in outcome.output
+    assert len(outcome.output.strip().splitlines()) == 1
+
+
+def test_wing_rock_overflowing_coefficients_are_not_ok(tmp_path: Path) -> None:
+    # Ixx 1e-300 overflows the MTS coefficients: p1 was NaN at status 0
+    result = run_case(tmp_path, {
+        "model": "wing-rock", "analysis": "amplitude", "parameters": {"Ixx": 1.0e-300},
+        "sweep": {"alpha0_deg": {"values": [25.0, 30.0]}}, "solver": {"simulate": False}})
+    status = result.variables["status"]
+    for name in ("p1", "p1_averaged", "natural_roll_frequency"):
+        value = result.variables[name]
+        assert (status[~np.isfinite(value)] != STATUS_OK).all(), (name, status)
