@@ -10,6 +10,7 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+import os
 import re
 import types
 import typing
@@ -26,10 +27,22 @@ from stabmap import models as _models
 from stabmap.errors import CaseError
 from stabmap.models.base import Analysis, Parameter
 
+FIGURE_SUFFIXES = (".png", ".pdf", ".svg")  # the formats stabmap writes
 MAX_GRID_POINTS = 5_000_000  # about 1 GB of float64 per output variable at most
 MAX_AXES = 3
 MAX_CASE_BYTES = 1_000_000
 MAX_YAML_NODES = 200_000  # far beyond any real case; stops node bombs cold
+MAX_YAML_DEPTH = 64  # a case nests 4 levels; deeper input would exhaust the stack
+# File-system limits (Linux, macOS): a name of at most 255 bytes, a path of at
+# most 4096.  Every name stabmap derives from an output adds to it: the
+# temporary ``.<name>.<pid>.tmp`` (pid up to 10 digits) 16 bytes, the lock
+# ``.<name>.lock`` 6, the checkpoint ``<name>.partial`` 8, the figure's
+# temporary ``.<stem>.<pid>.tmp<suffix>`` 16; inside the checkpoint a chunk's
+# temporary ``.partial/.chunk_000000.<pid>.tmp`` adds 40 bytes to the path.
+NAME_MAX_BYTES = 255
+PATH_MAX_BYTES = 4096
+DERIVED_NAME_BYTES = 16
+DERIVED_PATH_BYTES = 64
 
 
 # --------------------------------------------------------------------------
@@ -119,6 +132,16 @@ class _Source:
         return f"{self.path}:{line}" if line else self.path
 
 
+def _shown(value: Any, limit: int = 40) -> str:
+    """A value for a message: a 300-digit integer is not printed in full."""
+    text = repr(value)
+    if len(text) <= limit:
+        return text
+    if isinstance(value, int) and not isinstance(value, bool):
+        return f"an integer of {len(str(abs(value)))} digits"
+    return text[:limit - 3] + "..."
+
+
 def _fail(source: _Source, location: Sequence[Any], message: str) -> CaseError:
     dotted = _dotted(location)
     prefix = f"{source.where(location)}: "
@@ -192,9 +215,18 @@ def _refuse_aliases(text: str, source: _Source) -> None:
                             f"aliases (*{event.anchor}) are not allowed; expected each "
                             "value written out")
         if is_key and top is not None:
+            if not isinstance(event, yaml.ScalarEvent):  # a mapping or list as a key
+                where = _dotted([entry[1] for entry in stack if entry[1] is not None])
+                raise CaseError(f"{source.path}:{event.start_mark.line + 1}: "
+                                f"{where + ': ' if where else ''}expected plain string "
+                                "keys")
             top[1] = getattr(event, "value", "?")
             top[2] = False
             continue
+        if isinstance(event, (yaml.MappingStartEvent, yaml.SequenceStartEvent)) and \
+                len(stack) >= MAX_YAML_DEPTH:  # refused before anything is built
+            raise CaseError(f"{source.path}:{event.start_mark.line + 1}: nested more than "
+                            f"{MAX_YAML_DEPTH} levels deep; expected a small case file")
         if isinstance(event, yaml.MappingStartEvent):
             stack.append([True, None, True])
         elif isinstance(event, yaml.SequenceStartEvent):
@@ -235,6 +267,9 @@ def load_yaml(text: str, path: str = "<case>") -> tuple[Any, _Source]:
         mark = getattr(error, "problem_mark", None)
         where = f"{path}:{mark.line + 1}" if mark is not None else path
         problem = getattr(error, "problem", None) or str(error).splitlines()[0]
+        if "nesting depth" in str(problem):  # libyaml's own limit, met before ours
+            raise CaseError(f"{where}: nested more than {MAX_YAML_DEPTH} levels deep; "
+                            "expected a small case file") from None
         raise CaseError(f"{where}: not valid YAML ({problem})") from None
 
 
@@ -243,10 +278,15 @@ def read_case_text(path: str | Path) -> str:
     file = Path(path)
     if not file.is_file():
         raise CaseError(f"{path}: no such case file")
-    data = file.read_bytes()
-    if len(data) > MAX_CASE_BYTES:
-        raise CaseError(f"{path}: {len(data)} bytes; expected a case file under "
+    size = file.stat().st_size  # before reading: a 3 GB file is not read at all
+    if size > MAX_CASE_BYTES:
+        raise CaseError(f"{path}: {size} bytes; expected a case file under "
                         f"{MAX_CASE_BYTES} bytes")
+    with open(file, "rb") as handle:
+        data = handle.read(MAX_CASE_BYTES + 1)  # it may have grown since the stat
+    if len(data) > MAX_CASE_BYTES:
+        raise CaseError(f"{path}: more than {MAX_CASE_BYTES} bytes; expected a case file "
+                        f"under {MAX_CASE_BYTES} bytes")
     try:
         return data.decode("utf-8")
     except UnicodeDecodeError as error:
@@ -427,6 +467,10 @@ def _axis_values(spec: AxisSpec, source: _Source, location: tuple[Any, ...]) -> 
                         "step, not both")
         if not spec.values:
             raise _fail(source, location + ("values",), "expected at least one value")
+        for index, value in enumerate(spec.values):
+            if math.isnan(value):
+                raise _fail(source, location + ("values", index), "expected a number; "
+                            "got NaN")
         values = np.asarray(spec.values, dtype=float)
     else:
         if spec.start is None or spec.stop is None:
@@ -439,23 +483,27 @@ def _axis_values(spec: AxisSpec, source: _Source, location: tuple[Any, ...]) -> 
         if spec.num is not None:
             if spec.num < 1:
                 raise _fail(source, location + ("num",), f"expected an integer >= 1; got "
-                            f"{spec.num}")
+                            f"{_shown(spec.num)}")
             if spec.num > MAX_GRID_POINTS:
                 raise _fail(source, location + ("num",), f"expected at most "
-                            f"{MAX_GRID_POINTS} points; got {spec.num}")
+                            f"{MAX_GRID_POINTS} points; got {_shown(spec.num)}")
             count = spec.num
         else:
             step = float(spec.step)  # type: ignore[arg-type]
             if not math.isfinite(step) or step == 0:
                 raise _fail(source, location + ("step",), f"expected a finite non-zero "
                             f"step; got {step}")
+            # stop - start and the quotient may overflow to inf (-1e308 .. 1e308,
+            # a step of 1e-300): that is only "too many points"
             span = (spec.stop - spec.start) / step
             if span < 0:
                 raise _fail(source, location + ("step",), f"expected a step of the sign "
                             f"of stop - start; got {step}")
-            if span + 1 > MAX_GRID_POINTS:
+            if not span + 1 <= MAX_GRID_POINTS:
+                got = f"{math.floor(span) + 1}" if math.isfinite(span) else \
+                    f"about {abs(spec.stop - spec.start) / abs(step):.3g}"
                 raise _fail(source, location, f"expected at most {MAX_GRID_POINTS} points; "
-                            f"got {math.floor(span) + 1}")
+                            f"got {got}")
             count = int(math.floor(span + 1e-9)) + 1
         if spec.spacing == "log":
             if spec.start <= 0 or spec.stop <= 0:
@@ -469,6 +517,11 @@ def _axis_values(spec: AxisSpec, source: _Source, location: tuple[Any, ...]) -> 
             values = np.linspace(spec.start, spec.stop, count)
         else:
             values = spec.start + float(spec.step) * np.arange(count)  # type: ignore[arg-type]
+            # start + k*step rounds: the last value may pass stop by an ulp or two
+            # (0.1 * 10 steps to 1.0000000000000002); within a few ulps it is stop
+            overshoot = (values[-1] - spec.stop) * np.sign(float(spec.step))  # type: ignore[arg-type]
+            if 0 < overshoot <= 4 * np.spacing(max(abs(spec.stop), abs(spec.start))):
+                values[-1] = spec.stop
     if values.size > 1:
         difference = np.diff(values)
         if not (np.all(difference > 0) or np.all(difference < 0)):
@@ -480,22 +533,28 @@ def _check_scalar(parameter: Parameter, value: Any, source: _Source,
                   location: tuple[Any, ...]) -> float | int:
     expected = "an integer" if parameter.kind is int else "a number"
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise _fail(source, location, f"expected {expected}; got {value!r}")
+        raise _fail(source, location, f"expected {expected}; got {_shown(value)}")
     if parameter.kind is int:
         if isinstance(value, float) and not value.is_integer():
             raise _fail(source, location, f"expected an integer; got {value!r}")
         value = int(value)
     else:
-        value = float(value)
+        try:
+            value = float(value)
+        except OverflowError:  # an integer of hundreds of digits
+            raise _fail(source, location, f"expected a finite number (at most about "
+                        f"1.8e308); got {_shown(value)}") from None
         if math.isnan(value) or (math.isinf(value) and not parameter.allow_inf):
             raise _fail(source, location, f"expected a finite number; got {value!r}")
     low, high = parameter.minimum, parameter.maximum
     if low is not None and (value < low or (parameter.exclusive_minimum and value == low)):
         relation = ">" if parameter.exclusive_minimum else ">="
-        raise _fail(source, location, f"expected {expected} {relation} {low:g}; got {value!r}")
+        raise _fail(source, location, f"expected {expected} {relation} {low:g}; got "
+                    f"{_shown(value)}")
     if high is not None and (value > high or (parameter.exclusive_maximum and value == high)):
         relation = "<" if parameter.exclusive_maximum else "<="
-        raise _fail(source, location, f"expected {expected} {relation} {high:g}; got {value!r}")
+        raise _fail(source, location, f"expected {expected} {relation} {high:g}; got "
+                    f"{_shown(value)}")
     return value
 
 
@@ -565,7 +624,14 @@ def _validate_axes(analysis: Analysis, spec: CaseSpec,
 def _output_path(text: str | None, default: str, source: _Source,
                  location: tuple[Any, ...], working: Path) -> Path:
     raw = text if text is not None else default
+    control = [c for c in raw if ord(c) < 0x20 or ord(c) == 0x7F]
+    if control:
+        raise _fail(source, location, f"{_shown(raw)} holds the control character "
+                    f"{control[0]!r}; expected a path of printable characters")
     path = Path(raw)
+    problem = derived_name_problem(working / path)  # before any system call on it
+    if problem:
+        raise _fail(source, location, problem)
     resolved = (working / path).resolve() if not path.is_absolute() else path.resolve()
     if resolved.is_dir() or raw.endswith(("/", "\\")) or not path.name:
         raise _fail(source, location, f"{raw!r} is a directory; expected a file path")
@@ -573,6 +639,39 @@ def _output_path(text: str | None, default: str, source: _Source,
         raise _fail(source, location, f"{raw!r} leaves the working directory; expected a "
                     "relative path inside it")
     return path
+
+
+def derived_name_problem(path: Path) -> str | None:
+    """Why the files stabmap derives from ``path`` (temporary, lock,
+    checkpoint, figure temporary) would exceed the file-system limits, or
+    None when they fit."""
+    name_bytes = len(os.fsencode(path.name))
+    longest = NAME_MAX_BYTES - DERIVED_NAME_BYTES
+    if name_bytes > longest:
+        return (f"file name of {name_bytes} bytes; expected at most {longest} (its "
+                f"temporary and lock files add {DERIVED_NAME_BYTES} to the "
+                f"{NAME_MAX_BYTES}-byte limit of a name)")
+    for part in path.parts[:-1]:
+        if len(os.fsencode(part)) > NAME_MAX_BYTES:
+            return (f"folder name of {len(os.fsencode(part))} bytes; expected at most "
+                    f"{NAME_MAX_BYTES}")
+    path_bytes = len(os.fsencode(os.path.abspath(path)))
+    if path_bytes > PATH_MAX_BYTES - DERIVED_PATH_BYTES:
+        return (f"path of {path_bytes} bytes; expected at most "
+                f"{PATH_MAX_BYTES - DERIVED_PATH_BYTES} (the checkpoint's files add "
+                f"{DERIVED_PATH_BYTES} to the {PATH_MAX_BYTES}-byte limit of a path)")
+    return None
+
+
+def check_derived_names(path: Path, option: str) -> None:
+    """:func:`derived_name_problem` as a :class:`CaseError` (``-o`` paths)."""
+    control = [c for c in str(path) if ord(c) < 0x20 or ord(c) == 0x7F]
+    if control:
+        raise CaseError(f"{option} {_shown(str(path))}: holds the control character "
+                        f"{control[0]!r}; expected a path of printable characters")
+    problem = derived_name_problem(path)
+    if problem:
+        raise CaseError(f"{option} {_shown(str(path))}: {problem}")
 
 
 def _refuse_bool_numbers(schema: type[pydantic.BaseModel], values: Mapping[str, Any],
@@ -650,12 +749,21 @@ def validate_case(data: Any, source: _Source, text: str,
     name = spec.name or Path(source.path).stem
     if not re.fullmatch(r"[A-Za-z0-9_.\-]+", name):
         raise _fail(source, ("name",), f"expected letters, digits, '-', '_' or '.'; "
-                    f"got {name!r}")
+                    f"got {_shown(name)}")
+    if spec.output.file is None:  # the name makes the output's file name
+        problem = derived_name_problem(working / "results" / f"{name}.h5")
+        if problem:
+            raise _fail(source, ("name",), f"{len(name)} characters: the output "
+                        f"results/<name>.h5 would have a {problem}")
     output_file = _output_path(spec.output.file, f"results/{name}.h5", source,
                                ("output", "file"), working)
     figure_file = _output_path(spec.output.figure, str(output_file.with_suffix(".png")),
                                source, ("output", "figure"), working)
     _refuse_clobbering(output_file, figure_file, source, working)
+    if figure_file.suffix.lower() not in FIGURE_SUFFIXES:
+        raise _fail(source, ("output", "figure"), f"expected a path ending in "
+                    f"{', '.join(FIGURE_SUFFIXES)} (the format follows it); got "
+                    f"{_shown(str(figure_file))}")
     return Case(name=name, model=model, analysis=analysis, fixed=fixed, axes=axes,
                 solver=solver, output_file=output_file, figure_file=figure_file,
                 text=text, source_path=source.path)

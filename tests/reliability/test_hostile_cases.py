@@ -71,6 +71,19 @@ HOSTILE: dict[str, tuple[int | None, str | None, str]] = {
     "log_spacing_nonpositive": (4, "sweep.a.spacing", "expected start > 0 and stop > 0"),
     "too_many_axes": (3, "sweep", "expected 1 to 3 axes; got 4"),
     "bad_name": (1, "name", "expected letters, digits"),
+    # numbers at the edge of floating point (issue 10: tracebacks before)
+    "step_span_overflow": (4, "sweep.a", "expected at most 5000000 points; got about"),
+    "step_span_underflow": (4, "sweep.a", "expected at most 5000000 points; got about"),
+    "huge_integer_parameter": (6, "parameters.b", "expected a finite number (at most about "
+                               "1.8e308); got an integer of 330 digits"),
+    "huge_num": (4, "sweep.a.num", "expected at most 5000000 points; got an integer of "
+                 "300 digits"),
+    "nan_in_values": (4, "sweep.a.values[1]", "expected a number; got NaN"),
+    # names and paths that no file system holds (issue 10)
+    "name_too_long": (1, "name", "expected at most 239"),
+    "output_path_too_long": (6, "output.file", "expected at most 4032"),
+    "output_newline": (6, "output.file", "control character '\\n'; expected a path of "
+                       "printable characters"),
     # grids too large to allocate
     "grid_too_large": (4, "sweep", "expected a smaller sweep"),
     "axis_too_large": (4, "sweep.a.num", "expected at most 5000000 points"),
@@ -85,6 +98,8 @@ HOSTILE: dict[str, tuple[int | None, str | None, str]] = {
     "python_name_tag": (1, "model", "python/name:os.system' is not allowed"),
     "custom_tag": (4, "sweep.a", "'!range' is not allowed; expected plain YAML values"),
     "invalid_yaml": (5, None, "not valid YAML"),
+    "nested_too_deep": (6, None, "nested more than 64 levels deep; expected a small case"),
+    "nested_too_deep_999": (6, None, "nested more than 64 levels deep; expected a small"),
     # output paths
     "output_escapes_parent": (6, "output.file", "leaves the working directory; expected"),
     "output_escapes_absolute": (6, "output.file", "leaves the working directory; expected"),
@@ -107,7 +122,9 @@ NEEDS_BEAM_THRUST = {"negative_modes", "sensor_station_above_one", "sensor_stati
 SUBPROCESS = ["unknown_top_key", "wrong_type_parameter", "missing_sweep", "negative_modes",
               "sensor_station_above_one", "num_zero", "stop_below_start", "grid_too_large",
               "duplicate_key", "billion_laughs", "python_object_tag",
-              "output_escapes_parent", "output_existing_directory", "empty", "non_utf8"]
+              "output_escapes_parent", "output_existing_directory", "empty", "non_utf8",
+              "step_span_overflow", "huge_integer_parameter", "nested_too_deep_999",
+              "name_too_long"]
 # Promise: exit 2 in under a second.  Measured as CPU time (user + system) of
 # the subprocess, which includes the interpreter start and the imports of
 # numpy, pydantic, yaml and typer (about 0.35 s on an idle core): CPU time is
