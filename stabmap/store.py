@@ -12,6 +12,7 @@ from __future__ import annotations
 import datetime as _datetime
 import json
 import os
+import stat
 from pathlib import Path
 from typing import Any
 
@@ -21,7 +22,7 @@ import numpy as np
 from stabmap import __version__
 from stabmap.errors import ResultError
 from stabmap.result import Result
-from stabmap.sweep.checkpoint import fsync_directory
+from stabmap.sweep.checkpoint import fsync_directory, remove_stale_temporaries
 from stabmap.sweep.engine import SweepResult
 
 _STRING = h5py.string_dtype("utf-8")
@@ -77,16 +78,7 @@ def write_result(result: SweepResult, path: Path) -> None:
 
 def _remove_stale_temporaries(path: Path) -> None:
     """Delete temporaries of ``path`` left by writers that were killed."""
-    for temporary in path.parent.glob(f".{path.name}.*.tmp"):
-        pid_text = temporary.name[len(path.name) + 2:-len(".tmp")]
-        if not pid_text.isdigit() or int(pid_text) == os.getpid():
-            continue
-        try:
-            os.kill(int(pid_text), 0)
-        except ProcessLookupError:  # its writer is gone
-            temporary.unlink(missing_ok=True)
-        except PermissionError:  # alive, someone else's
-            continue
+    remove_stale_temporaries(path.parent, f".{path.name}.", ".tmp")
 
 
 def _fill(handle: h5py.File, result: SweepResult) -> None:
@@ -154,40 +146,110 @@ def _read_attribute(value: Any) -> Any:
     return value
 
 
+def _check_regular_file(path: str | Path) -> None:
+    """Refuse what is not a regular file before opening it: a FIFO would
+    block the open forever, a directory gives h5py's two-line message."""
+    try:
+        mode = os.stat(path).st_mode
+    except FileNotFoundError:
+        raise ResultError(f"{path}: cannot open as HDF5 (no such file); expected a "
+                          "stabmap HDF5 result") from None
+    except OSError as error:
+        raise ResultError(f"{path}: cannot be read ({error.strerror}); expected a stabmap "
+                          "HDF5 result") from None
+    if stat.S_ISDIR(mode):
+        raise ResultError(f"{path}: cannot open as HDF5 (a directory); expected a stabmap "
+                          "HDF5 result file")
+    if not stat.S_ISREG(mode):
+        raise ResultError(f"{path}: cannot open as HDF5 (not a regular file: a FIFO, "
+                          "socket or device); expected a stabmap HDF5 result file")
+
+
 def read_result(path: str | Path) -> Result:
-    """Read a stabmap HDF5 file back into a :class:`Result`."""
+    """Read a stabmap HDF5 file back into a :class:`Result`.
+
+    Anything that is not a whole stabmap result (not HDF5, damaged bytes,
+    attributes or datasets missing or malformed) raises :class:`ResultError`
+    with one line naming the file and what is wrong.
+    """
+    _check_regular_file(path)
     try:
         handle = h5py.File(path, "r")
-    except (OSError, FileNotFoundError) as error:
-        raise ResultError(f"{path}: cannot open as HDF5 ({error})") from None
-    with handle:
-        result = Result()
-        result.attrs = {key: _read_attribute(value) for key, value in handle.attrs.items()}
-        for key in ("model", "analysis", "case_normalised"):
-            if key not in result.attrs:
-                raise ResultError(f"{path}: root attribute {key!r} missing; expected a "
-                                  "stabmap result")
-        for name, dataset in handle.items():
-            if not isinstance(dataset, h5py.Dataset):
-                continue
-            values = dataset[()]
-            if dataset.dtype.kind == "O":
-                values = np.asarray(dataset.asstr()[()], dtype=str)
-            result.data[name] = np.asarray(values)
-            if dataset.is_scale:
-                result.dims[name] = (name,)
-            else:
-                result.dims[name] = tuple(
-                    (dim[0].name.lstrip("/") if len(dim) else f"dim_{i}")
-                    for i, dim in enumerate(dataset.dims))
-            result.variable_attrs[name] = {k: _read_attribute(v)
-                                           for k, v in dataset.attrs.items()
-                                           if k not in ("DIMENSION_LIST", "REFERENCE_LIST",
-                                                        "CLASS", "NAME")}
+    except OSError as error:
+        cause = str(error).splitlines()[0] if str(error) else type(error).__name__
+        raise ResultError(f"{path}: cannot open as HDF5 ({cause})") from None
+    try:
+        with handle:
+            result = _read(handle, path)
+    except ResultError:
+        raise
+    except Exception as error:  # noqa: BLE001 - damaged bytes surface as anything
+        cause = (str(error).splitlines() or [""])[0]
+        raise ResultError(f"{path}: damaged or not a stabmap result "
+                          f"({type(error).__name__}: {cause[:120]}); expected a whole "
+                          "stabmap HDF5 result (rerun the case to rewrite it)") from None
+    _check_complete(result, path)
+    return result
+
+
+def _check_complete(result: Result, path: str | Path) -> None:
+    """What inspect, plot and compare rely on: status and every axis."""
+    if "status" not in result.data:
+        raise ResultError(f"{path}: dataset 'status' missing; expected a whole stabmap "
+                          "result")
+    for axis in result.axes:
+        if axis not in result.data:
+            raise ResultError(f"{path}: axis dataset {axis!r} missing; expected a whole "
+                              "stabmap result")
+        if result.data[axis].ndim != 1 or result.data[axis].dtype.kind not in "fiu":
+            raise ResultError(f"{path}: axis dataset {axis!r} is not a 1-D numeric "
+                              "scale; expected a whole stabmap result")
+    expected = tuple(len(result.data[axis]) for axis in result.axes)
+    if result.data["status"].shape != expected:
+        raise ResultError(f"{path}: 'status' has shape {result.data['status'].shape}; "
+                          f"expected {expected} (the axes)")
+
+
+def _read(handle: h5py.File, path: str | Path) -> Result:
+    """The contents of an open result file (checked by the caller)."""
+    result = Result()
+    result.attrs = {key: _read_attribute(value) for key, value in handle.attrs.items()}
+    for key in ("model", "analysis", "case_normalised"):
+        if key not in result.attrs:
+            raise ResultError(f"{path}: root attribute {key!r} missing; expected a "
+                              "stabmap result")
+    for name, dataset in handle.items():
+        if not isinstance(dataset, h5py.Dataset):
+            continue
+        values = dataset[()]
+        if dataset.dtype.kind == "O":
+            values = np.asarray(dataset.asstr()[()], dtype=str)
+        result.data[name] = np.asarray(values)
+        if dataset.is_scale:
+            result.dims[name] = (name,)
+        else:
+            result.dims[name] = tuple(
+                (dim[0].name.lstrip("/") if len(dim) else f"dim_{i}")
+                for i, dim in enumerate(dataset.dims))
+        result.variable_attrs[name] = {k: _read_attribute(v)
+                                       for k, v in dataset.attrs.items()
+                                       if k not in ("DIMENSION_LIST", "REFERENCE_LIST",
+                                                    "CLASS", "NAME")}
+    try:
         normalised = json.loads(result.attrs["case_normalised"])
-        result.axes = tuple(normalised.get("axes", result.attrs.get("axes", ())))
-        result.parameters = {k: _number(v) for k, v in normalised["parameters"].items()}
-        result.attrs["solver"] = normalised.get("solver", {})
+    except (TypeError, ValueError):
+        normalised = None
+    if not isinstance(normalised, dict) or not isinstance(
+            normalised.get("parameters"), dict):
+        raise ResultError(f"{path}: root attribute 'case_normalised' is not the JSON "
+                          "mapping of a case; expected a stabmap result")
+    axes = normalised.get("axes", result.attrs.get("axes", ()))
+    if not isinstance(axes, (list, tuple)) or not all(isinstance(a, str) for a in axes):
+        raise ResultError(f"{path}: the axes of 'case_normalised' are not a list of "
+                          "names; expected a stabmap result")
+    result.axes = tuple(axes)
+    result.parameters = {k: _number(v) for k, v in normalised["parameters"].items()}
+    result.attrs["solver"] = normalised.get("solver", {})
     return result
 
 

@@ -7,9 +7,11 @@ name and renamed, so a chunk file is either whole or absent.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
-import shutil
+import re
+import stat
 from pathlib import Path
 from typing import Any
 
@@ -35,15 +37,102 @@ def fsync_directory(directory: Path) -> None:
         os.close(descriptor)
 
 
+def remove_stale_temporaries(directory: Path, prefix: str, suffix: str) -> None:
+    """Delete ``<prefix><pid><suffix>`` files in ``directory`` whose writer
+    process is gone (killed while writing); live writers' files are kept."""
+    try:
+        names = os.listdir(directory)
+    except OSError:
+        return
+    for name in names:
+        if not (name.startswith(prefix) and name.endswith(suffix)):
+            continue
+        pid_text = name[len(prefix):len(name) - len(suffix)]
+        if not pid_text.isdigit() or int(pid_text) == os.getpid():
+            continue
+        try:
+            os.kill(int(pid_text), 0)
+        except ProcessLookupError:  # its writer is gone
+            with contextlib.suppress(FileNotFoundError):
+                os.unlink(directory / name)
+        except (PermissionError, OverflowError):  # alive, someone else's / not a pid
+            continue
+
+
 def write_atomic_bytes(path: Path, data: bytes) -> None:
     """Write bytes to ``path`` via a temporary file, fsync and rename."""
     temporary = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    with open(temporary, "wb") as handle:
-        handle.write(data)
-        handle.flush()
-        os.fsync(handle.fileno())
-    os.replace(temporary, path)
+    try:
+        with open(temporary, "wb") as handle:
+            handle.write(data)
+            handle.flush()
+            os.fsync(handle.fileno())
+        os.replace(temporary, path)
+    finally:
+        temporary.unlink(missing_ok=True)
     fsync_directory(path.parent)
+
+
+MANIFEST = "manifest.json"
+# the only names stabmap writes in a checkpoint folder
+_CHUNK = re.compile(r"chunk_(\d{6})\.npz")
+_TEMPORARY = re.compile(r"\.(?:chunk_\d{6}|manifest\.json)\.\d+\.tmp")
+
+
+def _foreign_entries(directory: Path) -> list[str]:
+    """Entries of a checkpoint folder that stabmap did not write: names it
+    never uses, or a name it uses that is not a regular file."""
+    foreign = []
+    for name in sorted(os.listdir(directory)):
+        ours = name == MANIFEST or _CHUNK.fullmatch(name) or _TEMPORARY.fullmatch(name)
+        try:
+            regular = stat.S_ISREG(os.lstat(directory / name).st_mode)
+        except FileNotFoundError:
+            continue
+        if not ours or not regular:
+            foreign.append(name + ("" if regular else " (not a regular file)"))
+    return foreign
+
+
+def _refuse_foreign(directory: Path) -> None:
+    """Refuse to touch a checkpoint folder holding what stabmap did not write."""
+    try:
+        mode = os.lstat(directory).st_mode
+    except FileNotFoundError:
+        return
+    if not stat.S_ISDIR(mode):
+        raise CaseError(f"{directory}: exists and is not a checkpoint folder; expected "
+                        "it absent or a folder of stabmap's (it is never deleted)")
+    foreign = _foreign_entries(directory)
+    if foreign:
+        shown = ", ".join(foreign[:3]) + (f" and {len(foreign) - 3} more"
+                                          if len(foreign) > 3 else "")
+        raise CaseError(f"{directory}: holds files stabmap did not write ({shown}); "
+                        "expected only its checkpoint (move them away: stabmap never "
+                        "deletes them)")
+    names = os.listdir(directory)
+    if MANIFEST not in names and any(_CHUNK.fullmatch(name) for name in names):
+        raise CaseError(f"{directory}: holds chunks but no {MANIFEST}, so they cannot be "
+                        "shown to be this run's; expected a checkpoint with its manifest "
+                        "(move the folder away: stabmap never deletes it)")
+
+
+def _delete_ours(directory: Path) -> None:
+    """Delete what stabmap wrote in a checkpoint folder, then the folder if
+    that left it empty; anything else stays."""
+    try:
+        names = os.listdir(directory)
+    except (FileNotFoundError, NotADirectoryError):
+        return
+    for name in names:
+        if name == MANIFEST or _CHUNK.fullmatch(name) or _TEMPORARY.fullmatch(name):
+            with contextlib.suppress(FileNotFoundError):
+                if stat.S_ISREG(os.lstat(directory / name).st_mode):
+                    os.unlink(directory / name)
+    try:
+        os.rmdir(directory)
+    except OSError:  # something else is in it: kept
+        pass
 
 
 _LABELS = {"case_sha256": "the case", "stabmap_version": "the stabmap version",
@@ -101,7 +190,8 @@ class Checkpoint:
         A resume refuses, with a :class:`CaseError`, when the stored manifest
         differs from this run's (case, version, solver settings, chunking).
         """
-        manifest_path = self.directory / "manifest.json"
+        manifest_path = self.directory / MANIFEST
+        _refuse_foreign(self.directory)
         if resume and manifest_path.is_file():
             try:
                 stored = json.loads(manifest_path.read_text())
@@ -119,8 +209,7 @@ class Checkpoint:
                                 "case, stabmap version and solver settings (or "
                                 "--overwrite to discard its chunks)")
             return self._load_chunks()
-        if self.directory.exists():
-            shutil.rmtree(self.directory)
+        _delete_ours(self.directory)
         self.directory.mkdir(parents=True)
         write_atomic_bytes(manifest_path, json.dumps(self.manifest, sort_keys=True,
                                                      indent=1).encode())
@@ -128,9 +217,16 @@ class Checkpoint:
 
     def _load_chunks(self) -> dict[int, dict[str, np.ndarray]]:
         chunks: dict[int, dict[str, np.ndarray]] = {}
+        for name in os.listdir(self.directory):  # the lock makes this run the only
+            if _TEMPORARY.fullmatch(name):  # writer: other temporaries are stale
+                with contextlib.suppress(FileNotFoundError):
+                    os.unlink(self.directory / name)
         for file in sorted(self.directory.glob("chunk_*.npz")):
+            match = _CHUNK.fullmatch(file.name)
+            if match is None:  # refused by start(); never loaded
+                continue
             try:
-                index = int(file.stem.split("_")[1])
+                index = int(match.group(1))
                 with np.load(file, allow_pickle=False) as archive:
                     chunks[index] = {name: archive[name] for name in archive.files}
             except Exception:  # noqa: BLE001 - truncated (BadZipFile), empty
@@ -145,10 +241,13 @@ class Checkpoint:
         # No fsync: rename is atomic against a killed process, which is the
         # promise; after a machine crash a damaged chunk fails to load and is
         # recomputed.  fsync per chunk cost ~20 % of a fast map's wall time.
-        with open(temporary, "wb") as handle:
-            np.savez(handle, **values)  # type: ignore[arg-type]
-        os.replace(temporary, final)
+        try:
+            with open(temporary, "wb") as handle:
+                np.savez(handle, **values)  # type: ignore[arg-type]
+            os.replace(temporary, final)
+        finally:  # a full disk leaves no partial temporary behind
+            temporary.unlink(missing_ok=True)
 
     def remove(self) -> None:
-        """Delete the folder once the result is published."""
-        shutil.rmtree(self.directory, ignore_errors=True)
+        """Delete what this run wrote once the result is published."""
+        _delete_ours(self.directory)

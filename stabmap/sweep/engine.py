@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import json
 import os
+import threading
 import time
 from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, field
@@ -179,10 +180,37 @@ def evaluate_chunk(analysis: Analysis, fixed: Mapping[str, Any], solver: Any,
     return merged
 
 
+PARENT_POLL_SECONDS = 0.5  # how soon an orphaned worker notices
+_watched_parent: int | None = None
+
+
+def _exit_with_parent(parent: int) -> None:
+    """In a worker process: exit as soon as ``parent`` (the run) is gone.
+
+    Killing only the run (SIGKILL from the OOM killer, SIGTERM to its pid)
+    would otherwise leave the pool's workers, and through their pipes the
+    resource tracker, running for as long as the machine is up.  A daemon
+    thread polls the parent pid (portable; the kernel re-parents an orphan).
+    """
+    global _watched_parent
+    if parent == os.getpid() or _watched_parent == parent:  # the run itself / started
+        return
+    _watched_parent = parent
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(PARENT_POLL_SECONDS)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="stabmap-parent-watch", daemon=True).start()
+
+
 def _worker(analysis_key: tuple[str, str], fixed: Mapping[str, Any], solver: Any,
             points: Mapping[str, np.ndarray], descriptions: list[Variable],
-            shapes: Mapping[str, tuple[int, ...]], index: int
+            shapes: Mapping[str, tuple[int, ...]], index: int, parent: int | None = None
             ) -> tuple[int, dict[str, np.ndarray]]:
+    if parent is not None:
+        _exit_with_parent(parent)
     from stabmap.models import get_analysis
 
     analysis = get_analysis(*analysis_key)
@@ -242,7 +270,8 @@ class Engine:
             try:
                 with Parallel(n_jobs=self.jobs, return_as="generator_unordered") as parallel:
                     stream = parallel(delayed(_worker)(key, *common, p,
-                                                       self.grid_descriptions, self.shapes, i)
+                                                       self.grid_descriptions, self.shapes, i,
+                                                       os.getpid())
                                       for i, p in todo)
                     self._collect(stream, finished, total)
                     result = self._assemble(finished, parallel=True)
@@ -321,7 +350,7 @@ class Engine:
             else:
                 results = list(Parallel(n_jobs=self.jobs)(
                     delayed(_worker)(key, self.case.fixed, self.case.solver, piece,
-                                     self.grid_descriptions, self.shapes, i)
+                                     self.grid_descriptions, self.shapes, i, os.getpid())
                     for i, piece in enumerate(pieces)))
             results.sort(key=lambda item: item[0])
             return {name: np.concatenate([r[1][name] for r in results])

@@ -237,19 +237,26 @@ def test_fresh_start_clears_an_old_checkpoint(tmp_path: Path) -> None:
     output = tmp_path / "out.h5"
     partial = partial_directory(output)
     partial.mkdir()
+    (partial / "manifest.json").write_text('{"case_sha256": "old"}')
     (partial / "chunk_000000.npz").write_bytes(b"stale")
+    (partial / ".chunk_000001.99999999.tmp").write_bytes(b"a killed writer's")
     checkpoint = Checkpoint(output, {"case_sha256": "x"})
     assert checkpoint.start(resume=False) == {}
     assert sorted(p.name for p in partial.iterdir()) == ["manifest.json"]
 
 
-def test_resume_without_manifest_starts_fresh(tmp_path: Path) -> None:
+@pytest.mark.parametrize("resume", [False, True])
+def test_chunks_without_manifest_are_refused_not_deleted(tmp_path: Path,
+                                                         resume: bool) -> None:
+    # stabmap writes the manifest before any chunk, so chunks without one are
+    # not provably its own (issue 10: they were deleted silently)
     output = tmp_path / "out.h5"
     partial = partial_directory(output)
     partial.mkdir()
-    (partial / "chunk_000000.npz").write_bytes(b"from a run killed before its manifest")
-    assert Checkpoint(output, {"case_sha256": "x"}).start(resume=True) == {}
-    assert sorted(p.name for p in partial.iterdir()) == ["manifest.json"]
+    (partial / "chunk_000000.npz").write_bytes(b"whose?")
+    with pytest.raises(CaseError, match="no manifest.json"):
+        Checkpoint(output, {"case_sha256": "x"}).start(resume=resume)
+    assert sorted(p.name for p in partial.iterdir()) == ["chunk_000000.npz"]
 
 
 def test_discard_checkpoint(tmp_path: Path) -> None:
