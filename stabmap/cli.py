@@ -1,13 +1,17 @@
 """Command-line interface: the only place that maps errors to exit codes.
 
-Exit codes: 0 ok, 1 internal error, 2 bad input, 3 finished with failed
-points (``run``) or files differ (``compare`` exits 1 as ``diff`` does).
+Exit codes: 0 ok, 1 internal error, 2 bad input (or the environment: a full
+disk, a read-only folder), 3 finished with failed points (``run``) or files
+differ (``compare`` exits 1 as ``diff`` does), 4 the result is written but its
+figure is not (``stabmap plot`` draws it), 130 interrupted (Ctrl-C), 143
+terminated (SIGTERM).
 """
 
 from __future__ import annotations
 
 import contextlib
 import os
+import signal
 import sys
 import traceback
 from collections.abc import Callable, Iterator
@@ -21,6 +25,8 @@ from stabmap import __version__
 from stabmap.errors import CaseError, ResultError, StabmapError
 
 EXIT_OK, EXIT_INTERNAL, EXIT_INPUT, EXIT_FAILED_POINTS = 0, 1, 2, 3
+EXIT_FIGURE = 4  # the result is complete and published; only its figure failed
+EXIT_INTERRUPTED, EXIT_TERMINATED = 130, 128 + 15  # as a shell reports SIGINT, SIGTERM
 
 app = typer.Typer(add_completion=False, no_args_is_help=True,
                   help="Batch generator of dynamic-stability maps for flight vehicles.",
@@ -41,25 +47,81 @@ def main(version: Annotated[bool, typer.Option("--version", callback=_version,
     """stabmap: dynamic-stability maps from YAML case files."""
 
 
-def _guard(action: Callable[[], int]) -> None:
-    """Run a command body, mapping stabmap errors to exit codes."""
+class _Terminated(KeyboardInterrupt):
+    """SIGTERM (``kill``, ``timeout``, a batch scheduler), handled as Ctrl-C is."""
+
+
+class _Stage:
+    """What an interruption or a file-system fault leaves behind, for the
+    one line that reports it."""
+
+    def __init__(self) -> None:
+        self.kept = "nothing was written"
+
+    def __str__(self) -> str:
+        return self.kept
+
+
+def _raise_terminated(signum: int, frame: object) -> None:
+    raise _Terminated()
+
+
+@contextlib.contextmanager
+def _sigterm_as_interrupt() -> Iterator[None]:
+    """Turn SIGTERM into an exception in the main thread, so that every
+    ``finally`` (lock, temporaries, worker pool) runs as it does on Ctrl-C."""
     try:
-        code = action()
+        previous = signal.signal(signal.SIGTERM, _raise_terminated)
+    except ValueError:  # not the main thread: leave signals alone
+        yield
+        return
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def _os_message(error: OSError) -> str:
+    where = str(error.filename) if error.filename is not None else ""
+    if len(where) > 120:  # a path of thousands of characters, shortened
+        where = where[:60] + "..." + where[-57:]
+    cause = error.strerror or str(error) or type(error).__name__
+    return f"{where}: {cause}" if where else cause
+
+
+def _guard(action: Callable[[], int], stage: _Stage | None = None) -> None:
+    """Run a command body, mapping stabmap errors to exit codes."""
+    stage = stage or _Stage()
+    try:
+        with _sigterm_as_interrupt():
+            code = action()
     except (CaseError, ResultError) as error:
         typer.echo(f"error: {error}", err=True)
         raise typer.Exit(EXIT_INPUT) from None
     except StabmapError as error:
         typer.echo(f"error: {error}", err=True)
         raise typer.Exit(EXIT_INTERNAL) from None
-    except KeyboardInterrupt:
-        typer.echo("interrupted: finished chunks are kept; rerun with --resume", err=True)
-        raise typer.Exit(130) from None
+    except KeyboardInterrupt as error:
+        terminated = isinstance(error, _Terminated)
+        typer.echo(f"{'terminated' if terminated else 'interrupted'}: {stage}", err=True)
+        raise typer.Exit(EXIT_TERMINATED if terminated else EXIT_INTERRUPTED) from None
     except typer.Exit:
         raise
+    except OSError as error:  # the user's environment (full disk, permissions)
+        typer.echo(f"error: cannot write or read {_os_message(error)}; {stage}", err=True)
+        raise typer.Exit(EXIT_INPUT) from None
     except Exception:  # noqa: BLE001 - an internal error, reported in full
         typer.echo("internal error (please report):\n" + traceback.format_exc(), err=True)
         raise typer.Exit(EXIT_INTERNAL) from None
     raise typer.Exit(code)
+
+
+def _refuse_non_directory_parents(path: Path, option: str) -> None:
+    """A folder on the way to ``path`` that exists as a file: one line."""
+    for parent in reversed(path.parents):
+        if parent.exists() and not parent.is_dir():
+            raise CaseError(f"{option} {path}: {parent} exists and is not a directory; "
+                            "expected a folder there")
 
 
 class _Progress:
@@ -115,11 +177,17 @@ def run(
 ) -> None:
     """Run a case: sweep, write HDF5, draw the figure."""
 
+    stage = _Stage()
+
     def body() -> int:
         from stabmap.case import load_case
 
         case = load_case(case_file)  # before the heavy imports: bad input fails fast
         target = output if output is not None else case.output_file
+        if output is not None:
+            from stabmap.case import check_derived_names
+
+            check_derived_names(target, "--output")
         if target.is_dir():
             raise CaseError(f"--output {target}: is a directory; expected a file path")
         figure = case.figure_file if output is None else target.with_suffix(".png")
@@ -129,11 +197,23 @@ def run(
         if output is not None and target.resolve() == figure.resolve():
             raise CaseError(f"--output {target}: the figure would replace the result; "
                             "expected an HDF5 path such as results/name.h5")
+        figure_option = "--output" if output is not None else f"{case_file}: output.figure"
+        _refuse_non_directory_parents(target, "--output" if output is not None
+                                      else f"{case_file}: output.file")
+        if not no_plot:
+            _refuse_non_directory_parents(figure, figure_option)
 
         from stabmap.store import write_result
         from stabmap.sweep.checkpoint import partial_directory
-        from stabmap.sweep.engine import Engine
+        from stabmap.sweep.engine import Engine, default_jobs
 
+        workers = jobs
+        cores = default_jobs()
+        if workers is not None and workers > cores:
+            typer.echo(f"warning: --jobs {workers}: this machine gives stabmap {cores} "
+                       f"cores; using {cores} (more workers only compete for them)",
+                       err=True)
+            workers = cores
         with _exclusive(target):  # one run per output at a time
             interrupted = (partial_directory(target) / "manifest.json").is_file()
             if target.exists() and not overwrite and not (resume and interrupted):
@@ -146,24 +226,53 @@ def run(
                 raise CaseError(f"{partial_directory(target)}: holds the finished chunks of an "
                                 "interrupted run; expected --resume to finish it (or "
                                 "--overwrite to discard it)")
+            if not no_plot:  # never a result, a case file or notes; a figure: --overwrite
+                from stabmap.plots.files import check_figure_target
+
+                check_figure_target(figure, figure_option,
+                                    overwrite or (resume and interrupted))
+            stage.kept = (f"the finished chunks are kept in {partial_directory(target)}; "
+                          "rerun with --resume")
             show = not quiet and sys.stderr.isatty()
             with _Progress(show, case.name) as progress:
-                engine = Engine(case, jobs=jobs, chunk_size=chunk_size, progress=progress.update)
+                engine = Engine(case, jobs=workers, chunk_size=chunk_size,
+                                progress=progress.update)
                 result = engine.run(target, resume=resume)
             write_result(result, target)
+            advice = f"stabmap plot {target}" + (
+                "" if figure == target.with_suffix(".png") else f" -o {figure}")
+            stage.kept = f"the result {target} is complete; draw its figure with `{advice}`"
             engine.discard_checkpoint()
-            if not no_plot:
-                _draw(target, figure)
+            drawn = no_plot or _draw_after_run(target, figure, advice)
             if not quiet:
-                where = f"{target}" + ("" if no_plot else f", {figure}")
+                where = f"{target}" + ("" if no_plot or not drawn else f", {figure}")
                 reused = (f", {result.resumed_chunks} finished chunks reused"
                           if result.resumed_chunks else "")
                 typer.echo(f"{case.name}: {case.size} points, {result.failed} failed"
                            f"{_failure_breakdown(result)}, {result.wall_seconds:.1f} s{reused}, "
                            f"{where}")
+            if not drawn:
+                return EXIT_FIGURE
             return EXIT_FAILED_POINTS if result.failed else EXIT_OK
 
-    _guard(body)
+    _guard(body, stage)
+
+
+def _draw_after_run(target: Path, figure: Path, advice: str) -> bool:
+    """Draw the run's figure; a failure never undoes the published result.
+
+    Returns whether the figure was drawn; otherwise one line on stderr names
+    the cause and the command that draws it later.  Interruptions propagate.
+    """
+    try:
+        _draw(target, figure)
+    except Exception as error:  # noqa: BLE001 - any failure: the result stands
+        cause = (_os_message(error) if isinstance(error, OSError)
+                 else f"{type(error).__name__}: {(str(error).splitlines() or [''])[0]}")
+        typer.echo(f"error: figure {figure} not drawn ({cause[:200]}); the result {target} "
+                   f"is complete: draw the figure with `{advice}`", err=True)
+        return False
+    return True
 
 
 @contextlib.contextmanager
@@ -181,18 +290,29 @@ def _exclusive(target: Path) -> Iterator[None]:
         return
     target.parent.mkdir(parents=True, exist_ok=True)
     lock_path = target.with_name(f".{target.name}.lock")
-    handle = open(lock_path, "a+")  # noqa: SIM115 - held for the whole run
-    try:
+    while True:
+        handle = open(lock_path, "a+")  # noqa: SIM115 - held for the whole run
         try:
             fcntl.flock(handle.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
+            handle.close()
             raise CaseError(f"{target}: another stabmap run is writing it; expected one "
                             "run per output at a time") from None
+        # The holder before us unlinks the path while it still holds the lock;
+        # a lock taken on that unlinked inode locks nothing: open again.
         try:
-            yield
-        finally:
-            lock_path.unlink(missing_ok=True)
+            current = os.stat(lock_path)
+        except FileNotFoundError:
+            handle.close()
+            continue
+        opened = os.fstat(handle.fileno())
+        if (current.st_dev, current.st_ino) == (opened.st_dev, opened.st_ino):
+            break
+        handle.close()
+    try:
+        yield
     finally:
+        lock_path.unlink(missing_ok=True)  # while holding it: see the re-check above
         handle.close()
 
 
@@ -208,20 +328,16 @@ def _failure_breakdown(result: Any) -> str:
 
 
 def _draw(result_file: Path, figure: Path) -> None:
+    """Draw a stored result's figure atomically, in the format of its suffix."""
     import matplotlib
 
     matplotlib.use("Agg")
     from stabmap.plots import get_plotter
+    from stabmap.plots.files import write_figure
     from stabmap.store import read_result
 
     result = read_result(result_file)
-    figure.parent.mkdir(parents=True, exist_ok=True)
-    temporary = figure.with_name(f".{figure.stem}.{os.getpid()}.tmp.png")
-    try:
-        get_plotter(result.model, result.analysis)(result, temporary)
-        os.replace(temporary, figure)
-    finally:
-        temporary.unlink(missing_ok=True)
+    write_figure(get_plotter(result.model, result.analysis), result, figure)
 
 
 @app.command()
@@ -243,15 +359,25 @@ def validate(case_file: Annotated[Path, typer.Argument(help="The YAML case file.
 @app.command()
 def plot(
     result_file: Annotated[Path, typer.Argument(help="An HDF5 result.")],
-    figure: Annotated[Path | None, typer.Option("-o", "--output", help="PNG path.")] = None,
+    figure: Annotated[Path | None, typer.Option(
+        "-o", "--output", help="Figure path: .png, .pdf or .svg (the format follows it).")
+    ] = None,
+    overwrite: Annotated[bool, typer.Option("--overwrite",
+                                            help="Replace an existing figure.")] = False,
 ) -> None:
     """Redraw the figure of a stored result (no recomputation)."""
 
     def body() -> int:
+        from stabmap.plots.files import check_figure_target
+        from stabmap.store import _check_regular_file
+
         target = figure if figure is not None else result_file.with_suffix(".png")
+        _check_regular_file(result_file)
         if target.resolve() == result_file.resolve():
             raise CaseError(f"--output {target}: the figure would replace the result; "
-                            "expected a .png path")
+                            "expected a .png, .pdf or .svg path")
+        _refuse_non_directory_parents(target, "--output")
+        check_figure_target(target, "--output", overwrite)
         _draw(result_file, target)
         typer.echo(str(target))
         return EXIT_OK
@@ -272,6 +398,14 @@ def inspect(result_file: Annotated[Path, typer.Argument(help="An HDF5 result.")]
     _guard(body)
 
 
+def _label(value: Any) -> str:
+    """A coordinate as short as ``:g`` where that is exact, else every digit
+    needed to tell it from its neighbours (1.999999999999 is not 2)."""
+    number = float(value)
+    short = f"{number:g}"
+    return short if float(short) == number else repr(number)
+
+
 def _inspect_text(result: Any, path: Path) -> str:
     import json
 
@@ -280,8 +414,8 @@ def _inspect_text(result: Any, path: Path) -> str:
     lines.append(f"  case_sha256 {result.attrs.get('case_sha256')}")
     for name in result.axes:
         values = result.data[name]
-        lines.append(f"  axis {name}: {values.size} values {values.min():g} .. "
-                     f"{values.max():g} [{result.variable_attrs[name].get('units')}]")
+        lines.append(f"  axis {name}: {values.size} values {_label(values.min())} .. "
+                     f"{_label(values.max())} [{result.variable_attrs[name].get('units')}]")
     for name, values in result.data.items():
         if name in result.axes:
             continue
@@ -302,11 +436,11 @@ def _inspect_text(result: Any, path: Path) -> str:
         count = int(np.count_nonzero(status == code))
         lines.append(f"    status {code} ({codes.get(str(code), '?')}): {count}")
     for entry in json.loads(result.attrs.get("solver_exceptions", "[]")):
-        first = ", ".join(f"{k}={v:g}" for k, v in entry["first_at"].items())
+        first = ", ".join(f"{k}={_label(v)}" for k, v in entry["first_at"].items())
         lines.append(f"    raised at {entry['points']} points: {entry['message']} "
                      f"(first at {first})")
     for index in failed[:20]:
-        where = ", ".join(f"{axis}={result.data[axis][i]:g}"
+        where = ", ".join(f"{axis}={_label(result.data[axis][i])}"
                           for axis, i in zip(result.axes, index, strict=True))
         lines.append(f"    at {where}: status {status[tuple(index)]}")
     if len(failed) > 20:
@@ -327,6 +461,9 @@ def compare(
         from stabmap.compare import compare_results
         from stabmap.store import read_result
 
+        for option, value in (("--rtol", rtol), ("--atol", atol)):
+            if not (np.isfinite(value) and value >= 0):  # inf*0 is NaN: "differs"
+                raise CaseError(f"{option} {value}: expected a finite number >= 0")
         report = compare_results(read_result(first), read_result(second), rtol, atol)
         typer.echo(report.text())
         return EXIT_OK if report.equal else 1
