@@ -10,8 +10,10 @@ number of workers or the chunk size.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
+import signal
 import threading
 import time
 from collections.abc import Callable, Iterator, Mapping
@@ -205,6 +207,39 @@ def _exit_with_parent(parent: int) -> None:
     threading.Thread(target=watch, name="stabmap-parent-watch", daemon=True).start()
 
 
+@contextlib.contextmanager
+def _workers_without_sigint() -> Iterator[None]:
+    """Block SIGINT in this thread while the pool starts its workers.
+
+    Ctrl-C reaches the whole process group; a worker still importing its
+    interpreter printed a KeyboardInterrupt traceback each (39 lines for two
+    workers).  A signal mask is inherited through fork and exec and Python
+    keeps it, so the workers never see SIGINT: the run receives it when the
+    mask is lifted here and stops the pool, as on any Ctrl-C.  Threads the
+    pool starts meanwhile inherit the mask, so later workers are spawned the
+    same way.
+    """
+    block = getattr(signal, "pthread_sigmask", None)
+    if block is None or threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    # The resource trackers' launch ends with SIG_UNBLOCK of SIGINT (Python
+    # 3.11's multiprocessing), which would lift the mask before the workers
+    # start: start them first (idempotent).
+    from multiprocessing import resource_tracker as standard_tracker
+
+    from joblib.externals.loky.backend import resource_tracker as loky_tracker
+
+    for tracker in (standard_tracker, loky_tracker):
+        with contextlib.suppress(Exception):  # a tracker is an optimisation here
+            tracker.ensure_running()  # type: ignore[attr-defined]
+    previous = block(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        yield
+    finally:
+        block(signal.SIG_SETMASK, previous)
+
+
 def _worker(analysis_key: tuple[str, str], fixed: Mapping[str, Any], solver: Any,
             points: Mapping[str, np.ndarray], descriptions: list[Variable],
             shapes: Mapping[str, tuple[int, ...]], index: int, parent: int | None = None
@@ -268,11 +303,14 @@ class Engine:
             result = self._assemble(finished, parallel=False)
         else:
             try:
-                with Parallel(n_jobs=self.jobs, return_as="generator_unordered") as parallel:
-                    stream = parallel(delayed(_worker)(key, *common, p,
-                                                       self.grid_descriptions, self.shapes, i,
-                                                       os.getpid())
-                                      for i, p in todo)
+                with contextlib.ExitStack() as stack:
+                    with _workers_without_sigint():  # entering starts the pool
+                        parallel = stack.enter_context(
+                            Parallel(n_jobs=self.jobs, return_as="generator_unordered"))
+                        stream = parallel(delayed(_worker)(key, *common, p,
+                                                           self.grid_descriptions,
+                                                           self.shapes, i, os.getpid())
+                                          for i, p in todo)
                     self._collect(stream, finished, total)
                     result = self._assemble(finished, parallel=True)
             except TerminatedWorkerError as error:
@@ -348,10 +386,11 @@ class Engine:
                                    self.grid_descriptions, self.shapes, i)
                            for i, piece in enumerate(pieces)]
             else:
-                results = list(Parallel(n_jobs=self.jobs)(
-                    delayed(_worker)(key, self.case.fixed, self.case.solver, piece,
-                                     self.grid_descriptions, self.shapes, i, os.getpid())
-                    for i, piece in enumerate(pieces)))
+                with _workers_without_sigint():  # the pool may start again here
+                    results = list(Parallel(n_jobs=self.jobs)(
+                        delayed(_worker)(key, self.case.fixed, self.case.solver, piece,
+                                         self.grid_descriptions, self.shapes, i, os.getpid())
+                        for i, piece in enumerate(pieces)))
             results.sort(key=lambda item: item[0])
             return {name: np.concatenate([r[1][name] for r in results])
                     for name in results[0][1] if name not in EXCEPTION_KEYS}

@@ -417,6 +417,33 @@ def test_sigterm_is_handled_like_ctrl_c(work: Path) -> None:
     assert "finished chunks reused" in resumed.stdout
 
 
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+@pytest.mark.parametrize("delay", [0.0, 0.1, 0.2, 0.35, 0.6])
+def test_ctrl_c_during_worker_start_up_is_one_line(work: Path, delay: float) -> None:
+    """Ctrl-C reaches the whole process group; workers still starting their
+    interpreter printed a KeyboardInterrupt traceback each (39 lines)."""
+    (work / "slow.yaml").write_text(SLOW)
+    process = subprocess.Popen([*CLI, "run", "slow.yaml", "--jobs", "2", "--chunk-size",
+                                "1", "--no-plot"], cwd=work, text=True,
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                               start_new_session=True)
+    try:
+        manifest = work / "results" / "toy.h5.partial" / "manifest.json"
+        deadline = time.monotonic() + TIMEOUT
+        while not manifest.exists():  # the pool starts right after it is written
+            assert process.poll() is None, process.communicate()
+            assert time.monotonic() < deadline
+            time.sleep(0.002)
+        time.sleep(delay)
+        os.killpg(process.pid, signal.SIGINT)  # what the terminal does on Ctrl-C
+        _, stderr = process.communicate(timeout=TIMEOUT)
+        assert process.returncode == 130, stderr
+        assert _lines(stderr) == ["interrupted: the finished chunks are kept in "
+                                  "results/toy.h5.partial; rerun with --resume"], stderr
+    finally:
+        _kill_all(process, set())
+
+
 # --------------------------------------------------------------------------
 # F. Names and paths: refused in validation when a derived name cannot exist
 # --------------------------------------------------------------------------
