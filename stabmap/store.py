@@ -12,7 +12,9 @@ from __future__ import annotations
 import datetime as _datetime
 import json
 import os
+import re
 import stat
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -26,6 +28,37 @@ from stabmap.sweep.checkpoint import fsync_directory, remove_stale_temporaries
 from stabmap.sweep.engine import SweepResult
 
 _STRING = h5py.string_dtype("utf-8")
+CONVENTIONS = "CF-1.10"
+INDEX_DTYPE = np.int32  # every integer coordinate: one type, as CF readers expect
+# The paper each model implements, by title (CF ``references``).
+REFERENCES: dict[str, str] = {
+    "beam-thrust": "Beal, T. R., Dynamic Stability of a Flexible Missile under Constant "
+                   "and Pulsating Thrusts",
+    "wing-rock": "Analysis of the Two-Degree-of-Freedom Wing Rock in Advanced Aircraft",
+    "spinning-rocket": "Tomita, B., On the Dynamic Stability of Rockets",
+}
+SOURCE_TITLES: dict[str, str] = {
+    "beam-thrust": "flexible missile under constant and pulsating thrust",
+    "wing-rock": "two-degree-of-freedom (roll-pitch) wing rock",
+    "spinning-rocket": "spinning elastic rocket",
+}
+_FLAG_CHARACTERS = re.compile(r"[^A-Za-z0-9_.+@-]+")
+
+
+def flag_meaning(text: str) -> str:
+    """One CF flag meaning: a word of letters, digits and ``_ - . + @`` only
+    (CF-1.10 section 3.5), e.g. ``response diverged (no attractor)`` ->
+    ``response_diverged_no_attractor``."""
+    word = _FLAG_CHARACTERS.sub("_", text.strip()).strip("_")
+    return word or "undocumented"
+
+
+def flag_attributes(codes: Mapping[int, str], dtype: Any) -> dict[str, Any]:
+    """``flag_values`` (in the variable's type) and ``flag_meanings`` of a
+    categorical variable whose codes mean ``codes``."""
+    ordered = sorted(codes.items())
+    return {"flag_values": np.array([code for code, _ in ordered], dtype=dtype),
+            "flag_meanings": " ".join(flag_meaning(text) for _, text in ordered)}
 
 
 def _attribute(value: Any) -> Any:
@@ -46,9 +79,16 @@ def _dataset(group: h5py.Group, name: str, values: np.ndarray) -> h5py.Dataset:
 
 def _write_coordinate(handle: h5py.File, name: str, values: np.ndarray, units: str,
                       long_name: str) -> None:
-    dataset = _dataset(handle, name, np.asarray(values))
-    dataset.attrs["units"] = units
+    values = np.asarray(values)
+    if values.dtype.kind in "iub":
+        values = values.astype(INDEX_DTYPE)
+    dataset = _dataset(handle, name, values)
+    if values.dtype.kind not in "US":  # a label coordinate has no units
+        dataset.attrs["units"] = units
     dataset.attrs["long_name"] = long_name
+    if name == "time" and units == "s":  # elapsed simulated time (CF 4.4)
+        dataset.attrs["standard_name"] = "time"
+        dataset.attrs["axis"] = "T"
     dataset.make_scale(name)
 
 
@@ -108,16 +148,31 @@ def _fill(handle: h5py.File, result: SweepResult) -> None:
         if description is None:
             dataset.attrs["units"] = "1"
             dataset.attrs["long_name"] = "point status (0 = ok)"
-            dataset.attrs["flag_values"] = np.array(sorted(result.status_codes), dtype=np.int8)
-            dataset.attrs["flag_meanings"] = " ".join(
-                f"{code}:{text.replace(' ', '_')}" for code, text in
-                sorted(result.status_codes.items()))
+            for key, value in flag_attributes(result.status_codes, np.int8).items():
+                dataset.attrs[key] = value
         else:
             dataset.attrs["units"] = description.units
             dataset.attrs["long_name"] = description.long_name
+            if description.flags:
+                for key, value in flag_attributes(description.flags, values.dtype).items():
+                    dataset.attrs[key] = value
         for index, dim in enumerate(dims):
             dataset.dims[index].attach_scale(handle[dim])
+    created = _datetime.datetime.now(_datetime.UTC).isoformat(timespec="seconds")
     attributes = {
+        "Conventions": CONVENTIONS,
+        "title": f"{case.name}: {case.model} {case.analysis.name} stability map",
+        "source": f"stabmap {__version__}, model {case.model} "
+                  f"({SOURCE_TITLES.get(case.model, case.model)}), analysis "
+                  f"{case.analysis.name}",
+        "history": f"{created} stabmap {__version__} run of case {case.name} "
+                   f"(sha256 {case.sha256[:12]})",
+        "references": REFERENCES.get(case.model, ""),
+        "comment": "grid variables have exactly the sweep axes (root attribute 'axes') as "
+                   "dimensions, one value per grid point; every other variable is a product "
+                   "(per mode, time sample or interval, located edges, loci, overlays, "
+                   "branches); stabmap.store.open_dataset(path, part='grid' or 'products') "
+                   "opens one part",
         "model": case.model,
         "analysis": case.analysis.name,
         "name": case.name,
@@ -125,7 +180,7 @@ def _fill(handle: h5py.File, result: SweepResult) -> None:
         "case_sha256": case.sha256,
         "case_yaml": case.text,
         "case_normalised": json.dumps(case.normalised(), sort_keys=True),
-        "created": _datetime.datetime.now(_datetime.UTC).isoformat(timespec="seconds"),
+        "created": created,
         "axes": list(case.axes),
         "points": case.size,
         "failed_points": result.failed,
@@ -259,3 +314,68 @@ def _number(value: Any) -> Any:
     if value == "-inf":
         return float("-inf")
     return value
+
+
+PARTS = ("grid", "products")
+
+
+def part_of(dims: tuple[str, ...], axes: tuple[str, ...]) -> str:
+    """``"grid"`` for a variable whose dimensions are exactly the sweep axes
+    (one value per grid point), ``"products"`` for the rest: arrays with a
+    further dimension (per mode, time sample, interval) and the finalize
+    outputs (located edges, loci, overlays, branches, values per curve)."""
+    return "grid" if axes and dims == axes else "products"
+
+
+def open_dataset(path: str | Path, part: str | None = None) -> Any:
+    """Open a stabmap result as an :class:`xarray.Dataset` (engine h5netcdf).
+
+    Parameters
+    ----------
+    path
+        A stabmap HDF5 result.
+    part
+        ``None``: the whole file as stored (root layout of the HDF5 contract).
+        ``"grid"``: only the variables whose dimensions are exactly the sweep
+        axes (with ``status``), so ``to_dataframe()`` gives one row per grid
+        point.  ``"products"``: every other variable, with the coordinates it
+        uses: per-point arrays with a further dimension (``mode``, ``time``,
+        ``interval``) and the products of the whole grid (located edges,
+        loci, overlays, branches).  Their dimensions differ, so take them
+        apart by variable (``ds["unstable_lo"].to_dataframe()``).
+
+    Raises
+    ------
+    ResultError
+        The file is not a readable stabmap result, or ``part`` is unknown.
+    """
+    if part is not None and part not in PARTS:
+        raise ResultError(f"part={part!r}: expected one of {', '.join(PARTS)} or None")
+    _check_regular_file(path)
+    import xarray
+
+    try:
+        dataset = xarray.open_dataset(path, engine="h5netcdf")
+    except Exception as error:  # noqa: BLE001 - h5py/h5netcdf raise anything on bad bytes
+        cause = (str(error).splitlines() or [""])[0]
+        raise ResultError(f"{path}: cannot open as a stabmap result "
+                          f"({type(error).__name__}: {cause[:120]})") from None
+    if part is None:
+        return dataset
+    axes = _axes_of(dataset, path)
+    names = [name for name, variable in dataset.data_vars.items()
+             if part_of(tuple(variable.dims), axes) == part]
+    selected = dataset[names]
+    unused = [name for name in selected.coords if name not in selected.dims]
+    return selected.drop_vars(unused)
+
+
+def _axes_of(dataset: Any, path: str | Path) -> tuple[str, ...]:
+    """The sweep axes of an open result, slowest first."""
+    axes = dataset.attrs.get("axes")
+    if isinstance(axes, str):
+        axes = [axes]
+    if axes is None or not all(str(axis) in dataset.dims for axis in axes):
+        raise ResultError(f"{path}: root attribute 'axes' missing or not the file's "
+                          "dimensions; expected a stabmap result")
+    return tuple(str(axis) for axis in axes)

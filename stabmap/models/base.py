@@ -82,6 +82,9 @@ class Variable:
     # False: a NaN/inf at an ok point marks the point STATUS_NONFINITE.  Set
     # True where non-finite values are legitimate (padding, "none found").
     allow_nonfinite: bool = False
+    # A categorical variable: every code and its meaning (a few words), written
+    # as the CF ``flag_values``/``flag_meanings`` attributes.
+    flags: Mapping[int, str] | None = None
 
 
 @dataclass(frozen=True)

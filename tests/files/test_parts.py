@@ -1,0 +1,64 @@
+"""A result file taken apart: the grid part gives one row per grid point.
+
+Real outputs of every model x analysis (``tests/files/cases``), opened with
+``stabmap.store.open_dataset(path, part=...)``; docs/reliability.md points here.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import pytest
+import xarray
+
+from stabmap.errors import ResultError
+from stabmap.store import open_dataset
+from tests.files.conftest import CASE_NAMES
+
+
+def test_every_model_and_analysis_has_a_case() -> None:
+    from stabmap.models import ANALYSES
+
+    expected = {f"{model}_{analysis}".replace("-", "_") for model, analysis in ANALYSES
+                if model != "toy"}
+    assert expected == set(CASE_NAMES)
+
+
+@pytest.mark.parametrize("name", CASE_NAMES)
+def test_grid_part_gives_one_row_per_point(results: dict[str, Path], name: str) -> None:
+    whole = xarray.open_dataset(results[name], engine="h5netcdf")
+    axes = list(whole.attrs["axes"]) if not isinstance(whole.attrs["axes"], str) else [
+        whole.attrs["axes"]]
+    points = math.prod(whole.sizes[axis] for axis in axes)
+    grid = open_dataset(results[name], part="grid")
+    frame = grid.to_dataframe()
+    assert len(frame) == points
+    assert list(frame.index.names) == axes
+    assert "status" in frame.columns
+    for column in frame.columns:  # the grid's values, in the file's order (NaN = NaN)
+        expected = whole[column].transpose(*axes).values.ravel()
+        assert frame[column].to_numpy().tolist() == pytest.approx(
+            expected.tolist(), nan_ok=True, rel=0, abs=0), column
+
+
+@pytest.mark.parametrize("name", CASE_NAMES)
+def test_parts_split_the_file(results: dict[str, Path], name: str) -> None:
+    whole = open_dataset(results[name])
+    grid = open_dataset(results[name], part="grid")
+    products = open_dataset(results[name], part="products")
+    assert set(grid.data_vars) | set(products.data_vars) == set(whole.data_vars)
+    assert not set(grid.data_vars) & set(products.data_vars)
+    for variable in products.data_vars.values():  # each product converts on its own
+        assert len(variable.to_dataframe()) == variable.size
+
+
+def test_unknown_part_is_one_line(results: dict[str, Path]) -> None:
+    path = results[CASE_NAMES[0]]
+    with pytest.raises(ResultError, match=r"part='edges': expected one of grid, products"):
+        open_dataset(path, part="edges")
+
+
+def test_missing_file_is_one_line(tmp_path: Path) -> None:
+    with pytest.raises(ResultError, match="no such file"):
+        open_dataset(tmp_path / "absent.h5", part="grid")
