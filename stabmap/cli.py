@@ -40,7 +40,7 @@ def _version(value: bool) -> None:
 
 
 @app.callback()
-def main(version: Annotated[bool, typer.Option("--version", callback=_version,
+def main(version: Annotated[bool, typer.Option("--version", metavar="", callback=_version,
                                                 is_eager=True,
                                                 help="Print the version and exit.")] = False
          ) -> None:
@@ -124,18 +124,41 @@ def _refuse_non_directory_parents(path: Path, option: str) -> None:
                             "expected a folder there")
 
 
-class _Progress:
-    """A rich progress bar on a terminal; silent otherwise."""
+def _duration(seconds: float) -> str:
+    """``42 s``, ``3 min 5 s``, ``2 h 4 min``: an ETA a reader takes in at a glance."""
+    seconds = max(0.0, seconds)
+    if seconds < 60:
+        return f"{seconds:.0f} s"
+    if seconds < 3600:
+        return f"{int(seconds // 60)} min {int(seconds % 60)} s"
+    return f"{int(seconds // 3600)} h {int(seconds % 3600 // 60)} min"
 
-    def __init__(self, enabled: bool, label: str):
+
+class _Progress:
+    """What a run is doing: the grid in points, then each named stage.
+
+    ``mode`` ``"bar"``: a rich progress bar (a terminal); ``"lines"``: one
+    line per stage and about every 10 % of the grid on stderr (a batch job's
+    log); ``"off"``: nothing (``--quiet``).  The rate and ETA are the points
+    evaluated in this run over its elapsed time (steady, not a moving window).
+    """
+
+    LINE_STEP = 0.1  # fraction of the grid between two lines without a terminal
+
+    def __init__(self, mode: str, label: str):
+        self.mode = mode
+        self.label = label
         self.bar: Any = None
         self.task: Any = None
-        if enabled:
-            from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
+        self.current = ""
+        self.started: float | None = None
+        self.first_done = 0
+        self.next_line = 0.0
+        if mode == "bar":
+            from rich.progress import BarColumn, Progress, TextColumn
 
-            self.bar = Progress(TextColumn(label), BarColumn(),
-                                TextColumn("{task.completed}/{task.total} chunks"),
-                                TimeRemainingColumn(), transient=True)
+            self.bar = Progress(TextColumn(f"{label}: {{task.description}}"), BarColumn(),
+                                TextColumn("{task.fields[detail]}"), transient=True)
 
     def __enter__(self) -> _Progress:
         if self.bar is not None:
@@ -146,12 +169,49 @@ class _Progress:
         if self.bar is not None:
             self.bar.stop()
 
-    def update(self, done: int, total: int) -> None:
-        if self.bar is None:
+    def _line(self, text: str) -> None:
+        typer.echo(f"{self.label}: {text}", err=True)
+
+    def _switch(self, name: str, total: float | None) -> None:
+        """Start showing stage ``name`` (once per stage)."""
+        if name == self.current:
             return
-        if self.task is None:
-            self.task = self.bar.add_task("sweep", total=total)
-        self.bar.update(self.task, completed=done, total=total)
+        self.current = name
+        if self.bar is not None:
+            if self.task is not None:
+                self.bar.remove_task(self.task)
+            self.task = self.bar.add_task(name, total=total, detail="")
+        elif self.mode == "lines" and name != "sweeping the grid":
+            self._line(name)
+
+    def update(self, done: int, total: int) -> None:
+        """The grid: ``done`` of ``total`` points evaluated."""
+        import time
+
+        now = time.monotonic()
+        if self.started is None:
+            self.started, self.first_done = now, done
+        self._switch("sweeping the grid", total)
+        counted, elapsed = done - self.first_done, now - self.started
+        rate = counted / elapsed if counted and elapsed > 0 else 0.0
+        detail = f"{done}/{total} points"
+        if rate:
+            detail += f", {rate:.3g} points/s, ETA {_duration((total - done) / rate)}"
+        if self.bar is not None:
+            self.bar.update(self.task, completed=done, total=total, detail=detail)
+        elif self.mode == "lines" and total and (done / total >= self.next_line
+                                                 or done == total):
+            self._line(f"grid {detail} ({100 * done / total:.0f} %)")
+            while self.next_line <= done / total:
+                self.next_line += self.LINE_STEP
+
+    def stage(self, name: str, done: int = 0, total: int | None = None) -> None:
+        """A stage after the grid (``locating edges``, ``writing``, ``drawing``);
+        ``done`` its steps so far (``total`` None: open-ended)."""
+        self._switch(name, total)
+        if self.bar is not None and done:
+            detail = (f"{done}/{total}" if total else f"{done} extra points evaluated")
+            self.bar.update(self.task, completed=done, detail=detail)
 
 
 @app.command()
@@ -163,17 +223,20 @@ def run(
     jobs: Annotated[int | None, typer.Option("--jobs", "-j", min=1,
                                              help="Worker processes (default: cores).")
                     ] = None,
-    resume: Annotated[bool, typer.Option("--resume",
+    resume: Annotated[bool, typer.Option("--resume", metavar="",
                                          help="Reuse finished chunks of a killed run.")
                       ] = False,
-    overwrite: Annotated[bool, typer.Option("--overwrite",
+    overwrite: Annotated[bool, typer.Option("--overwrite", metavar="",
                                             help="Replace an existing output file.")
                          ] = False,
-    no_plot: Annotated[bool, typer.Option("--no-plot", help="Skip the PNG.")] = False,
-    quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No progress, no summary.")
+    no_plot: Annotated[bool, typer.Option("--no-plot", metavar="", help="Skip the PNG.")] = False,
+    quiet: Annotated[bool, typer.Option("--quiet", "-q", metavar="",
+                                            help="No progress, no summary.")
                      ] = False,
-    chunk_size: Annotated[int | None, typer.Option("--chunk-size", min=1, hidden=True,
-                                                   help="Grid points per chunk.")] = None,
+    chunk_size: Annotated[int | None, typer.Option(
+        "--chunk-size", min=1,
+        help="Grid points per chunk (default: up to 2048, at least 16 chunks; results do "
+             "not depend on it; a --resume must use the same).")] = None,
 ) -> None:
     """Run a case: sweep, write HDF5, draw the figure."""
 
@@ -233,17 +296,21 @@ def run(
                                     overwrite or (resume and interrupted))
             stage.kept = (f"the finished chunks are kept in {partial_directory(target)}; "
                           "rerun with --resume")
-            show = not quiet and sys.stderr.isatty()
-            with _Progress(show, case.name) as progress:
+            mode = "off" if quiet else ("bar" if sys.stderr.isatty() else "lines")
+            with _Progress(mode, case.name) as progress:
                 engine = Engine(case, jobs=workers, chunk_size=chunk_size,
-                                progress=progress.update)
+                                progress=progress.update, stage=progress.stage)
                 result = engine.run(target, resume=resume)
-            write_result(result, target)
-            advice = f"stabmap plot {target}" + (
-                "" if figure == target.with_suffix(".png") else f" -o {figure}")
-            stage.kept = f"the result {target} is complete; draw its figure with `{advice}`"
-            engine.discard_checkpoint()
-            drawn = no_plot or _draw_after_run(target, figure, advice)
+                progress.stage(f"writing {target}")
+                write_result(result, target)
+                advice = f"stabmap plot {target}" + (
+                    "" if figure == target.with_suffix(".png") else f" -o {figure}")
+                stage.kept = (f"the result {target} is complete; draw its figure with "
+                              f"`{advice}`")
+                engine.discard_checkpoint()
+                if not no_plot:
+                    progress.stage(f"drawing {figure}")
+                drawn = no_plot or _draw_after_run(target, figure, advice)
             if not quiet:
                 where = f"{target}" + ("" if no_plot or not drawn else f", {figure}")
                 reused = (f", {result.resumed_chunks} finished chunks reused"
@@ -351,6 +418,18 @@ def validate(case_file: Annotated[Path, typer.Argument(help="The YAML case file.
         axes = " x ".join(f"{name}[{len(values)}]" for name, values in case.axes.items())
         typer.echo(f"{case.source_path}: ok: {case.model}/{case.analysis.name}, {axes} = "
                    f"{case.size} points -> {case.output_file}")
+        units = {p.name: p.units for p in case.analysis.parameters}
+        typer.echo("  parameters (as run, defaults filled in):")
+        for name, value in case.fixed.items():
+            typer.echo(f"    {name} = {_value_text(value)}{_units_text(units.get(name))}")
+        for name, values in case.axes.items():
+            typer.echo(f"  axis {name}: {values.size} values {_label(values.min())} .. "
+                       f"{_label(values.max())}{_units_text(units.get(name))}")
+        solver = case.solver.model_dump(mode="json")
+        if solver:
+            typer.echo("  solver:")
+        for name, value in solver.items():
+            typer.echo(f"    {name} = {_value_text(value)}")
         return EXIT_OK
 
     _guard(body)
@@ -362,7 +441,7 @@ def plot(
     figure: Annotated[Path | None, typer.Option(
         "-o", "--output", help="Figure path: .png, .pdf or .svg (the format follows it).")
     ] = None,
-    overwrite: Annotated[bool, typer.Option("--overwrite",
+    overwrite: Annotated[bool, typer.Option("--overwrite", metavar="",
                                             help="Replace an existing figure.")] = False,
 ) -> None:
     """Redraw the figure of a stored result (no recomputation)."""
@@ -406,12 +485,41 @@ def _label(value: Any) -> str:
     return short if float(short) == number else repr(number)
 
 
+def _units_text(units: str | None) -> str:
+    return f" [{units}]" if units and units != "1" else ""
+
+
+def _value_text(value: Any, limit: int = 200) -> str:
+    """A parameter or solver value on one line (structures as compact JSON)."""
+    import json
+
+    if isinstance(value, float):
+        return _label(value) if np.isfinite(value) else str(value)
+    if isinstance(value, (int, str)):
+        return str(value)
+    if hasattr(value, "model_dump"):
+        value = value.model_dump(mode="json")
+    try:
+        text = json.dumps(value, sort_keys=True, default=str)
+    except TypeError:
+        text = str(value)
+    return text if len(text) <= limit else text[:limit - 3] + "..."
+
+
 def _inspect_text(result: Any, path: Path) -> str:
     import json
 
     lines = [f"{path}: {result.model}/{result.analysis}, stabmap "
              f"{result.attrs.get('stabmap_version')}, created {result.attrs.get('created')}"]
     lines.append(f"  case_sha256 {result.attrs.get('case_sha256')}")
+    lines.append("  parameters:")
+    for name, value in result.parameters.items():
+        lines.append(f"    {name} = {_value_text(value)}")
+    solver = result.attrs.get("solver") or {}
+    if solver:
+        lines.append("  solver:")
+    for name, value in (solver.items() if isinstance(solver, dict) else ()):
+        lines.append(f"    {name} = {_value_text(value)}")
     for name in result.axes:
         values = result.data[name]
         lines.append(f"  axis {name}: {values.size} values {_label(values.min())} .. "

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -27,20 +29,69 @@ class ComparisonReport:
     atol: float
     compared: int = 0
     differences: list[Difference] = field(default_factory=list)
+    # how the two cases differ (model, analysis, fixed parameters, axes,
+    # solver), reported before the data: the likely reason the data differ
+    case_differences: list[str] = field(default_factory=list)
 
     @property
     def equal(self) -> bool:
+        """The data agree within tolerance (the exit code); case differences
+        are reported first but do not decide it: two cases may agree."""
         return not self.differences
 
     def text(self) -> str:
+        lines = [f"cases differ: {item}" for item in self.case_differences]
         head = (f"{self.compared} variables compared (rtol={self.rtol:g}, "
                 f"atol={self.atol:g}): ")
-        if self.equal:
-            return head + "equal"
+        if not self.differences:
+            return "\n".join(lines + [head + "equal"])
         ranked = sorted(self.differences, key=lambda d: -d.worst)
-        lines = [head + f"{len(ranked)} differ"]
+        lines += [head + f"{len(ranked)} differ"]
         lines += [f"  {d.name}: {d.message}" for d in ranked]
         return "\n".join(lines)
+
+
+def _shown(value: Any) -> str:
+    text = json.dumps(value, sort_keys=True) if not isinstance(value, str) else value
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+def parameter_labels(model: str, analysis: str) -> dict[str, str]:
+    """Each parameter's ``long_name`` (with its paper symbol), or nothing for
+    a model this version does not know."""
+    from stabmap.models import ANALYSES, get_analysis
+
+    if (model, analysis) not in ANALYSES:
+        return {}
+    return {p.name: p.long_name for p in get_analysis(model, analysis).parameters}
+
+
+def case_differences(first: Result, second: Result) -> list[str]:
+    """What differs between the two cases that made the results, most
+    fundamental first: model, analysis, fixed parameters, axes, solver."""
+    found = []
+    for key in ("model", "analysis"):
+        a, b = first.attrs.get(key), second.attrs.get(key)
+        if a != b:
+            found.append(f"{key} {a} (A) vs {b} (B)")
+    if found:  # another model or analysis: its parameters are not comparable
+        return found
+    labels = parameter_labels(str(first.attrs.get("model")), str(first.attrs.get("analysis")))
+    for name in sorted(set(first.parameters) | set(second.parameters)):
+        a, b = first.parameters.get(name), second.parameters.get(name)
+        if a != b:
+            label = labels.get(name, "")
+            found.append(f"parameter {name} = {_shown(a)} (A) vs {_shown(b)} (B)"
+                         + (f" ({label})" if label else ""))
+    if tuple(first.axes) != tuple(second.axes):
+        found.append(f"sweep axes {', '.join(first.axes)} (A) vs {', '.join(second.axes)} (B)")
+    solver_a, solver_b = first.attrs.get("solver", {}), second.attrs.get("solver", {})
+    if isinstance(solver_a, dict) and isinstance(solver_b, dict):
+        for name in sorted(set(solver_a) | set(solver_b)):
+            if solver_a.get(name) != solver_b.get(name):
+                found.append(f"solver.{name} = {_shown(solver_a.get(name))} (A) vs "
+                             f"{_shown(solver_b.get(name))} (B)")
+    return found
 
 
 def _numeric(name: str, a: np.ndarray, b: np.ndarray, rtol: float, atol: float,
@@ -78,6 +129,7 @@ def compare_results(first: Result, second: Result, rtol: float = 1e-9,
                     atol: float = 1e-12) -> ComparisonReport:
     """Compare every data variable and coordinate of two results."""
     report = ComparisonReport(rtol, atol)
+    report.case_differences = case_differences(first, second)
     names = sorted(set(first.data) | set(second.data))
     for name in names:
         if name not in first.data or name not in second.data:

@@ -158,6 +158,9 @@ class Analysis:
         parameters (raise ``ValueError("field: message")`` on bad input).
     status_codes
         Model-specific status codes (>= 10) and their meanings.
+    finalize_stage
+        What ``finalize`` does, in a few words (``"locating edges"``,
+        ``"continuing periodic orbits"``), for the progress display.
     check_sweep
         Optional ``check_sweep(fixed, axes, solver)``: refuse, at validation
         and before any work, a case whose sweep the analysis (typically its
@@ -177,3 +180,5 @@ class Analysis:
     status_codes: Mapping[int, str] = field(default_factory=dict)
     description: str = ""
     check_sweep: Callable[[Mapping[str, Any], Mapping[str, np.ndarray], Any], None] | None = None
+    # What finalize does, as the progress display names it ("locating edges").
+    finalize_stage: str = "finalizing"

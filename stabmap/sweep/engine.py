@@ -300,13 +300,19 @@ class Engine:
     """Runs one case."""
 
     def __init__(self, case: Case, jobs: int | None = None, chunk_size: int | None = None,
-                 progress: Callable[[int, int], None] | None = None):
+                 progress: Callable[[int, int], None] | None = None,
+                 stage: Callable[[str, int, int | None], None] | None = None):
+        """``progress(points_done, points_total)`` follows the grid;
+        ``stage(name, done, total)`` names each step after it (``finalize``'s
+        extra points evaluated so far as ``done``, ``total`` None: unknown)."""
         self.case = case
         self.analysis = case.analysis
         self.jobs = jobs or default_jobs()
         self.points = grid_points(case)
         self.chunk = chunk_points(case.size, self.jobs, chunk_size)
         self.progress = progress or (lambda done, total: None)
+        self.stage = stage or (lambda name, done, total: None)
+        self._finalize_points = 0
         axes = {name: values for name, values in case.axes.items()}
         try:  # a model refusing this combination of inputs: bad input, not a crash
             self.descriptions = self.analysis.outputs(case.fixed, axes, case.solver)
@@ -336,8 +342,8 @@ class Engine:
         finished = self._usable(self._checkpoint.start(resume))
         resumed = len(finished)
         todo = [(i, p) for i, p in self._chunks() if i not in finished]
-        total = len(todo) + resumed
-        self.progress(resumed, total)
+        total = self.case.size
+        self.progress(sum(len(values["status"]) for values in finished.values()), total)
         key = (self.case.model, self.analysis.name)
         common = (self.case.fixed, self.case.solver)
         if self.jobs == 1:
@@ -389,10 +395,12 @@ class Engine:
 
     def _collect(self, stream: Iterator[tuple[int, dict[str, np.ndarray]]],
                  finished: dict[int, dict[str, np.ndarray]], total: int) -> None:
+        done = sum(len(values["status"]) for values in finished.values())
         for index, values in stream:
             self._checkpoint.save(index, values)
             finished[index] = values
-            self.progress(len(finished), total)
+            done += len(values["status"])
+            self.progress(done, total)
 
     def _evaluator(self, parallel: bool
                    ) -> Callable[[Mapping[str, np.ndarray]], dict[str, np.ndarray]]:
@@ -417,6 +425,8 @@ class Engine:
                     f"unknown: {', '.join(unknown) or '(none)'}")
             points = {k: np.atleast_1d(np.asarray(v)) for k, v in points.items()}
             count = len(next(iter(points.values())))
+            self._finalize_points += count
+            self.stage(self.analysis.finalize_stage, self._finalize_points, None)
             if any(len(v) != count for v in points.values()):
                 raise SolverError(f"{self.case.model}/{self.analysis.name} finalize: "
                                   "evaluate() points of unequal lengths")
@@ -475,6 +485,7 @@ class Engine:
         if exceptions:
             attributes["solver_exceptions"] = json.dumps(exceptions)
         if self.analysis.finalize is not None:
+            self.stage(self.analysis.finalize_stage, 0, None)
             extra = finalize_ascending(self.analysis, dict(self.case.axes), self.case.fixed,
                                        self.case.solver, dict(variables),
                                        self._evaluator(parallel), descriptions)

@@ -70,8 +70,8 @@ def test_no_arguments_prints_help() -> None:
 def test_validate_ok(work: Path) -> None:
     result = invoke("validate", "clean.yaml")
     assert result.exit_code == 0, result.output
-    assert result.stdout.strip() == ("clean.yaml: ok: toy/map, a[10] x count[3] = 30 points "
-                                     "-> results/clean.h5")
+    assert result.stdout.splitlines()[0] == ("clean.yaml: ok: toy/map, a[10] x count[3] = "
+                                             "30 points -> results/clean.h5")
     assert sorted(p.name for p in work.iterdir()) == ["clean.yaml", "failing.yaml"]
 
 
@@ -321,12 +321,62 @@ def test_compare_equal_and_different(work: Path) -> None:
     different = invoke("compare", "results/clean.h5", "other.h5")
     assert different.exit_code == 1
     lines = different.stdout.strip().splitlines()
-    assert lines[0].endswith("2 differ")  # growth_rate and the toy's edge variable
-    assert lines[1].startswith("  growth_rate: 30 of 30 values differ; worst |A-B| = ")
-    assert "at a=10, count=1" in lines[1]
+    # the case difference first: the likely reason the data differ
+    assert lines[0] == "cases differ: parameter b = 2.0 (A) vs 2.000001 (B) (second factor)"
+    assert lines[1].endswith("2 differ")  # growth_rate and the toy's edge variable
+    assert lines[2].startswith("  growth_rate: 30 of 30 values differ; worst |A-B| = ")
+    assert "at a=10, count=1" in lines[2]
 
     loose = invoke("compare", "results/clean.h5", "other.h5", "--rtol", "1e-5")
-    assert loose.exit_code == 0, loose.output
+    assert loose.exit_code == 0, loose.output  # the data decide the exit code
+    assert loose.stdout.startswith("cases differ: parameter b = 2.0 (A) vs 2.000001 (B)")
+
+
+def test_compare_names_model_analysis_and_solver_differences(work: Path) -> None:
+    assert invoke("run", "clean.yaml", "--no-plot").exit_code == 0
+    (work / "solver.yaml").write_text(CLEAN + "solver: {harmonics: 5}\n")
+    assert invoke("run", "solver.yaml", "-o", "solver.h5", "--no-plot").exit_code == 0
+    result = invoke("compare", "results/clean.h5", "solver.h5")
+    assert "cases differ: solver.harmonics = 3 (A) vs 5 (B)" in result.stdout.splitlines()
+    with h5py.File("solver.h5", "r+") as handle:  # as if another model had written it
+        handle.attrs["model"] = "beam-thrust"
+    other = invoke("compare", "results/clean.h5", "solver.h5")
+    assert other.stdout.splitlines()[0] == "cases differ: model toy (A) vs beam-thrust (B)"
+
+
+def test_inspect_and_validate_show_parameters_solver_and_axes(work: Path) -> None:
+    shown = invoke("validate", "clean.yaml")
+    assert shown.exit_code == 0, shown.output
+    assert "    b = 2" in shown.stdout.splitlines()
+    assert any(line.startswith("  axis a: 10 values 1 .. 10") for line in
+               shown.stdout.splitlines())
+    assert "    harmonics = 3" in shown.stdout.splitlines()
+    assert invoke("run", "clean.yaml", "--no-plot").exit_code == 0
+    inspected = invoke("inspect", "results/clean.h5").stdout.splitlines()
+    assert "    b = 2" in inspected and "    harmonics = 3" in inspected
+    assert any(line.startswith("  axis count: 3 values 1 .. 3") for line in inspected)
+
+
+def test_bool_flags_take_no_value_and_show_none() -> None:
+    shown = CliRunner().invoke(app, ["run", "--help"], terminal_width=120).stdout
+    assert "--overwrite" in shown and "<bool>" not in shown.replace(
+        "--help                <bool>", "")
+    assert "--chunk-size" in shown  # documented, not hidden
+
+
+def test_progress_without_terminal_names_stages_and_tenths(work: Path) -> None:
+    result = CliRunner().invoke(app, ["run", "clean.yaml", "--jobs", "1",
+                                      "--chunk-size", "1"])
+    assert result.exit_code == 0, result.output
+    lines = result.stderr.splitlines()
+    grid = [line for line in lines if line.startswith("clean: grid ")]
+    assert grid[0].startswith("clean: grid 0/30 points (0 %)")
+    assert grid[-1].startswith("clean: grid 30/30 points") and grid[-1].endswith("(100 %)")
+    assert 10 <= len(grid) <= 12  # about every 10 %, not every point
+    assert "points/s, ETA " in grid[-2]
+    stages = [line for line in lines if not line.startswith("clean: grid ")]
+    assert stages[-2:] == ["clean: writing results/clean.h5",
+                           "clean: drawing results/clean.png"]
 
 
 def test_compare_shape_mismatch_and_missing_file(work: Path) -> None:
