@@ -368,6 +368,9 @@ class Case:
     figure_file: Path
     text: str
     source_path: str
+    # the case leaves a documented validity range of the model's data: one
+    # line each, printed as warnings (errors under --strict)
+    warnings: tuple[str, ...] = ()
 
     @property
     def shape(self) -> tuple[int, ...]:
@@ -384,10 +387,18 @@ class Case:
             "model": self.model,
             "axes": list(self.axes),  # order matters: it fixes the grid layout
             "analysis": self.analysis.name,
-            "parameters": {key: _jsonable(value) for key, value in self.fixed.items()},
+            # a parameter this analysis does not use is not stored as if used
+            "parameters": {key: _jsonable(value) for key, value in self.fixed.items()
+                           if key not in self.unused},
             "sweep": {key: values.tolist() for key, values in self.axes.items()},
             "solver": _jsonable(self.solver.model_dump(mode="json")),
         }
+
+    @property
+    def unused(self) -> set[str]:
+        """Parameters this analysis does not use (their defaults are passed,
+        never stored)."""
+        return {p.name for p in self.analysis.parameters if p.unused_reason}
 
     @property
     def sha256(self) -> str:
@@ -593,6 +604,9 @@ def _validate_parameters(analysis: Analysis, spec: CaseSpec, source: _Source,
         if name in axes_specs:
             raise _fail(source, ("parameters", name), "is also a sweep axis; expected it "
                         "in one place")
+        if known[name].unused_reason:
+            raise _fail(source, ("parameters", name), f"{known[name].unused_reason}; "
+                        "expected it left out")
     fixed: dict[str, Any] = {}
     for name, parameter in known.items():
         if name in axes_specs:
@@ -621,8 +635,15 @@ def _validate_axes(analysis: Analysis, spec: CaseSpec,
             sweepable = [p.name for p in analysis.parameters if p.sweepable]
             raise _fail(source, location, f"unknown parameter of {analysis.model}; "
                         f"expected one of: {', '.join(sweepable)}")
-        if not parameter.sweepable or parameter.kind not in (int, float):
-            raise _fail(source, location, "cannot be swept; expected a scalar parameter")
+        if parameter.unused_reason:
+            raise _fail(source, location, f"{parameter.unused_reason}; expected it left out")
+        if parameter.kind not in (int, float):
+            raise _fail(source, location, "cannot be swept: a structured (fixed) parameter; "
+                        "expected it under parameters")
+        if not parameter.sweepable:
+            reason = parameter.not_sweepable_reason or "this analysis takes it fixed only"
+            raise _fail(source, location, f"cannot be swept: {reason}; expected it under "
+                        "parameters")
         values = _axis_values(axis, source, location)
         total *= values.size
         if total > MAX_GRID_POINTS:
@@ -806,19 +827,62 @@ def validate_case(data: Any, source: _Source, text: str,
                     f"{', '.join(FIGURE_SUFFIXES)} (the format follows it); got "
                     f"{_shown(str(figure_file))}")
     _validate_figure_slice(spec.output.figure_slice, axes, source)
+    warnings = _validity_warnings(analysis, spec, fixed, axes, source)
     return Case(name=name, model=model, analysis=analysis, fixed=fixed, axes=axes,
                 solver=solver, output_file=output_file, figure_file=figure_file,
-                text=text, source_path=source.path)
+                text=text, source_path=source.path, warnings=warnings)
 
 
-def load_case(path: str | Path, working: Path | None = None) -> Case:
-    """Read, parse and validate a case file."""
+def _validity_warnings(analysis: Analysis, spec: CaseSpec, fixed: Mapping[str, Any],
+                       axes: Mapping[str, np.ndarray], source: _Source) -> tuple[str, ...]:
+    """One line per parameter whose value (fixed, or any axis value) leaves
+    the range the model's data are documented for."""
+    found = []
+    for parameter in analysis.parameters:
+        low, high = parameter.valid_minimum, parameter.valid_maximum
+        if (low is None and high is None) or parameter.kind not in (int, float):
+            continue
+        if parameter.name in axes:
+            values, location = np.asarray(axes[parameter.name], float), ("sweep",
+                                                                        parameter.name)
+        elif parameter.name in spec.parameters:
+            values = np.atleast_1d(np.asarray(fixed[parameter.name], float))
+            location = ("parameters", parameter.name)
+        else:  # a default lies in its own range
+            continue
+        below = low is not None and bool((values < low).any())
+        above = high is not None and bool((values > high).any())
+        if below or above:
+            span = (f"{values.min():g} .. {values.max():g}" if values.size > 1
+                    else f"{values[0]:g}")
+            documented = f"{low:g} .. {high:g}" if low is not None and high is not None \
+                else (f">= {low:g}" if low is not None else f"<= {high:g}")
+            note = f" ({parameter.validity_note})" if parameter.validity_note else ""
+            found.append(f"{source.where(location)}: {_dotted(location)}: {span} leaves "
+                         f"{documented} [{parameter.units}], the range the model's data "
+                         f"are documented for{note}")
+    return tuple(found)
+
+
+def _strict(case: Case, strict: bool) -> Case:
+    if strict and case.warnings:
+        raise CaseError(f"{case.warnings[0]}; expected values inside it (--strict)")
+    return case
+
+
+def load_case(path: str | Path, working: Path | None = None, strict: bool = False) -> Case:
+    """Read, parse and validate a case file.
+
+    ``strict``: a value outside a documented validity range of the model's
+    data (``Case.warnings``) is an error instead of a warning.
+    """
     text = read_case_text(path)
     data, source = load_yaml(text, str(path))
-    return validate_case(data, source, text, working)
+    return _strict(validate_case(data, source, text, working), strict)
 
 
-def load_case_text(text: str, path: str = "<case>", working: Path | None = None) -> Case:
+def load_case_text(text: str, path: str = "<case>", working: Path | None = None,
+                   strict: bool = False) -> Case:
     """Parse and validate case text (as stored in a result's ``case_yaml``)."""
     data, source = load_yaml(text, path)
-    return validate_case(data, source, text, working)
+    return _strict(validate_case(data, source, text, working), strict)

@@ -233,6 +233,10 @@ def run(
     quiet: Annotated[bool, typer.Option("--quiet", "-q", metavar="",
                                             help="No progress, no summary.")
                      ] = False,
+    strict: Annotated[bool, typer.Option(
+        "--strict", metavar="",
+        help="Values outside the documented validity range of a model's data are "
+             "errors (default: warnings).")] = False,
     chunk_size: Annotated[int | None, typer.Option(
         "--chunk-size", min=1,
         help="Grid points per chunk (default: up to 2048, at least 16 chunks; results do "
@@ -245,7 +249,8 @@ def run(
     def body() -> int:
         from stabmap.case import load_case
 
-        case = load_case(case_file)  # before the heavy imports: bad input fails fast
+        case = load_case(case_file, strict=strict)  # before the heavy imports: fail fast
+        _warn(case.warnings)
         target = output if output is not None else case.output_file
         if output is not None:
             from stabmap.case import check_derived_names
@@ -407,14 +412,26 @@ def _draw(result_file: Path, figure: Path) -> None:
     write_figure(get_plotter(result.model, result.analysis), result, figure)
 
 
+def _warn(warnings: tuple[str, ...]) -> None:
+    for warning in warnings:
+        typer.echo(f"warning: {warning}", err=True)
+
+
 @app.command()
-def validate(case_file: Annotated[Path, typer.Argument(help="The YAML case file.")]) -> None:
-    """Check a case file; print what it would run."""
+def validate(
+    case_file: Annotated[Path, typer.Argument(help="The YAML case file.")],
+    strict: Annotated[bool, typer.Option(
+        "--strict", metavar="",
+        help="Values outside the documented validity range of a model's data are "
+             "errors (default: warnings).")] = False,
+) -> None:
+    """Check a case file; print what it would run, with every parameter resolved."""
 
     def body() -> int:
         from stabmap.case import load_case
 
-        case = load_case(case_file)
+        case = load_case(case_file, strict=strict)
+        _warn(case.warnings)
         axes = " x ".join(f"{name}[{len(values)}]" for name, values in case.axes.items())
         typer.echo(f"{case.source_path}: ok: {case.model}/{case.analysis.name}, {axes} = "
                    f"{case.size} points -> {case.output_file}")

@@ -46,6 +46,9 @@ class Parameter:
     Scalar parameters (``kind`` float or int) may be fixed or a sweep axis.
     Structured parameters (``kind`` object, e.g. an aerodynamic table) are
     fixed only; ``schema`` (a pydantic-compatible type) validates them.
+    ``minimum``/``maximum`` are hard limits (outside: bad input);
+    ``valid_minimum``/``valid_maximum`` the range the model's data are
+    documented for (outside: a warning, an error under ``--strict``).
     """
 
     name: str
@@ -60,6 +63,16 @@ class Parameter:
     allow_inf: bool = False
     sweepable: bool = True
     schema: Any = None
+    # Why this analysis refuses it as a sweep axis (with ``sweepable=False``).
+    not_sweepable_reason: str = ""
+    # Non-empty: this analysis does not use the parameter, and why; a value
+    # given for it is refused with that reason and it is not stored.
+    unused_reason: str = ""
+    # The range the model's data are documented for: a case leaving it gets a
+    # warning (an error under ``--strict``) naming ``validity_note``.
+    valid_minimum: float | None = None
+    valid_maximum: float | None = None
+    validity_note: str = ""
 
 
 @dataclass(frozen=True)
