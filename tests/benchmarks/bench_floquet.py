@@ -22,7 +22,7 @@ from scipy.integrate import solve_ivp
 from threadpoolctl import threadpool_limits
 
 from stabmap.case import load_case
-from stabmap.models import beam_thrust_pulsating as bp
+from stabmap.models.beam_thrust import pulsating as bp
 from stabmap.models.beam_thrust import constant_thrust_matrix, pulsating_thrust_matrix
 from stabmap.numerics.hill import set_distance
 from stabmap.sweep.engine import Engine

@@ -11,7 +11,7 @@ import time
 import numpy as np
 
 from stabmap.models import wing_rock as wr
-from stabmap.models.wing_rock_aero import PRESETS
+from stabmap.models.wing_rock.aero import PRESETS
 
 AERO = PRESETS["appendix-b-uniform"]
 VEHICLE = wr.Vehicle()

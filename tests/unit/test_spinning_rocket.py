@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from stabmap.models import spinning_rocket as sr
-from stabmap.models import spinning_rocket_closed_forms as closed
+from stabmap.models.spinning_rocket import closed_forms as closed
 from stabmap.numerics import polynomial
 
 DEFAULTS = {p.name: p.default for p in sr.PARAMETERS if p.name not in ("spin", "speed")}
@@ -254,9 +254,8 @@ def test_finalize_locates_edges_to_tolerance() -> None:
 def test_models_and_numerics_import_no_io_layers() -> None:
     forbidden = {"h5py", "matplotlib", "typer", "yaml", "stabmap.case", "stabmap.sweep",
                  "stabmap.store"}
-    root = Path(sr.__file__).parent
-    for path in (root / "spinning_rocket.py", root / "spinning_rocket_closed_forms.py",
-                 Path(polynomial.__file__)):
+    package = Path(sr.__file__).parent
+    for path in [*sorted(package.glob("*.py")), Path(polynomial.__file__)]:
         tree = ast.parse(path.read_text())
         for node in ast.walk(tree):
             if isinstance(node, ast.Import):

@@ -10,7 +10,7 @@ import pydantic
 import pytest
 
 from stabmap.models import wing_rock as wr
-from stabmap.models.wing_rock_aero import PRESETS, AeroModel, resolve_aero
+from stabmap.models.wing_rock.aero import PRESETS, AeroModel, resolve_aero
 from stabmap.numerics.polynomial_expansion import Polynomial, inverse_one_plus
 
 UNIFORM = PRESETS["appendix-b-uniform"]
@@ -258,7 +258,7 @@ def test_swept_vehicle_parameter_is_batched():
 
 def test_models_layer_imports_no_io_or_plotting():
     code = (
-        "import sys, stabmap.models.wing_rock, stabmap.models.wing_rock_aero, "
+        "import sys, stabmap.models.wing_rock, stabmap.models.wing_rock.aero, "
         "stabmap.numerics.polynomial_expansion; "
         "bad = {'h5py', 'matplotlib', 'typer', 'yaml', 'stabmap.case', 'stabmap.store'} "
         "& set(sys.modules); print(sorted(bad))"
@@ -567,7 +567,7 @@ def test_appendix_a_as_printed_against_the_derived_coefficients():
 
 
 def test_aero_schema_reports_errors_in_the_branch_the_value_belongs_to():
-    from stabmap.models.wing_rock_aero import AeroSpecification
+    from stabmap.models.wing_rock.aero import AeroSpecification
 
     adapter = pydantic.TypeAdapter(AeroSpecification)
     assert adapter.validate_python("appendix-b-uniform") == "appendix-b-uniform"

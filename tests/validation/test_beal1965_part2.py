@@ -15,7 +15,7 @@ from collections.abc import Mapping
 import numpy as np
 import pytest
 
-from stabmap.models import beam_thrust_pulsating as bp
+from stabmap.models.beam_thrust import pulsating as bp
 from stabmap.models.base import STATUS_OK
 from stabmap.models.beam_thrust import PARAMETERS
 

@@ -24,7 +24,7 @@ import numpy as np
 import pytest
 
 from stabmap.models import beam_thrust as bt
-from stabmap.models import beam_thrust_pulsating as bp
+from stabmap.models.beam_thrust import pulsating as bp
 from stabmap.numerics.beam_modes import free_free_modes, gauss_legendre_unit
 from tests.validation import beam_collocation as bc
 

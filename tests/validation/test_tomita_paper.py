@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from stabmap.models import spinning_rocket as sr
-from stabmap.models import spinning_rocket_closed_forms as closed
+from stabmap.models.spinning_rocket import closed_forms as closed
 
 EXAMPLE_1 = {p.name: p.default for p in sr.PARAMETERS if p.name not in ("spin", "speed")}
 SOLVER = sr.BoundarySolver()

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from stabmap.models import wing_rock as wr
-from stabmap.models.wing_rock_aero import PRESETS
+from stabmap.models.wing_rock.aero import PRESETS
 from stabmap.numerics.hopf import locate_hopf
 from stabmap.numerics.periodic_orbits import find_periodic_orbit, hopf_cycle_guess, sample_orbit
 

@@ -67,7 +67,7 @@ from typing import Any, Literal
 import numpy as np
 import pydantic
 
-from stabmap.models import spinning_rocket_closed_forms as closed
+from stabmap.models.spinning_rocket import closed_forms as closed
 from stabmap.models.base import (
     STATUS_NONFINITE,
     STATUS_OK,

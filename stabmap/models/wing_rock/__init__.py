@@ -13,7 +13,7 @@ Equations of motion (paper Eqs. 12–14, exact 2×2 inverse)::
 with n1 = Ixz/Ixx, n2 = Ixz/Iyy, n3 = Ixz/Izz, generalized forces
 Q̄1 = q̄ S b C_l / Ixx, Q̄2 = q̄ S c C_m / Iyy [1/s²], q̄ = ρV²/2, and the
 kinematics of Eq. (11): β = φ sin α0, β̇ = φ̇ sin α0, p = φ̇, q = θ̇, α = θ,
-α̇ = θ̇.  C_l and C_m are polynomial data (:mod:`stabmap.models.wing_rock_aero`).
+α̇ = θ̇.  C_l and C_m are polynomial data (:mod:`stabmap.models.wing_rock.aero`).
 
 The cubic model of Eq. (16) is obtained from these equations by exact
 truncated polynomial expansion (:mod:`stabmap.numerics.polynomial_expansion`),
@@ -47,7 +47,7 @@ from stabmap.models.base import (
     Parameter,
     Variable,
 )
-from stabmap.models.wing_rock_aero import (
+from stabmap.models.wing_rock.aero import (
     DEFAULT_PRESET,
     AeroModel,
     AeroSpecification,
@@ -182,7 +182,7 @@ def motion_variables(vehicle: Vehicle, alpha0: np.ndarray, max_degree: int = 3) 
     Returns
     -------
     dict
-        Name (see :data:`~stabmap.models.wing_rock_aero.MOTION_VARIABLES`) -> Polynomial.
+        Name (see :data:`~stabmap.models.wing_rock.aero.MOTION_VARIABLES`) -> Polynomial.
     """
     sin_alpha0 = np.sin(alpha0)
     half_b_over_v = vehicle.span / (2 * vehicle.airspeed)
