@@ -11,7 +11,7 @@ from stabmap.models.base import Analysis
 ANALYSES: dict[tuple[str, str], str] = {
     ("beam-thrust", "constant"): "stabmap.models.beam_thrust:CONSTANT",
     ("beam-thrust", "critical"): "stabmap.models.beam_thrust:CRITICAL",
-    ("beam-thrust", "pulsating"): "stabmap.models.beam_thrust.pulsating:PULSATING",
+    ("beam-thrust", "pulsating"): "stabmap.models.beam_thrust:PULSATING",
     ("wing-rock", "amplitude"): "stabmap.models.wing_rock:AMPLITUDE",
     ("wing-rock", "response"): "stabmap.models.wing_rock:RESPONSE",
     ("spinning-rocket", "boundary"): "stabmap.models.spinning_rocket:BOUNDARY",

@@ -11,11 +11,9 @@ from collections.abc import Callable
 
 import numpy as np
 
-from stabmap.models.beam_thrust import (
-    constant_thrust_matrix,
-    constant_thrust_spectrum,
-    stability_intervals,
-)
+from stabmap.models.beam_thrust.intervals import stability_intervals
+from stabmap.models.beam_thrust.matrices import constant_thrust_matrix
+from stabmap.models.beam_thrust.spectrum import constant_thrust_spectrum
 
 
 def best_of(function: Callable[[], object], repeat: int = 3) -> float:

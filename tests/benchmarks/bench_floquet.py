@@ -22,8 +22,8 @@ from scipy.integrate import solve_ivp
 from threadpoolctl import threadpool_limits
 
 from stabmap.case import load_case
-from stabmap.models.beam_thrust import pulsating as bp
-from stabmap.models.beam_thrust import constant_thrust_matrix, pulsating_thrust_matrix
+from stabmap.models.beam_thrust import point_stability, pulsating_options
+from stabmap.models.beam_thrust.matrices import constant_thrust_matrix, pulsating_thrust_matrix
 from stabmap.numerics.hill import set_distance
 from stabmap.sweep.engine import Engine
 
@@ -81,16 +81,16 @@ def main() -> None:
     points.update(thrust=thrust.ravel()[pick], forcing_frequency=frequency.ravel()[pick])
     with threadpool_limits(1):
         start = time.perf_counter()
-        ours = bp.evaluate_points(points, bp.PulsatingOptions())
+        ours = point_stability.evaluate_points(points, pulsating_options.PulsatingOptions())
         per_point = (time.perf_counter() - start) / pick.size
-        ours_z = bp._floquet_method(  # Z for the accuracy comparison
+        ours_z = point_stability._floquet_method(  # Z for the accuracy comparison
             constant_thrust_matrix(2, points["thrust"][:SAMPLE], points["control_gain"][:SAMPLE],
                                    points["sensor_station"][:SAMPLE]),
             fixed["thrust_ratio"] * pulsating_thrust_matrix(
                 2, points["thrust"][:SAMPLE], points["control_gain"][:SAMPLE],
                 points["sensor_station"][:SAMPLE],
                 points["forcing_frequency"][:SAMPLE] / fixed["longitudinal_frequency"]),
-            points["forcing_frequency"][:SAMPLE], bp.PulsatingOptions()).z
+            points["forcing_frequency"][:SAMPLE], pulsating_options.PulsatingOptions()).z
         naive = []
         worst = 0.0
         for k in range(SAMPLE):

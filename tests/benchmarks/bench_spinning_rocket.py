@@ -12,13 +12,13 @@ import time
 
 import numpy as np
 
-from stabmap.models import spinning_rocket as sr
+from stabmap.models.spinning_rocket import boundary, parameters
 
 
 def _points(spin: np.ndarray, speed: np.ndarray) -> dict:
-    fixed = {p.name: p.default for p in sr.PARAMETERS if p.name not in ("spin", "speed")}
+    fixed = {p.name: p.default for p in parameters.PARAMETERS if p.name not in ("spin", "speed")}
     points = {k: np.full(spin.size, v, dtype=float) for k, v in fixed.items()
-              if k not in sr.STRUCTURED_NAMES}
+              if k not in parameters.STRUCTURED_NAMES}
     points.update(stations=None, equations=fixed["equations"], spin=spin, speed=speed)
     return points
 
@@ -31,19 +31,19 @@ def main() -> None:
     timings = {}
     results = {}
     for method in ("eigenvalues", "quartic"):
-        solver = sr.BoundarySolver(method=method)
+        solver = parameters.BoundarySolver(method=method)
         best = np.inf
         for _ in range(3):
             start = time.perf_counter()
-            results[method] = sr.evaluate(points, solver)
+            results[method] = boundary.evaluate(points, solver)
             best = min(best, time.perf_counter() - start)
         timings[method] = best
-    solver = sr.BoundarySolver()
+    solver = parameters.BoundarySolver()
     grid = {k: v.reshape(400, 400) for k, v in results["quartic"].items()}
-    fixed = {p.name: p.default for p in sr.PARAMETERS if p.name not in ("spin", "speed")}
+    fixed = {p.name: p.default for p in parameters.PARAMETERS if p.name not in ("spin", "speed")}
     start = time.perf_counter()
-    sr.finalize({"spin": spin_axis, "speed": speed_axis}, fixed, solver, grid,
-                lambda q: sr.evaluate(q, solver))
+    boundary.finalize({"spin": spin_axis, "speed": speed_axis}, fixed, solver, grid,
+                lambda q: boundary.evaluate(q, solver))
     finalize_time = time.perf_counter() - start
     difference = np.abs(results["quartic"]["growth_rate"]
                         - results["eigenvalues"]["growth_rate"]).max()

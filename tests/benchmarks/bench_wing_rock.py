@@ -10,11 +10,11 @@ import time
 
 import numpy as np
 
-from stabmap.models import wing_rock as wr
+from stabmap.models.wing_rock import cubic, cycles, equations, mts, parameters, simulation
 from stabmap.models.wing_rock.aero import PRESETS
 
 AERO = PRESETS["appendix-b-uniform"]
-VEHICLE = wr.Vehicle()
+VEHICLE = equations.Vehicle()
 
 
 def _clock(function):  # noqa: ANN001, ANN202
@@ -25,9 +25,9 @@ def _clock(function):  # noqa: ANN001, ANN202
 
 def main() -> None:
     alpha0 = np.radians(np.arange(20.0, 40.001, 0.25))
-    seconds, _ = _clock(lambda: wr.mts_coefficients(wr.cubic_model(AERO, VEHICLE, alpha0)))
+    seconds, _ = _clock(lambda: mts.mts_coefficients(cubic.cubic_model(AERO, VEHICLE, alpha0)))
     print(f"MTS coefficients, {alpha0.size} points: {seconds * 1e3:.1f} ms")
-    seconds, _ = _clock(lambda: wr.p1_normal_form(wr.cubic_model(AERO, VEHICLE, alpha0)))
+    seconds, _ = _clock(lambda: cycles.p1_normal_form(cubic.cubic_model(AERO, VEHICLE, alpha0)))
     print(f"p1 by Lyapunov coefficient, {alpha0.size} points: {seconds:.2f} s")
 
     sample = np.radians(np.array([28.0, 29.0, 30.0, 32.0, 33.0, 34.0, 36.0, 38.0]))
@@ -35,12 +35,13 @@ def main() -> None:
     initial[0], initial[2] = 0.04, -0.02
 
     def batched():  # noqa: ANN202
-        return wr.simulate_to_attractor(wr.exact_system(AERO, VEHICLE, sample), initial)
+        system = equations.exact_system(AERO, VEHICLE, sample)
+        return simulation.simulate_to_attractor(system, initial)
 
     def one_by_one():  # noqa: ANN202
         return [
-            wr.simulate_to_attractor(
-                wr.exact_system(AERO, VEHICLE, sample[i : i + 1]), initial[:, i : i + 1]
+            simulation.simulate_to_attractor(
+                equations.exact_system(AERO, VEHICLE, sample[i : i + 1]), initial[:, i : i + 1]
             )
             for i in range(sample.size)
         ]
@@ -58,8 +59,8 @@ def main() -> None:
         f"(max amplitude difference {np.degrees(difference):.1e} deg)"
     )
 
-    options = wr.ContinuationOptions()
-    seconds, found = _clock(lambda: wr.continue_cycles(AERO, VEHICLE, 27.34, 40.0, options))
+    options = parameters.ContinuationOptions()
+    seconds, found = _clock(lambda: cycles.continue_cycles(AERO, VEHICLE, 27.34, 40.0, options))
     points = sum(len(b.parameter) for b in found["branches"])
     print(f"continuation from the Hopf point to 40 deg: {points} orbits, {seconds:.2f} s "
           f"({seconds / max(points, 1) * 1e3:.0f} ms per orbit)")

@@ -17,21 +17,17 @@ import pytest
 from scipy.integrate import quad
 from scipy.optimize import brentq
 
-from stabmap.models.beam_thrust import (
-    CONSTANT,
-    CRITICAL,
-    LAMBDA1_4,
-    MAX_MODES,
-    STATUS_TRUNCATED,
-    CriticalOptions,
+from stabmap.models.beam_thrust.basis import coordinate_names, rigid_coordinate_index
+from stabmap.models.beam_thrust.constant import CONSTANT
+from stabmap.models.beam_thrust.critical import CRITICAL, CriticalOptions
+from stabmap.models.beam_thrust.intervals import STATUS_TRUNCATED, stability_intervals
+from stabmap.models.beam_thrust.matrices import (
     constant_thrust_matrix,
-    constant_thrust_spectrum,
-    coordinate_names,
     longitudinal_force_shape,
     pulsating_thrust_matrix,
-    rigid_coordinate_index,
-    stability_intervals,
 )
+from stabmap.models.beam_thrust.parameters import LAMBDA1_4, MAX_MODES
+from stabmap.models.beam_thrust.spectrum import constant_thrust_spectrum
 from stabmap.numerics.beam_modes import free_free_eigenvalues, free_free_modes
 
 
@@ -503,7 +499,7 @@ def test_critical_near_miss_is_not_an_event():
 
 
 def test_analyses_share_parameter_names_and_defaults():
-    from stabmap.models.beam_thrust import PARAMETERS
+    from stabmap.models.beam_thrust.parameters import PARAMETERS
 
     def table(analysis):
         return [(p.name, p.default, p.units) for p in analysis.parameters]

@@ -58,6 +58,9 @@ def _is_under(name: str, prefix: str) -> bool:
 def test_sources_found() -> None:
     assert any(path.parent.name == "models" for path in SOURCES)
     assert any(path.parent.name == "numerics" for path in SOURCES)
+    # the concept modules inside the model and numerics packages are scanned too
+    for package in ("wing_rock", "beam_thrust", "spinning_rocket", "periodic_orbits"):
+        assert sum(path.parent.name == package for path in SOURCES) > 2, package
 
 
 @pytest.mark.parametrize("path", SOURCES, ids=lambda p: f"{p.parent.name}/{p.name}")

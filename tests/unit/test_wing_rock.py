@@ -9,13 +9,14 @@ import numpy as np
 import pydantic
 import pytest
 
-from stabmap.models import wing_rock as wr
+from stabmap.models.wing_rock import amplitude as wr_amplitude
+from stabmap.models.wing_rock import cubic, cycles, equations, mts, parameters, simulation
 from stabmap.models.wing_rock.aero import PRESETS, AeroModel, resolve_aero
 from stabmap.numerics.polynomial_expansion import Polynomial, inverse_one_plus
 
 UNIFORM = PRESETS["appendix-b-uniform"]
 DIMENSIONAL = PRESETS["appendix-b-dimensional"]
-VEHICLE = wr.Vehicle()
+VEHICLE = equations.Vehicle()
 ALPHA0 = np.radians(np.array([22.0, 27.0, 31.0, 36.0, 40.0]))
 
 
@@ -41,13 +42,13 @@ def test_inverse_one_plus_rejects_a_constant_term():
 # ---------------------------------------------------------------- Eq. (16) vs exact EOM
 
 
-def _truncated_rhs(model: wr.CubicModel, x: np.ndarray) -> np.ndarray:
+def _truncated_rhs(model: cubic.CubicModel, x: np.ndarray) -> np.ndarray:
     phi, phi_dot, theta, theta_dot = x
     roll = -model.omega_sq * phi + model.roll_damping * phi_dot
     pitch = -model.pitch_frequency_sq * theta + model.pitch_damping * theta_dot
-    for c, e in zip(model.roll, wr.ROLL_MONOMIALS, strict=True):
+    for c, e in zip(model.roll, equations.ROLL_MONOMIALS, strict=True):
         roll = roll + c * np.prod([x[i] ** e[i] for i in range(4)], axis=0)
-    for d, e in zip(model.pitch, wr.PITCH_MONOMIALS, strict=True):
+    for d, e in zip(model.pitch, equations.PITCH_MONOMIALS, strict=True):
         pitch = pitch + d * np.prod([x[i] ** e[i] for i in range(4)], axis=0)
     return np.stack([roll, pitch])
 
@@ -60,8 +61,8 @@ def test_cubic_model_is_the_third_order_taylor_expansion_of_the_exact_eom(aero):
     scale must divide the error by ~16 (degree-4 remainder), which would fail
     for any wrong coefficient of degree <= 3 (error O(h^k), k <= 3).
     """
-    model = wr.cubic_model(aero, VEHICLE, ALPHA0)
-    system = wr.exact_system(aero, VEHICLE, ALPHA0)
+    model = cubic.cubic_model(aero, VEHICLE, ALPHA0)
+    system = equations.exact_system(aero, VEHICLE, ALPHA0)
     direction = np.array([0.8, -2.5, 0.3, 1.1])[:, None] * np.ones(ALPHA0.size)
     errors = []
     for scale in (0.02, 0.01, 0.005):
@@ -78,9 +79,9 @@ def test_cubic_model_is_the_third_order_taylor_expansion_of_the_exact_eom(aero):
 
 def _unlisted_terms(aero: AeroModel, x: np.ndarray) -> np.ndarray:
     """Terms of the exact expansion (degree <= 3) outside Eq. (16)'s monomial lists."""
-    roll, pitch = wr.accelerations(aero, VEHICLE, ALPHA0, 3)
-    listed_roll = set(wr.ROLL_MONOMIALS) | {(1, 0, 0, 0), (0, 1, 0, 0)}
-    listed_pitch = set(wr.PITCH_MONOMIALS) | {(0, 0, 1, 0), (0, 0, 0, 1)}
+    roll, pitch = equations.accelerations(aero, VEHICLE, ALPHA0, 3)
+    listed_roll = set(equations.ROLL_MONOMIALS) | {(1, 0, 0, 0), (0, 1, 0, 0)}
+    listed_pitch = set(equations.PITCH_MONOMIALS) | {(0, 0, 1, 0), (0, 0, 0, 1)}
     out = np.zeros((2, x.shape[1]))
     for row, (poly, listed) in enumerate(((roll, listed_roll), (pitch, listed_pitch))):
         for exponent, value in poly.terms.items():
@@ -91,19 +92,19 @@ def _unlisted_terms(aero: AeroModel, x: np.ndarray) -> np.ndarray:
 
 def test_only_the_asymmetric_cm_term_falls_outside_eq16():
     """Appendix B's 0.4 beta cq/2V in C_m is odd in beta: the one unlisted monomial."""
-    assert wr.asymmetric_terms(UNIFORM) == ["aero.pitching_moment[7]"]
-    _, pitch = wr.accelerations(UNIFORM, VEHICLE, ALPHA0, 3)
+    assert cubic.asymmetric_terms(UNIFORM) == ["aero.pitching_moment[7]"]
+    _, pitch = equations.accelerations(UNIFORM, VEHICLE, ALPHA0, 3)
     unlisted = {
         e
         for e, v in pitch.terms.items()
-        if e not in set(wr.PITCH_MONOMIALS) | {(0, 0, 1, 0), (0, 0, 0, 1)} and np.any(v != 0)
+        if e not in set(equations.PITCH_MONOMIALS) | {(0, 0, 1, 0), (0, 0, 0, 1)} and np.any(v != 0)
     }
     assert unlisted == {(1, 0, 0, 1)}
 
 
 def test_linear_coefficients_match_the_closed_forms():
     """omega^2 = -c1_bar sin(alpha0), mu = c2_bar + c3_bar sin(alpha0) (Appendix A, correct)."""
-    model = wr.cubic_model(UNIFORM, VEHICLE, ALPHA0)
+    model = cubic.cubic_model(UNIFORM, VEHICLE, ALPHA0)
     k_roll = VEHICLE.roll_moment_scale
     half_b_v = VEHICLE.span / (2 * VEHICLE.airspeed)
     a = ALPHA0
@@ -120,7 +121,7 @@ def test_linear_coefficients_match_the_closed_forms():
 
 
 def test_exact_jacobian_and_scalar_path_match_the_batched_field():
-    rhs = wr.ParameterisedSystem(UNIFORM, VEHICLE)
+    rhs = cycles.ParameterisedSystem(UNIFORM, VEHICLE)
     x = np.array([0.2, -0.5, 0.05, 0.3])
     batched = rhs.system(31.0).derivative(x[:, None])[:, 0]
     np.testing.assert_allclose(rhs(x, 31.0), batched, rtol=1e-14, atol=1e-15)
@@ -142,15 +143,17 @@ def test_exact_jacobian_and_scalar_path_match_the_batched_field():
 def test_p1_closed_form_equals_numerical_averaging():
     """Eq. (34) p1 vs averaging with an FFT harmonic balance of the pitch response."""
     for aero in (UNIFORM, DIMENSIONAL):
-        model = wr.cubic_model(aero, VEHICLE, ALPHA0)
+        model = cubic.cubic_model(aero, VEHICLE, ALPHA0)
         # both are exact for trigonometric polynomials of degree <= 6 with 64 samples
-        np.testing.assert_allclose(wr.averaged_p1(model), wr.mts_coefficients(model).p1, rtol=1e-12)
+        np.testing.assert_allclose(
+            mts.averaged_p1(model), mts.mts_coefficients(model).p1, rtol=1e-12
+        )
 
 
 def test_mts_amplitude_cases():
     mu = np.array([-1.0, 0.0, 2.0, 2.0])
     p1 = np.array([-1.0, -1.0, -4.0, 1.0])
-    amplitude = wr.mts_amplitude(mu, p1)
+    amplitude = mts.mts_amplitude(mu, p1)
     np.testing.assert_array_equal(amplitude[:2], [0.0, 0.0])
     assert amplitude[2] == pytest.approx(0.5)
     assert np.isnan(amplitude[3])  # subcritical: no small stable cycle
@@ -158,15 +161,15 @@ def test_mts_amplitude_cases():
 
 def test_mts_response_starts_at_the_initial_state_and_reaches_eq50():
     alpha0 = np.radians([29.0])
-    model = wr.cubic_model(UNIFORM, VEHICLE, alpha0)
-    coefficients = wr.mts_coefficients(model)
+    model = cubic.cubic_model(UNIFORM, VEHICLE, alpha0)
+    coefficients = mts.mts_coefficients(model)
     time = np.linspace(0.0, 60.0, 30001)
     initial = np.array([[0.04], [0.0], [-0.02], [0.0]])
-    response = wr.mts_response(model, coefficients, time, initial)
+    response = mts.mts_response(model, coefficients, time, initial)
     assert response.roll[0, 0] == pytest.approx(0.04, abs=1e-14)
     assert response.pitch[0, 0] == pytest.approx(-0.02, abs=1e-14)
     # after 60 s (mu~ t = 19) A1 has converged to Eq. (50) to ~exp(-19)
-    limit = wr.mts_amplitude(model.roll_damping, coefficients.p1)[0]
+    limit = mts.mts_amplitude(model.roll_damping, coefficients.p1)[0]
     assert response.roll_amplitude[0, -1] == pytest.approx(limit, rel=1e-6)
 
 
@@ -175,7 +178,7 @@ def test_measure_cycle_on_a_synthetic_signal():
     w = 4.1
     roll = 0.3 + 0.15 * np.sin(w * time + 0.2)
     pitch = -0.01 + 0.002 * np.cos(w * time) + 0.005 * np.sin(2 * w * time + 1.0)
-    measures = wr.measure_cycle(time, roll[None], pitch[None])
+    measures = simulation.measure_cycle(time, roll[None], pitch[None])
     # peak refinement by parabolas: error ~ (w dt)^4 / 100 relative; crossings ~ 1e-6
     assert measures.roll_amplitude[0] == pytest.approx(0.15, rel=1e-5)
     assert measures.roll_mean[0] == pytest.approx(0.3, rel=1e-5)
@@ -213,11 +216,11 @@ def test_aero_presets_and_validation():
 def test_prepare_rejects_a_constant_term():
     aero = {"rolling_moment": [{"coefficients": [0.01]}], "pitching_moment": []}
     with pytest.raises(ValueError, match="constant term"):
-        wr.prepare({"aero": aero})
+        parameters.prepare({"aero": aero})
 
 
 def _points(alpha0_deg, **overrides):
-    values = {p.name: p.default for p in wr.PARAMETERS}
+    values = {p.name: p.default for p in parameters.PARAMETERS}
     values.update(overrides)
     n = len(alpha0_deg)
     points = {k: (np.full(n, v, dtype=float) if k != "aero" else v) for k, v in values.items()}
@@ -226,9 +229,9 @@ def _points(alpha0_deg, **overrides):
 
 
 def test_evaluate_amplitude_without_simulation_shapes_and_routes():
-    options = wr.AmplitudeOptions(simulate=False, p1_by_normal_form=True)
-    out = wr.AMPLITUDE.evaluate(_points([22.0, 30.0, 38.0]), options)
-    names = {v.name for v in wr.AMPLITUDE.outputs(None, None, options)}
+    options = parameters.AmplitudeOptions(simulate=False, p1_by_normal_form=True)
+    out = wr_amplitude.AMPLITUDE.evaluate(_points([22.0, 30.0, 38.0]), options)
+    names = {v.name for v in wr_amplitude.AMPLITUDE.outputs(None, None, options)}
     assert names <= set(out)
     assert out["status"].dtype == np.int8 and np.all(out["status"] == 0)
     assert out["amplitude_mts_deg"][0] == 0.0 and out["amplitude_mts_deg"][1] > 0
@@ -239,17 +242,17 @@ def test_evaluate_amplitude_without_simulation_shapes_and_routes():
 
 def test_divergent_points_get_the_diverged_status():
     """At 39 deg the paper's initial condition leaves every bounded set (uniform reading)."""
-    options = wr.AmplitudeOptions(
-        simulation=wr.SimulationOptions(segment=10.0, max_duration=60.0, rtol=1e-8)
+    options = parameters.AmplitudeOptions(
+        simulation=parameters.SimulationOptions(segment=10.0, max_duration=60.0, rtol=1e-8)
     )
-    out = wr.AMPLITUDE.evaluate(_points([39.0]), options)
-    assert out["status"][0] == wr.STATUS_DIVERGED
+    out = wr_amplitude.AMPLITUDE.evaluate(_points([39.0]), options)
+    assert out["status"][0] == wr_amplitude.STATUS_DIVERGED
     assert np.isnan(out["amplitude_simulated_deg"][0])
 
 
 def test_swept_vehicle_parameter_is_batched():
     points = _points([31.0, 31.0], airspeed=np.array([100.0, 120.0]))
-    out = wr.AMPLITUDE.evaluate(points, wr.AmplitudeOptions(simulate=False))
+    out = wr_amplitude.AMPLITUDE.evaluate(points, parameters.AmplitudeOptions(simulate=False))
     scale = (120.0 / 100.0) ** 2  # omega^2 ~ dynamic pressure
     assert out["natural_roll_frequency"][1] ** 2 == pytest.approx(
         scale * out["natural_roll_frequency"][0] ** 2, rel=1e-12
@@ -452,8 +455,14 @@ def _bar_coefficients(aero: AeroModel, alpha0: float):
         name: Polynomial.variable(6, index, np.full(1, scale), 3)
         for name, (index, scale) in scales.items()
     }
-    q1 = wr.moment_coefficient(aero.rolling_moment, variables, a, 3) * VEHICLE.roll_moment_scale
-    q2 = wr.moment_coefficient(aero.pitching_moment, variables, a, 3) * VEHICLE.pitch_moment_scale
+    q1 = (
+        equations.moment_coefficient(aero.rolling_moment, variables, a, 3)
+        * VEHICLE.roll_moment_scale
+    )
+    q2 = (
+        equations.moment_coefficient(aero.pitching_moment, variables, a, 3)
+        * VEHICLE.pitch_moment_scale
+    )
 
     def exponent(monomial):
         e = [0] * 6
@@ -530,7 +539,7 @@ def test_appendix_a_as_printed_against_the_derived_coefficients():
     s = np.sin(alpha0)
     c, d = _bar_coefficients(aero, alpha0)
     printed_roll, printed_pitch, linear = _appendix_a_as_printed(c, d, s)
-    model = wr.cubic_model(aero, VEHICLE, np.array([alpha0]))
+    model = cubic.cubic_model(aero, VEHICLE, np.array([alpha0]))
     for name, value in linear.items():
         assert getattr(model, name)[0] == pytest.approx(value, rel=1e-12)
     wrong_roll = {
@@ -586,12 +595,12 @@ def test_finalize_reports_onset_and_survives_a_failed_continuation(monkeypatch):
     def broken(*args, **kwargs):
         raise np.linalg.LinAlgError("singular Newton matrix")
 
-    monkeypatch.setattr(wr, "continue_cycles", broken)
-    fixed = {p.name: p.default for p in wr.PARAMETERS if p.name != "alpha0_deg"}
+    monkeypatch.setattr(wr_amplitude, "continue_cycles", broken)
+    fixed = {p.name: p.default for p in parameters.PARAMETERS if p.name != "alpha0_deg"}
     axes = {"alpha0_deg": np.array([26.0, 28.0])}
     grid = {"status": np.zeros(2, dtype=np.int8)}
-    options = wr.AmplitudeOptions(simulate=False)
-    result = wr.AMPLITUDE.finalize(axes, fixed, options, grid, None)
+    options = parameters.AmplitudeOptions(simulate=False)
+    result = wr_amplitude.AMPLITUDE.finalize(axes, fixed, options, grid, None)
     assert result.attributes["onset_alpha0_deg"] == pytest.approx(27.3369, abs=1e-4)
     assert "LinAlgError" in result.attributes["continuation_error"]
     assert not result.variables
@@ -604,14 +613,14 @@ def test_simulated_outputs_are_bitwise_independent_of_the_batch():
     (39 deg) in one batch; short settings keep it fast (the property is per step).
     """
     alpha0 = [26.0, 29.0, 39.0, 33.0, 36.0]
-    options = wr.AmplitudeOptions(
-        simulation=wr.SimulationOptions(segment=4.0, max_duration=12.0, rtol=1e-9)
+    options = parameters.AmplitudeOptions(
+        simulation=parameters.SimulationOptions(segment=4.0, max_duration=12.0, rtol=1e-9)
     )
-    batch = wr.AMPLITUDE.evaluate(_points(alpha0), options)
-    reverse = wr.AMPLITUDE.evaluate(_points(alpha0[::-1]), options)
-    assert batch["status"][2] == wr.STATUS_DIVERGED
+    batch = wr_amplitude.AMPLITUDE.evaluate(_points(alpha0), options)
+    reverse = wr_amplitude.AMPLITUDE.evaluate(_points(alpha0[::-1]), options)
+    assert batch["status"][2] == wr_amplitude.STATUS_DIVERGED
     for i, a in enumerate(alpha0):
-        alone = wr.AMPLITUDE.evaluate(_points([a]), options)
+        alone = wr_amplitude.AMPLITUDE.evaluate(_points([a]), options)
         for key, values in batch.items():
             assert np.array_equal(alone[key][0], values[i], equal_nan=True), (key, a)
             assert np.array_equal(reverse[key][-1 - i], values[i], equal_nan=True), (key, a)

@@ -31,7 +31,9 @@ import numpy as np
 import pytest
 from scipy.optimize import minimize_scalar
 
-from stabmap.models import beam_thrust as bt
+from stabmap.models.beam_thrust import constant as bt_constant
+from stabmap.models.beam_thrust import critical as bt_critical
+from stabmap.models.beam_thrust import events, matrices, parameters
 from tests.validation import beam_collocation as bc
 
 # Reference values. Collocation degree 40; checked against the power series and the closed
@@ -45,7 +47,7 @@ COALESCENCE = {                                     # Kθ = 0: (thrust, ω̄² a
 FIG4A_INTERVAL = (16.936003733774683, 21.252116553219093)  # Kθ = 1, ξG = 0
 FIG4B_GAIN_THRESHOLD = 1.0443986414729287  # ξG = 0.2: coalescence only for Kθ above this
 
-N_MAX = bt.MAX_MODES  # 40
+N_MAX = parameters.MAX_MODES  # 40
 
 
 def critical(modes: int, gains: list[float], stations: list[float], max_thrust: float,
@@ -53,22 +55,22 @@ def critical(modes: int, gains: list[float], stations: list[float], max_thrust: 
     """The package's ``critical`` analysis at the given points."""
     n = len(gains)
     points: dict[str, np.ndarray] = {p.name: np.full(n, p.default, dtype=float)
-                                     for p in bt.PARAMETERS if p.kind is not object}
+                                     for p in parameters.PARAMETERS if p.kind is not object}
     points["modes"] = np.full(n, modes, dtype=int)
     points["control_gain"] = np.asarray(gains, dtype=float)
     points["sensor_station"] = np.asarray(stations, dtype=float)
-    options = bt.CriticalOptions(max_thrust=max_thrust, thrust_step=step, rtol=1e-11,
+    options = bt_critical.CriticalOptions(max_thrust=max_thrust, thrust_step=step, rtol=1e-11,
                                  max_intervals=4, max_events=8)
-    return bt.CRITICAL.evaluate(points, options)
+    return bt_critical.CRITICAL.evaluate(points, options)
 
 
 def constant(modes: int, thrust: float, gain: float, station: float) -> np.ndarray:
     """The package's ``constant`` analysis: ω̄² of the vibratory modes at one point."""
     points: dict[str, np.ndarray] = {p.name: np.full(1, p.default, dtype=float)
-                                     for p in bt.PARAMETERS if p.kind is not object}
+                                     for p in parameters.PARAMETERS if p.kind is not object}
     points.update(modes=np.array([modes]), thrust=np.array([thrust]),
                   control_gain=np.array([gain]), sensor_station=np.array([station]))
-    out = bt.CONSTANT.evaluate(points, None)
+    out = bt_constant.CONSTANT.evaluate(points, None)
     values = (out["omega_sq_real"] + 1j * out["omega_sq_imag"])[0, : modes + 1]
     if gain * thrust == 0.0:  # the rigid rotation, an exact zero of F, is not vibratory
         values = values[np.abs(values) > 0.0]
@@ -157,7 +159,7 @@ def test_coalescence_thrusts_without_control(kzero_scans: dict, index: int, name
     assert limit == pytest.approx(reference, rel=tol_extrapolated)
     if index == 0:
         out = kzero_scans[N_MAX]
-        assert out["mechanism"][0] == bt.MECHANISM_COALESCENCE
+        assert out["mechanism"][0] == events.MECHANISM_COALESCENCE
         assert out["critical_thrust"][0] == pytest.approx(reference, rel=tol_raw)
         # ω̄² of the coalescing pair: Galerkin N = 40 vs reference, measured 3.6e-7
         assert out["critical_omega_sq"][0] == pytest.approx(omega2, rel=1e-6)
@@ -207,15 +209,15 @@ def test_fig4_coalescence_region_only_for_nose_sensor(control_scans: dict) -> No
     errors = []
     for n, out in control_scans.items():
         # ξG = 0: a flutter region that opens and closes by coalescence, then divergence
-        assert out["onset_mechanism"][0][:2].tolist() == [bt.MECHANISM_COALESCENCE,
-                                                          bt.MECHANISM_DIVERGENCE]
-        assert out["end_mechanism"][0][0] == bt.MECHANISM_COALESCENCE
+        assert out["onset_mechanism"][0][:2].tolist() == [events.MECHANISM_COALESCENCE,
+                                                          events.MECHANISM_DIVERGENCE]
+        assert out["end_mechanism"][0][0] == events.MECHANISM_COALESCENCE
         lo, hi = out["unstable_lo"][0][0], out["unstable_hi"][0][0]
         errors.append(max(abs(lo - lo_ref) / lo_ref, abs(hi - hi_ref) / hi_ref))
         if n >= 20:
             # ξG = 0.2, 0.5, 0.8 (and the other gains): stable up to the zero crossing
             for row in range(1, len(CONTROL_POINTS)):
-                assert out["mechanism"][row] == bt.MECHANISM_DIVERGENCE
+                assert out["mechanism"][row] == events.MECHANISM_DIVERGENCE
                 assert out["critical_thrust"][row] == pytest.approx(SILVERBERG, rel=1e-3)
     assert errors[-1] < FIG4_INTERVAL_TOL
     assert errors[0] > errors[1] > errors[2]
@@ -231,10 +233,10 @@ def test_fig4b_region_is_a_two_mode_artefact() -> None:
     exists for N <= 4 Galerkin, but not for N >= 5, and not in the reference: there the
     region needs Kθ > 1.0444."""
     by_n = {n: critical(n, [1.0], [0.2], 30.0, 0.25) for n in (2, 5, N_MAX)}
-    assert by_n[2]["mechanism"][0] == bt.MECHANISM_COALESCENCE      # paper's curve b
+    assert by_n[2]["mechanism"][0] == events.MECHANISM_COALESCENCE      # paper's curve b
     assert by_n[2]["unstable_hi"][0][0] < SILVERBERG                # it closes again
     for n in (5, N_MAX):
-        assert by_n[n]["mechanism"][0] == bt.MECHANISM_DIVERGENCE
+        assert by_n[n]["mechanism"][0] == events.MECHANISM_DIVERGENCE
     def closest(gain: float) -> float:  # min over thrust of (ω̄a² − ω̄b²)², < 0 if complex
         return float(minimize_scalar(lambda t: bc.pair_discriminant(t, 32, (0, 1), gain, 0.2),
                                      bounds=(15.0, 24.0), method="bounded",
@@ -282,8 +284,8 @@ def test_pulsating_matrix_frozen_time(thrust: float, gain: float, station: float
         errors = []
         for n in (20, N_MAX):
             t, k, x = np.array([thrust]), np.array([gain]), np.array([station])
-            f = bt.constant_thrust_matrix(n, t, k, x)[0]
-            g = bt.pulsating_thrust_matrix(n, t, k, x, np.array([sigma]))[0]
+            f = matrices.constant_thrust_matrix(n, t, k, x)[0]
+            g = matrices.pulsating_thrust_matrix(n, t, k, x, np.array([sigma]))[0]
             values = ordered(np.linalg.eigvals(f + c * g))[:5]
             errors.append(scaled_error(values, reference))
         assert errors[1] < tol, (c, sigma)

@@ -14,11 +14,8 @@ import pytest
 from scipy.optimize import brentq
 from scipy.special import jv
 
-from stabmap.models.beam_thrust import (
-    MECHANISM_COALESCENCE,
-    MECHANISM_DIVERGENCE,
-    stability_intervals,
-)
+from stabmap.models.beam_thrust.events import MECHANISM_COALESCENCE, MECHANISM_DIVERGENCE
+from stabmap.models.beam_thrust.intervals import stability_intervals
 
 SCAN = np.linspace(0.0, 1000.0, 4001)  # step 0.25: well below every region width
 
@@ -178,7 +175,7 @@ def test_beal1965_fig2_curves_for_n_above_2_indistinguishable():
     # curves are plotted to the scale shown in the figure" (Fig. 2, ω̄ from 0 to
     # about 3): the two lowest frequencies of N = 3 and N = 5 below the critical
     # thrust differ by < 0.01 (a line width, 0.3 % of the axis); N = 2 visibly.
-    from stabmap.models.beam_thrust import constant_thrust_spectrum
+    from stabmap.models.beam_thrust.spectrum import constant_thrust_spectrum
 
     thrust = np.linspace(0.0, 105.0, 211)
 

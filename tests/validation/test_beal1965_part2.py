@@ -15,9 +15,11 @@ from collections.abc import Mapping
 import numpy as np
 import pytest
 
-from stabmap.models.beam_thrust import pulsating as bp
 from stabmap.models.base import STATUS_OK
-from stabmap.models.beam_thrust import PARAMETERS
+from stabmap.models.beam_thrust import loci as bt_loci
+from stabmap.models.beam_thrust import point_stability, pulsating
+from stabmap.models.beam_thrust.parameters import PARAMETERS
+from stabmap.models.beam_thrust.pulsating_options import PulsatingOptions
 
 FIXED = {parameter.name: parameter.default for parameter in PARAMETERS}
 FIXED.update(modes=2, control_gain=1.0, sensor_station=0.5, thrust_ratio=0.1)
@@ -26,18 +28,18 @@ FIXED.update(modes=2, control_gain=1.0, sensor_station=0.5, thrust_ratio=0.1)
 def _chart(thrust: np.ndarray, frequency: np.ndarray, solver=None, **fixed):
     """Grid + finalize for a small chart, as the engine would run it."""
     parameters = dict(FIXED, **fixed)
-    solver = solver or bp.PulsatingOptions()
+    solver = solver or PulsatingOptions()
 
     def evaluate(points: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
         n = len(next(iter(points.values())))
         full = {name: np.asarray(points[name]) if name in points else np.full(n, value)
                 for name, value in parameters.items()}
-        return bp.evaluate_points(full, solver)
+        return point_stability.evaluate_points(full, solver)
 
     rows, columns = np.meshgrid(thrust, frequency, indexing="ij")
     out = evaluate({"thrust": rows.ravel(), "forcing_frequency": columns.ravel()})
     grid = {name: value.reshape(rows.shape) for name, value in out.items()}
-    final = bp._finalize({"thrust": thrust, "forcing_frequency": frequency}, parameters,
+    final = pulsating._finalize({"thrust": thrust, "forcing_frequency": frequency}, parameters,
                          solver, grid, evaluate)
     labels = final.attributes["locus_labels"].split(";")
     return grid, final, labels
@@ -155,7 +157,7 @@ def test_beal1965_regions_emanate_from_mettler_loci():
     frequency = np.linspace(0.05, 7.0, 60)
     # at gamma = 1e-3 the 2 omega(1) tongue is only 1e-9 deep in Z (|Z| - 1),
     # below the default Z tolerance (~3e-8): finer steps resolve it
-    fine = bp.PulsatingOptions(minimum_steps=64, steps_per_radian=4.0)
+    fine = PulsatingOptions(minimum_steps=64, steps_per_radian=4.0)
     _, final, labels = _chart(np.array([8.0]), frequency, solver=fine,
                               longitudinal_frequency=100.0, thrust_ratio=1e-3)
     loci = final.variables["locus_frequency"][0]
@@ -173,9 +175,9 @@ def test_beal1965_critical_thrust_attribute_n2():
     Our converged N = 2 Galerkin value is 26.577 (3.4 % below the paper's
     value read off Fig. 6; the Part I tests hold the same number).
     """
-    value = bp.critical_thrust(2, 1.0, 0.5)
+    value = bt_loci.critical_thrust(2, 1.0, 0.5)
     assert value == pytest.approx(26.577, abs=2e-3)
-    frequencies = bp.constant_thrust_frequencies(
+    frequencies = bt_loci.constant_thrust_frequencies(
         2, np.array([value - 1e-4]), np.ones(1), np.full(1, 0.5))
     assert frequencies[0, 0] < 0.05  # the q_B-dominated frequency goes to zero
 
@@ -187,8 +189,8 @@ def test_floquet_and_hill_agree_on_beal_chart():
     points = {name: np.full(n, value) for name, value in FIXED.items()}
     points.update(thrust=thrust.ravel(), forcing_frequency=frequency.ravel(),
                   longitudinal_frequency=np.full(n, 4.0))
-    by_floquet = bp.evaluate_points(points, bp.PulsatingOptions())
-    by_hill = bp.evaluate_points(points, bp.PulsatingOptions(method="hill"))
+    by_floquet = point_stability.evaluate_points(points, PulsatingOptions())
+    by_hill = point_stability.evaluate_points(points, PulsatingOptions(method="hill"))
     ok = (by_floquet["status"] == STATUS_OK) & (by_hill["status"] == STATUS_OK)
     assert ok.mean() > 0.9
     # away from edges (|margin| > 1e-6) the classifications agree exactly
@@ -205,10 +207,10 @@ def test_solver_options_reject_unknown_method_and_keys():
     import pydantic
 
     with pytest.raises(pydantic.ValidationError) as error:
-        bp.PulsatingOptions(method="runge")
+        PulsatingOptions(method="runge")
     assert "floquet" in str(error.value) and "hill" in str(error.value)
     with pytest.raises(pydantic.ValidationError):
-        bp.PulsatingOptions(stepz=3)
+        PulsatingOptions(stepz=3)
 
 
 def test_longitudinal_resonance_is_singular_not_garbage():
@@ -218,7 +220,7 @@ def test_longitudinal_resonance_is_singular_not_garbage():
     points = {name: np.full(n, value) for name, value in FIXED.items()}
     points.update(thrust=np.full(n, 5.0), longitudinal_frequency=np.full(n, 2.0),
                   forcing_frequency=np.array([2.0, 4.0, 3.0]))
-    out = bp.evaluate_points(points, bp.PulsatingOptions())
+    out = point_stability.evaluate_points(points, PulsatingOptions())
     np.testing.assert_array_equal(out["status"], [STATUS_SINGULAR, STATUS_SINGULAR, STATUS_OK])
     assert np.isnan(out["growth_rate"][:2]).all() and np.isfinite(out["growth_rate"][2])
 
@@ -231,8 +233,9 @@ def test_point_results_do_not_depend_on_the_batch():
     points = {name: np.full(n, value) for name, value in FIXED.items()}
     points.update(thrust=rng.uniform(0.5, 25, n), forcing_frequency=rng.uniform(0.05, 7, n),
                   longitudinal_frequency=np.full(n, 4.0))
-    whole = bp.evaluate_points(points, bp.PulsatingOptions())
-    part = bp.evaluate_points({k: v[7:12] for k, v in points.items()}, bp.PulsatingOptions())
+    whole = point_stability.evaluate_points(points, PulsatingOptions())
+    part = point_stability.evaluate_points({k: v[7:12] for k, v in points.items()},
+                                           PulsatingOptions())
     for name in ("growth_rate", "stability_margin", "z_error"):
         np.testing.assert_array_equal(part[name], whole[name][7:12])
 
@@ -246,13 +249,13 @@ def test_stable_points_have_no_speckle():
     points = {name: np.full(n, value) for name, value in FIXED.items()}
     points.update(thrust=thrust.ravel(), forcing_frequency=frequency.ravel(),
                   longitudinal_frequency=np.full(n, 100.0))
-    out = bp.evaluate_points(points, bp.PulsatingOptions())
+    out = point_stability.evaluate_points(points, PulsatingOptions())
     stable = out["stable"] == 1
     assert stable.mean() > 0.8
     # log|rho| of a stable point is round-off (1e-12 allows for eig's eps*|M|)
     assert np.all(np.abs(np.log(out["max_multiplier"][stable])) < 1e-12)
-    fine = bp.evaluate_points(points, bp.PulsatingOptions(steps_per_radian=6.0,
-                                                          minimum_steps=64))
+    fine = point_stability.evaluate_points(points, PulsatingOptions(steps_per_radian=6.0,
+                                                                          minimum_steps=64))
     # isolated flips would be speckle; only points within 1e-7 of an edge in
     # Z (a few 1e-8 in forcing frequency) may legitimately differ
     clear = np.abs(fine["stability_margin"]) > 1e-7
@@ -269,7 +272,7 @@ def test_pulsating_chart_end_to_end_and_plot(tmp_path, monkeypatch):
     from stabmap.store import read_result, write_result
     from stabmap.sweep.engine import Engine
 
-    assert get_analysis("beam-thrust", "pulsating") is bp.PULSATING
+    assert get_analysis("beam-thrust", "pulsating") is pulsating.PULSATING
     case_file = (Path(__file__).parents[1] / "regression" / "cases"
                  / "beal_pulsating_small.yaml")
     monkeypatch.chdir(tmp_path)
@@ -299,8 +302,8 @@ def test_located_edges_are_exact_not_tolerance_shifted():
     ~1e3 smaller) moves them by less than the edge tolerance."""
     frequency = np.linspace(1.9, 2.1, 12)
     edges = []
-    for solver in (bp.PulsatingOptions(),
-                   bp.PulsatingOptions(minimum_steps=32, steps_per_radian=6.0)):
+    for solver in (PulsatingOptions(),
+                   PulsatingOptions(minimum_steps=32, steps_per_radian=6.0)):
         _, final, labels = _chart(np.array([1.0]), frequency, solver=solver,
                                   longitudinal_frequency=100.0)
         mine = final.variables["interval_locus"][0] == labels.index("2*omega(1)")
@@ -325,7 +328,7 @@ def test_located_edges_confirmed_by_hill(fig7):
     points = {name: np.full(n, value) for name, value in FIXED.items()}
     points.update(thrust=np.full(n, 8.0), forcing_frequency=frequency,
                   longitudinal_frequency=np.full(n, 100.0))
-    by_hill = bp.evaluate_points(points, bp.PulsatingOptions(method="hill"))
+    by_hill = point_stability.evaluate_points(points, PulsatingOptions(method="hill"))
     assert np.all(by_hill["status"] == STATUS_OK)
     expected = np.concatenate([np.tile([1, 0], finite.sum()), np.tile([0, 1], finite.sum())])
     # 1e-6 from an edge the margin is >= ~1e-7 in Z for these tongues, far

@@ -23,13 +23,23 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from stabmap.models import beam_thrust as bt
-from stabmap.models.beam_thrust import pulsating as bp
+from stabmap.models.beam_thrust import basis as bt_basis
+from stabmap.models.beam_thrust import (
+    constant,
+    events,
+    loci,
+    matrices,
+    parameters,
+    point_stability,
+    pulsating_options,
+)
+from stabmap.models.beam_thrust import intervals as bt_intervals
+from stabmap.models.beam_thrust import spectrum as bt_spectrum
 from stabmap.numerics.beam_modes import free_free_modes, gauss_legendre_unit
 from tests.validation import beam_collocation as bc
 
-ENRICHED = bt.BASIS_SHEAR_ENRICHED
-FREE = bt.BASIS_FREE_FREE
+ENRICHED = bt_basis.BASIS_SHEAR_ENRICHED
+FREE = bt_basis.BASIS_FREE_FREE
 
 SILVERBERG = 25.638181376802  # bc.silverberg_thrust(), closed form (Beal Eq. 23)
 FIG4A_INTERVAL = (16.936003733774683, 21.252116553219093)  # Kθ = 1, ξG = 0, collocation
@@ -43,7 +53,7 @@ ORDERS = (5, 10, 20)
 def intervals(modes: int, basis: str, gains: np.ndarray, stations: np.ndarray,
               max_thrust: float, step: float) -> dict[str, np.ndarray]:
     samples = np.linspace(0.0, max_thrust, int(round(max_thrust / step)) + 1)
-    return bt.stability_intervals(modes, gains, stations, samples, rtol=1e-11,
+    return bt_intervals.stability_intervals(modes, gains, stations, samples, rtol=1e-11,
                                   max_intervals=4, max_events=8, basis=basis)
 
 
@@ -54,7 +64,7 @@ def ordered(values: np.ndarray) -> np.ndarray:
 def vibratory(modes: int, thrust: float, gain: float, station: float, basis: str
               ) -> np.ndarray:
     """The lowest four vibratory ω̄² of the constant-thrust spectrum."""
-    spectrum = bt.constant_thrust_spectrum(modes, [thrust], [gain], [station], basis=basis)
+    spectrum = bt_spectrum.constant_thrust_spectrum(modes, [thrust], [gain], [station], basis=basis)
     return ordered(spectrum.values[0][spectrum.vibratory[0]])[:4]
 
 
@@ -68,10 +78,10 @@ def scaled_error(values: np.ndarray, reference: np.ndarray) -> float:
 # Structure
 
 
-@pytest.mark.parametrize("modes", [1, 5, 20, bt.MAX_MODES])
+@pytest.mark.parametrize("modes", [1, 5, 20, parameters.MAX_MODES])
 def test_shear_function_is_orthonormal_and_carries_end_shear(modes: int) -> None:
-    nodes, weights = gauss_legendre_unit(bt._quadrature_order(modes))
-    psi = bt.shear_function(modes, nodes)
+    nodes, weights = gauss_legendre_unit(bt_basis._quadrature_order(modes))
+    psi = bt_basis.shear_function(modes, nodes)
     others = np.column_stack([np.ones_like(nodes), nodes, free_free_modes(modes, nodes)])
     # orthogonal to 1, ξ and every φk, unit norm, to rounding amplified by the
     # cancellation in ψ ∝ p − Pp: ‖p − Pp‖ falls from 5e-4 (N = 1) to 1.8e-8 (N = 40);
@@ -81,23 +91,23 @@ def test_shear_function_is_orthonormal_and_carries_end_shear(modes: int) -> None
     # free ends: ψ''(0) = ψ'''(0) = ψ''(1) = 0 (the φk meet them, p does exactly);
     # ψ'''(1) ≠ 0 is the point of it
     ends = np.array([0.0, 1.0])
-    second, third = bt.shear_function(modes, ends, 2), bt.shear_function(modes, ends, 3)
+    second, third = bt_basis.shear_function(modes, ends, 2), bt_basis.shear_function(modes, ends, 3)
     scale = abs(third[1])
     assert scale > 1.0
     assert max(abs(second[0]), abs(second[1]), abs(third[0])) < 1e-9 * scale
 
 
 def test_coordinates_and_shapes() -> None:
-    assert bt.coordinate_names(3, ENRICHED) == ["q1", "q2", "q3", "qS", "qB"]
-    assert bt.rigid_coordinate_index(3, ENRICHED) == 4
-    assert bt.coordinate_count(3, ENRICHED) == 5
-    assert bt.coordinate_names(3) == ["q1", "q2", "q3", "qB"]  # default unchanged
+    assert bt_basis.coordinate_names(3, ENRICHED) == ["q1", "q2", "q3", "qS", "qB"]
+    assert bt_basis.rigid_coordinate_index(3, ENRICHED) == 4
+    assert bt_basis.coordinate_count(3, ENRICHED) == 5
+    assert bt_basis.coordinate_names(3) == ["q1", "q2", "q3", "qB"]  # default unchanged
     t, k, x = np.array([8.0, 20.0]), np.array([1.0, 0.0]), np.array([0.5, 0.2])
-    f = bt.constant_thrust_matrix(3, t, k, x, basis=ENRICHED)
-    g = bt.pulsating_thrust_matrix(3, t, k, x, np.array([0.1, 0.0]), basis=ENRICHED)
+    f = matrices.constant_thrust_matrix(3, t, k, x, basis=ENRICHED)
+    g = matrices.pulsating_thrust_matrix(3, t, k, x, np.array([0.1, 0.0]), basis=ENRICHED)
     assert f.shape == g.shape == (2, 5, 5)
     with pytest.raises(ValueError, match="basis"):
-        bt.constant_thrust_matrix(3, t, k, x, basis="chebyshev")
+        matrices.constant_thrust_matrix(3, t, k, x, basis="chebyshev")
 
 
 def test_free_free_block_of_f_is_unchanged() -> None:
@@ -105,8 +115,8 @@ def test_free_free_block_of_f_is_unchanged() -> None:
     enriched F only borders it with the q_S row and column."""
     t, k, x = np.array([5.0, 30.0, 80.0]), np.array([0.0, 1.0, 2.0]), np.array([0.0, 0.5, 0.8])
     for modes in (2, 10):
-        free = bt.constant_thrust_matrix(modes, t, k, x)
-        enriched = bt.constant_thrust_matrix(modes, t, k, x, basis=ENRICHED)
+        free = matrices.constant_thrust_matrix(modes, t, k, x)
+        enriched = matrices.constant_thrust_matrix(modes, t, k, x, basis=ENRICHED)
         keep = np.r_[0:modes, modes + 1]  # drop q_S
         # rounding: the mass matrix's ψ-φ entries are ~1e-13 instead of 0 and M⁻¹ meets
         # the q_S column (up to 7e3 at N = 10); measured 3.5e-11 absolute, entries ~10
@@ -116,14 +126,15 @@ def test_free_free_block_of_f_is_unchanged() -> None:
 
 def test_rigid_rotation_is_exact_without_control() -> None:
     """Kθ = 0: the q_B column of F vanishes (F·e_B = T̄0 M⁻¹ ∫b = T̄0 e_A, dropped)."""
-    f = bt.constant_thrust_matrix(10, np.array([50.0]), np.array([0.0]), np.array([0.5]),
+    f = matrices.constant_thrust_matrix(10, np.array([50.0]), np.array([0.0]), np.array([0.5]),
                                   basis=ENRICHED)[0]
     assert np.abs(f[:, -1]).max() < 1e-12 * np.abs(f).max()
-    spectrum = bt.constant_thrust_spectrum(10, [50.0], [0.0], [0.5], basis=ENRICHED)
+    spectrum = bt_spectrum.constant_thrust_spectrum(10, [50.0], [0.0], [0.5], basis=ENRICHED)
     assert spectrum.vibratory.sum() == 11 and np.count_nonzero(spectrum.values == 0) == 1
     # with control the rigid rotation root is 6 T̄0 Kθ/λ1⁴ at small thrust (Beal's F_BB)
-    small = bt.constant_thrust_spectrum(10, [1e-4], [1.0], [0.5], basis=ENRICHED).values[0, 0]
-    assert small.real == pytest.approx(6e-4 / bt.LAMBDA1_4, rel=1e-4)
+    small = bt_spectrum.constant_thrust_spectrum(
+        10, [1e-4], [1.0], [0.5], basis=ENRICHED).values[0, 0]
+    assert small.real == pytest.approx(6e-4 / parameters.LAMBDA1_4, rel=1e-4)
 
 
 # ----------------------------------------------------------------------------------------
@@ -171,9 +182,9 @@ def test_fig4a_region_converges_fast(control_scans: dict) -> None:
         for basis in (FREE, ENRICHED):
             out = control_scans[basis, n]
             # ξG = 0: opens and closes by coalescence, then the frequency through zero
-            assert out["onset_mechanism"][0][:2].tolist() == [bt.MECHANISM_COALESCENCE,
-                                                              bt.MECHANISM_DIVERGENCE]
-            assert out["end_mechanism"][0][0] == bt.MECHANISM_COALESCENCE
+            assert out["onset_mechanism"][0][:2].tolist() == [events.MECHANISM_COALESCENCE,
+                                                              events.MECHANISM_DIVERGENCE]
+            assert out["end_mechanism"][0][0] == events.MECHANISM_COALESCENCE
             lo, hi = out["unstable_lo"][0][0], out["unstable_hi"][0][0]
             errors[basis] = max(abs(lo - lo_ref) / lo_ref, abs(hi - hi_ref) / hi_ref)
         assert errors[ENRICHED] < FIG4A_TOL[n], (n, errors)
@@ -181,7 +192,7 @@ def test_fig4a_region_converges_fast(control_scans: dict) -> None:
         assert errors[ENRICHED] < 1e-3 * errors[FREE], (n, errors)
         # the other sensor stations and gains: stable up to the zero crossing (N >= 5)
         enriched = control_scans[ENRICHED, n]
-        assert (enriched["mechanism"][1:] == bt.MECHANISM_DIVERGENCE).all()
+        assert (enriched["mechanism"][1:] == events.MECHANISM_DIVERGENCE).all()
 
 
 # Largest scaled error of the lowest four ω̄² over SPECTRUM_CONTROL at N = 5/10/20:
@@ -200,7 +211,7 @@ def test_controlled_spectrum_converges_fast() -> None:
         # measured ratio 130 / 1060 / 5100: at least 50x (N = 5 is the closest)
         assert errors[ENRICHED] < errors[FREE] / 50.0, (n, errors)
     # N = 5 enriched beats the paper-faithful basis at its largest N = 40 (1.6e-4)
-    worst_free_40 = max(scaled_error(vibratory(bt.MAX_MODES, *point, FREE), reference)
+    worst_free_40 = max(scaled_error(vibratory(parameters.MAX_MODES, *point, FREE), reference)
                         for point, reference in zip(SPECTRUM_CONTROL, references, strict=True))
     assert SPECTRUM_TOL[5] <= worst_free_40
 
@@ -219,16 +230,16 @@ KZERO_TOL = (1.5e-7, 2e-6, 8e-6)
 def test_coalescence_thrusts_without_control_unchanged() -> None:
     values = {}
     for basis in (FREE, ENRICHED):
-        for n in (10, 20, bt.MAX_MODES):
+        for n in (10, 20, parameters.MAX_MODES):
             out = intervals(n, basis, np.array([0.0]), np.array([0.0]), 900.0, 2.0)
             kinds = out["event_kind"][0]
             assert np.all(kinds[kinds != 0] == 1)  # every event below 900 a coalescence
             values[basis, n] = out["event_thrust"][0][kinds == 1][:3]
     for index, reference in enumerate(COALESCENCE):
-        v10, v20, v40 = (values[ENRICHED, n][index] for n in (10, 20, bt.MAX_MODES))
+        v10, v20, v40 = (values[ENRICHED, n][index] for n in (10, 20, parameters.MAX_MODES))
         assert v40 == pytest.approx(reference, rel=KZERO_TOL[index])
         assert np.log2((v10 - v20) / (v20 - v40)) > 3.5  # algebraic, towards the reference
-        for n in (10, 20, bt.MAX_MODES):  # ψ never makes a value worse
+        for n in (10, 20, parameters.MAX_MODES):  # ψ never makes a value worse
             assert (abs(values[ENRICHED, n][index] - reference)
                     <= abs(values[FREE, n][index] - reference))
 
@@ -239,9 +250,9 @@ def test_spectrum_without_control_unchanged() -> None:
     for point in SPECTRUM_FREE:
         reference = bc.bending_omega2(40, *point, count=4)
         errors = {(basis, n): scaled_error(vibratory(n, *point, basis), reference)
-                  for basis in (FREE, ENRICHED) for n in (20, bt.MAX_MODES)}
-        assert errors[ENRICHED, bt.MAX_MODES] < 5e-7, point
-        assert errors[ENRICHED, bt.MAX_MODES] < errors[ENRICHED, 20], point
+                  for basis in (FREE, ENRICHED) for n in (20, parameters.MAX_MODES)}
+        assert errors[ENRICHED, parameters.MAX_MODES] < 5e-7, point
+        assert errors[ENRICHED, parameters.MAX_MODES] < errors[ENRICHED, 20], point
         assert errors[ENRICHED, 20] <= errors[FREE, 20], point
 
 
@@ -250,20 +261,20 @@ def test_spectrum_without_control_unchanged() -> None:
 
 
 def test_constant_analysis_mode_dimension() -> None:
-    fixed = {p.name: p.default for p in bt.CONSTANT.parameters}
+    fixed = {p.name: p.default for p in constant.CONSTANT.parameters}
     fixed.update(modes=4, basis=ENRICHED, control_gain=1.0, sensor_station=0.0)
-    [coordinate] = bt.CONSTANT.coordinates(fixed, {}, None)
-    assert coordinate.values.size == bt.MAX_MODES + 2
+    [coordinate] = constant.CONSTANT.coordinates(fixed, {}, None)
+    assert coordinate.values.size == parameters.MAX_MODES + 2
     thrust = np.linspace(0.0, 30.0, 121)
     points = {name: np.full(thrust.size, value) for name, value in fixed.items()
               if name != "basis"}
     points.update(thrust=thrust, basis=ENRICHED)
-    out = bt.CONSTANT.evaluate(points, None)
-    assert out["omega_sq_real"].shape == (thrust.size, bt.MAX_MODES + 2)
+    out = constant.CONSTANT.evaluate(points, None)
+    assert out["omega_sq_real"].shape == (thrust.size, parameters.MAX_MODES + 2)
     assert np.isfinite(out["omega_sq_real"][:, :6]).all()
     assert np.isnan(out["omega_sq_real"][:, 6:]).all()
     grid = {name: value for name, value in out.items()}
-    final = bt.CONSTANT.finalize({"thrust": thrust}, fixed, None, grid, None)
+    final = constant.CONSTANT.finalize({"thrust": thrust}, fixed, None, grid, None)
     assert final.variables["omega_sq_real"].shape == (thrust.size, 6)
     # the located critical thrust: the Fig. 4a coalescence onset; N = 4 enriched is
     # measured 3.4e-4 above the reference (free-free N = 4: 7.6 % below)
@@ -276,22 +287,22 @@ def test_pulsating_small_gamma_multipliers_match_constant_frequencies() -> None:
     thrust = np.array([8.0, 20.0, 8.0, 20.0])
     gain, station = np.ones(n), np.full(n, 0.5)
     omega = np.array([1.3, 1.3, 3.7, 0.9])
-    solver = bp.PulsatingOptions(minimum_steps=64, steps_per_radian=4.0)
-    mean = bt.constant_thrust_matrix(modes, thrust, gain, station, basis=ENRICHED)
-    amplitude = 1e-9 * bt.pulsating_thrust_matrix(modes, thrust, gain, station,
+    solver = pulsating_options.PulsatingOptions(minimum_steps=64, steps_per_radian=4.0)
+    mean = matrices.constant_thrust_matrix(modes, thrust, gain, station, basis=ENRICHED)
+    amplitude = 1e-9 * matrices.pulsating_thrust_matrix(modes, thrust, gain, station,
                                                   np.zeros(n), basis=ENRICHED)
-    result = bp.METHODS["floquet"](mean, amplitude, omega, solver)
-    frequencies = bp.constant_thrust_frequencies(modes, thrust, gain, station, basis=ENRICHED)
+    result = point_stability.METHODS["floquet"](mean, amplitude, omega, solver)
+    frequencies = loci.constant_thrust_frequencies(modes, thrust, gain, station, basis=ENRICHED)
     assert frequencies.shape == (n, modes + 2) and np.isfinite(frequencies).all()
     expected = np.sort(np.cos(2.0 * np.pi * frequencies / omega[:, None]), axis=1)
     # γ = 1e-9 shifts Z by O(γ) ~ 1e-9; the integrator's error estimate is below 1e-7
     np.testing.assert_allclose(np.sort(result.z.real, axis=1), expected, rtol=0, atol=1e-6)
     assert np.abs(result.z.imag).max() < 1e-6
     # the analysis itself runs with the basis: stable at γ → 0 away from the tongues
-    points = {p.name: np.full(n, p.default) for p in bt.PARAMETERS if p.name != "basis"}
+    points = {p.name: np.full(n, p.default) for p in parameters.PARAMETERS if p.name != "basis"}
     points.update(modes=np.full(n, modes), thrust=thrust, control_gain=gain,
                   sensor_station=station, forcing_frequency=omega,
                   thrust_ratio=np.full(n, 1e-9), basis=ENRICHED)
-    out = bp.evaluate_points(points, solver)
+    out = point_stability.evaluate_points(points, solver)
     assert (out["status"] == 0).all()
-    assert bp.frequency_names(modes, ENRICHED) == ["B", "1", "2", "3", "4", "5", "6"]
+    assert loci.frequency_names(modes, ENRICHED) == ["B", "1", "2", "3", "4", "5", "6"]

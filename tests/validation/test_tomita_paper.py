@@ -12,33 +12,33 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from stabmap.models import spinning_rocket as sr
+from stabmap.models.spinning_rocket import boundary, classification, equations, parameters
 from stabmap.models.spinning_rocket import closed_forms as closed
 
-EXAMPLE_1 = {p.name: p.default for p in sr.PARAMETERS if p.name not in ("spin", "speed")}
-SOLVER = sr.BoundarySolver()
+EXAMPLE_1 = {p.name: p.default for p in parameters.PARAMETERS if p.name not in ("spin", "speed")}
+SOLVER = parameters.BoundarySolver()
 
 
 def _batch(points: dict) -> dict:
-    return sr.evaluate(points, SOLVER)
+    return boundary.evaluate(points, SOLVER)
 
 
-def _edges(params: dict, spin: np.ndarray, speed: np.ndarray) -> sr.Finalized:
+def _edges(params: dict, spin: np.ndarray, speed: np.ndarray) -> boundary.Finalized:
     grid_spin, grid_speed = np.meshgrid(spin, speed, indexing="ij")
     points = {k: np.full(grid_spin.size, v, dtype=float) for k, v in params.items()
-              if k not in sr.STRUCTURED_NAMES}
+              if k not in parameters.STRUCTURED_NAMES}
     points.update(stations=None, equations=params["equations"], spin=grid_spin.ravel(),
                   speed=grid_speed.ravel())
     result = _batch(points)
     grid = {k: v.reshape(grid_spin.shape) for k, v in result.items()}
-    return sr.finalize({"spin": spin, "speed": speed}, dict(params), SOLVER, grid, _batch)
+    return boundary.finalize({"spin": spin, "speed": speed}, dict(params), SOLVER, grid, _batch)
 
 
 def test_tomita1964_example1_sums_from_nose_and_tail() -> None:
     # Example 1: CL_N = 2, CL_T = 8, Cm_N = 0.9, Cm_T = -2.8 -> sum CL = 10, sum Cm = -1.9
-    stations = [sr.Station(name="nose", CL=2.0, Cm=0.9, mode=1.0, mode_slope=1.0),
-                sr.Station(name="tail", CL=8.0, Cm=-2.8, mode=1.0, mode_slope=1.0)]
-    sums = sr.station_sums(stations)
+    stations = [parameters.Station(name="nose", CL=2.0, Cm=0.9, mode=1.0, mode_slope=1.0),
+                parameters.Station(name="tail", CL=8.0, Cm=-2.8, mode=1.0, mode_slope=1.0)]
+    sums = parameters.station_sums(stations)
     assert sums["CL_sum"] == pytest.approx(10.0, abs=1e-12)  # exact sums of printed data
     assert sums["Cm_sum"] == pytest.approx(-1.9, abs=1e-12)
 
@@ -50,9 +50,9 @@ def test_tomita1964_eq82_sums_are_one_two_station_vehicle() -> None:
     cm = np.array([0.9, -2.8])
     f = np.linalg.solve(np.array([cl, cm]), [EXAMPLE_1["CL_f_sum"], EXAMPLE_1["Cm_f_sum"]])
     fp = np.linalg.solve(np.array([cl, cm]), [EXAMPLE_1["CL_fp_sum"], EXAMPLE_1["Cm_fp_sum"]])
-    stations = [sr.Station(CL=c, Cm=m, mode=a, mode_slope=b)
+    stations = [parameters.Station(CL=c, Cm=m, mode=a, mode_slope=b)
                 for c, m, a, b in zip(cl, cm, f, fp, strict=True)]
-    sums = sr.station_sums(stations)
+    sums = parameters.station_sums(stations)
     # printed to 3 significant figures: half a unit of the last printed digit
     assert sums["CL_f2_sum"] == pytest.approx(5.76, abs=0.005)
     assert sums["CL_ffp_sum"] == pytest.approx(-19.4, abs=0.05)
@@ -91,7 +91,7 @@ def test_tomita1964_eq29_is_the_leading_order_in_mu() -> None:
 
 def test_tomita1964_eq27_a0_sign_misprint() -> None:
     # term by term against Eq. (27) as printed (T-time coefficients, linear in w)
-    exact = sr._p0_quartic_of_w(EXAMPLE_1)
+    exact = boundary._p0_quartic_of_w(EXAMPLE_1)
     printed_1 = closed.printed_quartic_p0(EXAMPLE_1, 1.0)
     printed_2 = closed.printed_quartic_p0(EXAMPLE_1, 2.0)
     printed_slope = (printed_2 - printed_1) / (0.25 - 1.0)
@@ -117,13 +117,13 @@ def test_tomita1964_eq27_a0_sign_misprint() -> None:
 def test_tomita1964_no_flutter_at_any_speed_example1() -> None:
     # Paper: F3 = -31, F3 - 4 F4 = -46,590 < 0, hence no flutter at any speed.
     # We get F1 = +89.2, F1^2 - 4F2 = -4.87e4 (documented); same conclusion:
-    exact = sr._p0_quartic_of_w(EXAMPLE_1)
+    exact = boundary._p0_quartic_of_w(EXAMPLE_1)
     F1, F2 = closed.flutter_coefficients_eq30(exact, EXAMPLE_1["mu"])
     assert F1**2 - 4 * F2 < 0
     assert np.isnan(closed.flutter_speeds_eq32(F1, F2, EXAMPLE_1["mu"])[0])
     # second route: the oscillatory roots stay stable up to 30x the divergence speed
     speed = np.linspace(0.01, 90.0, 4000)
-    roots = sr.eigenvalues(EXAMPLE_1, np.zeros(speed.size), speed)
+    roots = equations.eigenvalues(EXAMPLE_1, np.zeros(speed.size), speed)
     oscillatory = np.abs(roots.imag) > 1e-6
     assert (roots.real[oscillatory] < 0).all()
 
@@ -169,8 +169,9 @@ def test_tomita1964_eq49_coefficients() -> None:
     params = dict(EXAMPLE_1, magnus_moment=0.03)
     mu = params["mu"]
     for spin, speed in ((0.3, 1.0), (0.1, 2.0)):
-        damping, stiffness = sr.equation_matrices(params, np.array([spin]), np.array([speed]))
-        tau = sr.characteristic_coefficients(damping, stiffness)[0]
+        damping, stiffness = equations.equation_matrices(params, np.array([spin]),
+                                                         np.array([speed]))
+        tau = equations.characteristic_coefficients(damping, stiffness)[0]
         exact = tau / speed ** (4 - np.arange(5))  # T-time coefficients
         printed = closed.printed_quartic_eq49(params, spin, speed)
         # A3 = mu(...) + 4 j P_bar: exact
@@ -228,16 +229,16 @@ def test_tomita1964_flutter_speed_eq32_where_eq31_admits() -> None:
     # it must coincide with the eigenvalue edge (bisection 1e-8).
     params = dict(EXAMPLE_1, CL_f2_sum=0.5, Cm_fp_sum=37.8, CL_f_sum=2.0, Cm_f_sum=3.0,
                   CL_fp_sum=55.4)
-    F1, F2 = closed.flutter_coefficients_eq30(sr._p0_quartic_of_w(params), params["mu"])
+    F1, F2 = closed.flutter_coefficients_eq30(boundary._p0_quartic_of_w(params), params["mu"])
     assert F1 < 0 and F1**2 - 4 * F2 > 0  # Eq. (31)
     flutter_low, _ = closed.flutter_speeds_eq32(F1, F2, params["mu"])
     final = _edges(params, np.array([0.0]), np.linspace(0.0, 4.0, 81))
     assert final.variables["unstable_lo"][0, 0] == pytest.approx(flutter_low, abs=2e-8)
     # and the root there is oscillatory: flutter, at about the bending frequency
     points = {k: np.full(1, v, dtype=float) for k, v in params.items()
-              if k not in sr.STRUCTURED_NAMES}
+              if k not in parameters.STRUCTURED_NAMES}
     points.update(stations=None, equations=params["equations"], spin=np.zeros(1),
                   speed=np.array([flutter_low + 1e-4]))
-    result = sr.evaluate(points, SOLVER)
-    assert result["instability_type"][0] == sr.TYPE_FLUTTER
+    result = boundary.evaluate(points, SOLVER)
+    assert result["instability_type"][0] == classification.TYPE_FLUTTER
     assert abs(result["frequency"][0]) == pytest.approx(1.0, abs=0.05)  # O(mu) shift

@@ -10,19 +10,22 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from stabmap.models import wing_rock as wr
+from stabmap.models.wing_rock import aero as wr_aero
+from stabmap.models.wing_rock import amplitude as wr_amplitude
+from stabmap.models.wing_rock import cubic, cycles, equations, parameters, response, simulation
+from stabmap.models.wing_rock import mts as wr_mts
 from stabmap.models.wing_rock.aero import PRESETS
 from stabmap.numerics.hopf import locate_hopf
 from stabmap.numerics.periodic_orbits import find_periodic_orbit, hopf_cycle_guess, sample_orbit
 
 UNIFORM = PRESETS["appendix-b-uniform"]
 DIMENSIONAL = PRESETS["appendix-b-dimensional"]
-VEHICLE = wr.Vehicle()
+VEHICLE = equations.Vehicle()
 PAPER_INITIAL = np.array([[0.04], [0.0], [-0.02], [0.0]])  # Fig. 6: (phi0, theta0) rad
 
 
 def _hopf(aero):
-    rhs = wr.ParameterisedSystem(aero, VEHICLE)
+    rhs = cycles.ParameterisedSystem(aero, VEHICLE)
     point = locate_hopf(rhs, np.zeros(4), 27.0, 27.6, vectorized=True, jacobian=rhs.jacobian)
     assert point.status == 0
     return rhs, point
@@ -52,7 +55,7 @@ def test_wingrock2dof_onset_alpha0_27_34():
     -0.011 beta-dot term, so the onset is the same for both.
     """
     for aero in (UNIFORM, DIMENSIONAL):
-        onsets = wr.onset_angles(aero, VEHICLE)
+        onsets = wr_mts.onset_angles(aero, VEHICLE)
         assert onsets.size == 1
         assert onsets[0] == pytest.approx(27.34, abs=0.005)
 
@@ -63,7 +66,7 @@ def test_wingrock2dof_onset_by_two_routes():
     1e-8 deg: both are converged roots (1e-12 rad and xtol 1e-12) of the same
     linearisation reached by different code (expansion vs exact Jacobian).
     """
-    onset = wr.onset_angles(UNIFORM, VEHICLE)[0]
+    onset = wr_mts.onset_angles(UNIFORM, VEHICLE)[0]
     _, hopf = _hopf(UNIFORM)
     assert hopf.parameter == pytest.approx(onset, abs=1e-8)
     assert hopf.transversality > 0  # the roll pair crosses into the right half plane
@@ -73,8 +76,8 @@ def test_wingrock2dof_hopf_is_supercritical_from_20_to_40_deg():
     """Paper Sec. III.B/Fig. 5: p1 < 0 -> supercritical Hopf, stable limit cycle."""
     alpha0 = np.radians(np.linspace(20.0, 40.0, 81))
     for aero in (UNIFORM, DIMENSIONAL):
-        model = wr.cubic_model(aero, VEHICLE, alpha0)
-        assert np.all(wr.mts_coefficients(model).p1 < 0)
+        model = cubic.cubic_model(aero, VEHICLE, alpha0)
+        assert np.all(wr_mts.mts_coefficients(model).p1 < 0)
 
 
 def test_wingrock2dof_p1_routes_agree():
@@ -83,8 +86,10 @@ def test_wingrock2dof_p1_routes_agree():
     1e-5 relative: the l1 route uses finite-difference multilinear forms (~1e-9)
     and an O(delta^2) extrapolation of the pitch damping to zero.
     """
-    model = wr.cubic_model(UNIFORM, VEHICLE, np.radians(np.array([20.0, 27.34, 33.0, 40.0])))
-    np.testing.assert_allclose(wr.p1_normal_form(model), wr.mts_coefficients(model).p1, rtol=1e-5)
+    model = cubic.cubic_model(UNIFORM, VEHICLE, np.radians(np.array([20.0, 27.34, 33.0, 40.0])))
+    np.testing.assert_allclose(
+        cycles.p1_normal_form(model), wr_mts.mts_coefficients(model).p1, rtol=1e-5
+    )
 
 
 def test_wingrock2dof_exact_l1_at_onset_differs_from_mts_by_pitch_damping_effect():
@@ -95,9 +100,9 @@ def test_wingrock2dof_exact_l1_at_onset_differs_from_mts_by_pitch_damping_effect
     Bound 2 %: a mistake in either route would give O(1) differences.
     """
     _, hopf = _hopf(UNIFORM)
-    model = wr.cubic_model(UNIFORM, VEHICLE, np.radians([hopf.parameter]))
-    p1_mts = wr.mts_coefficients(model).p1[0]
-    p1_exact = wr.p1_from_normal_form(hopf)
+    model = cubic.cubic_model(UNIFORM, VEHICLE, np.radians([hopf.parameter]))
+    p1_mts = wr_mts.mts_coefficients(model).p1[0]
+    p1_exact = cycles.p1_from_normal_form(hopf)
     assert abs(p1_exact / p1_mts - 1) < 0.02
 
 
@@ -110,16 +115,16 @@ def test_wingrock2dof_near_onset_mts_amplitude_error_is_order_mu():
     below 0.1 mu~ [s] in size (measured -0.09 mu~).
     """
     rhs, hopf = _hopf(UNIFORM)
-    model0 = wr.cubic_model(UNIFORM, VEHICLE, np.radians([hopf.parameter]))
-    limit_ratio = np.sqrt(wr.mts_coefficients(model0).p1[0] / wr.p1_from_normal_form(hopf))
+    model0 = cubic.cubic_model(UNIFORM, VEHICLE, np.radians([hopf.parameter]))
+    limit_ratio = np.sqrt(wr_mts.mts_coefficients(model0).p1[0] / cycles.p1_from_normal_form(hopf))
     residual = []
     damping = []
     for distance in (0.1, 0.2, 0.4):
         alpha0 = hopf.parameter + distance
         _, states = _orbit(UNIFORM, alpha0)
         amplitude = 0.5 * (states[:, 0].max() - states[:, 0].min())
-        model = wr.cubic_model(UNIFORM, VEHICLE, np.radians([alpha0]))
-        mts = wr.mts_amplitude(model.roll_damping, wr.mts_coefficients(model).p1)[0]
+        model = cubic.cubic_model(UNIFORM, VEHICLE, np.radians([alpha0]))
+        mts = wr_mts.mts_amplitude(model.roll_damping, wr_mts.mts_coefficients(model).p1)[0]
         residual.append(amplitude / (mts * limit_ratio) - 1)
         damping.append(model.roll_damping[0])
     residual = np.array(residual)
@@ -142,9 +147,9 @@ def test_wingrock2dof_pitch_response_mean_m0A1sq_at_twice_roll_frequency():
     = 8e-3 here (measured 2.6e-3); bound 1e-2.
     """
     orbit, states = _orbit(UNIFORM, 27.5)
-    model = wr.cubic_model(UNIFORM, VEHICLE, np.radians([27.5]))
-    coefficients = wr.mts_coefficients(model)
-    amplitude = wr.mts_amplitude(model.roll_damping, coefficients.p1)[0]
+    model = cubic.cubic_model(UNIFORM, VEHICLE, np.radians([27.5]))
+    coefficients = wr_mts.mts_coefficients(model)
+    amplitude = wr_mts.mts_amplitude(model.roll_damping, coefficients.p1)[0]
     spectrum = np.fft.rfft(states[:, 2]) / states.shape[0]
     mean = spectrum[0].real
     first, second = 2 * np.abs(spectrum[1]), 2 * np.abs(spectrum[2])
@@ -165,13 +170,13 @@ def test_wingrock2dof_fig6_excellent_agreement_with_dimensional_alpha_beta_dot_t
     beta-dot: settled simulation vs MTS amplitude within 1 % (measured 0.2 %), pitch
     mean within 2 %, 2-omega pitch amplitude within 5 %, negligible 1-omega pitch.
     """
-    system = wr.exact_system(DIMENSIONAL, VEHICLE, np.radians([31.0]))
-    run = wr.simulate_to_attractor(system, PAPER_INITIAL, rtol=1e-9)
+    system = equations.exact_system(DIMENSIONAL, VEHICLE, np.radians([31.0]))
+    run = simulation.simulate_to_attractor(system, PAPER_INITIAL, rtol=1e-9)
     assert run.settled[0]
     measures = run.measures
-    model = wr.cubic_model(DIMENSIONAL, VEHICLE, np.radians([31.0]))
-    coefficients = wr.mts_coefficients(model)
-    amplitude = wr.mts_amplitude(model.roll_damping, coefficients.p1)[0]
+    model = cubic.cubic_model(DIMENSIONAL, VEHICLE, np.radians([31.0]))
+    coefficients = wr_mts.mts_coefficients(model)
+    amplitude = wr_mts.mts_amplitude(model.roll_damping, coefficients.p1)[0]
     assert measures.roll_amplitude[0] == pytest.approx(amplitude, rel=1e-2)
     assert abs(measures.roll_mean[0]) < 1e-2 * amplitude
     assert measures.pitch_mean[0] == pytest.approx(coefficients.m0[0] * amplitude**2, rel=2e-2)
@@ -189,10 +194,10 @@ def test_wingrock2dof_fig6_uniform_reading_settles_on_an_asymmetric_cycle():
     mirror arm reached here is born in a fold at 30.82 deg).  Thresholds are a
     factor ~2 inside the measured values.
     """
-    system = wr.exact_system(UNIFORM, VEHICLE, np.radians([31.0]))
-    run = wr.simulate_to_attractor(system, PAPER_INITIAL, rtol=1e-9)
-    model = wr.cubic_model(UNIFORM, VEHICLE, np.radians([31.0]))
-    amplitude = wr.mts_amplitude(model.roll_damping, wr.mts_coefficients(model).p1)[0]
+    system = equations.exact_system(UNIFORM, VEHICLE, np.radians([31.0]))
+    run = simulation.simulate_to_attractor(system, PAPER_INITIAL, rtol=1e-9)
+    model = cubic.cubic_model(UNIFORM, VEHICLE, np.radians([31.0]))
+    amplitude = wr_mts.mts_amplitude(model.roll_damping, wr_mts.mts_coefficients(model).p1)[0]
     assert abs(np.degrees(run.measures.roll_mean[0])) > 0.4
     assert np.degrees(run.measures.pitch_first_harmonic[0]) > 0.6
     assert run.measures.roll_amplitude[0] < 0.97 * amplitude
@@ -211,12 +216,13 @@ def test_wingrock2dof_fig7_mts_transient_tracks_the_integration(alpha0_deg, tole
     below onset where the envelope has decayed to a quarter and the MTS phase and
     O(A^2) frequency errors over 90 cycles dominate.
     """
-    options = wr.ResponseOptions(duration=150.0, samples=7501, rtol=1e-9)
+    options = parameters.ResponseOptions(duration=150.0, samples=7501, rtol=1e-9)
     points = {
-        p.name: np.full(1, p.default) if p.kind is float else p.default for p in wr.PARAMETERS
+        p.name: np.full(1, p.default) if p.kind is float else p.default
+        for p in parameters.PARAMETERS
     }
     points["alpha0_deg"] = np.array([alpha0_deg])
-    out = wr.RESPONSE.evaluate(points, options)
+    out = response.RESPONSE.evaluate(points, options)
     time = np.linspace(0.0, options.duration, options.samples)
     window = time > 140.0
     numerical = 0.5 * np.ptp(out["roll_deg"][0, window])
@@ -238,16 +244,18 @@ def test_wingrock2dof_cubic_sideslip_rolling_moment_alone_changes_only_the_frequ
     """
     extra = {"coefficients": [-2.0], "powers": {"sideslip": 3}}
     base = UNIFORM.model_dump()
-    modified = wr.resolve_aero({**base, "rolling_moment": [*base["rolling_moment"], extra]})
+    modified = wr_aero.resolve_aero({**base, "rolling_moment": [*base["rolling_moment"], extra]})
     alpha0 = np.radians(np.array([25.0, 30.0, 35.0]))
-    before = wr.cubic_model(UNIFORM, VEHICLE, alpha0)
-    after = wr.cubic_model(modified, VEHICLE, alpha0)
+    before = cubic.cubic_model(UNIFORM, VEHICLE, alpha0)
+    after = cubic.cubic_model(modified, VEHICLE, alpha0)
     np.testing.assert_allclose(after.roll_damping, before.roll_damping, rtol=1e-14)
     np.testing.assert_allclose(
-        wr.mts_coefficients(after).p1, wr.mts_coefficients(before).p1, rtol=1e-13
+        wr_mts.mts_coefficients(after).p1,
+        wr_mts.mts_coefficients(before).p1,
+        rtol=1e-13,
     )
-    change = wr.mts_coefficients(after).p3 - wr.mts_coefficients(before).p3
-    assert np.all(np.abs(change) > 1e-3 * np.abs(wr.mts_coefficients(before).p3))
+    change = wr_mts.mts_coefficients(after).p3 - wr_mts.mts_coefficients(before).p3
+    assert np.all(np.abs(change) > 1e-3 * np.abs(wr_mts.mts_coefficients(before).p3))
 
 
 def test_wingrock2dof_onset_not_affected_by_the_pitch_degree_of_freedom():
@@ -261,9 +269,9 @@ def test_wingrock2dof_onset_not_affected_by_the_pitch_degree_of_freedom():
         if not set(term["powers"]) & {"sideslip", "roll_rate", "sideslip_rate"}
     ]
     longitudinal_only[0] = {"coefficients": [-1.5], "powers": {"alpha": 1}}
-    modified = wr.resolve_aero({**base, "pitching_moment": longitudinal_only})
-    assert wr.onset_angles(modified, VEHICLE)[0] == pytest.approx(
-        wr.onset_angles(UNIFORM, VEHICLE)[0], abs=1e-10
+    modified = wr_aero.resolve_aero({**base, "pitching_moment": longitudinal_only})
+    assert wr_mts.onset_angles(modified, VEHICLE)[0] == pytest.approx(
+        wr_mts.onset_angles(UNIFORM, VEHICLE)[0], abs=1e-10
     )
 
 
@@ -272,21 +280,23 @@ def test_wingrock2dof_finalize_continues_a_stable_branch_from_the_hopf_point():
     follows Eq. (50) within the error law established above, |A/A_mts - 1| <=
     0.003 + 0.1 mu~[s] (0.25 % pitch-damping offset of p1, O(mu~) slope -0.09 s),
     and the Hopf point recorded as the first cycle bifurcation."""
-    fixed = {p.name: p.default for p in wr.PARAMETERS if p.name != "alpha0_deg"}
+    fixed = {p.name: p.default for p in parameters.PARAMETERS if p.name != "alpha0_deg"}
     axes = {"alpha0_deg": np.array([27.0, 28.5])}
-    options = wr.AmplitudeOptions(
+    options = parameters.AmplitudeOptions(
         simulate=False,
-        continuation=wr.ContinuationOptions(asymmetric_branch=False, period_doubled_branch=False),
+        continuation=parameters.ContinuationOptions(
+            asymmetric_branch=False, period_doubled_branch=False
+        ),
     )
-    result = wr.AMPLITUDE.finalize(axes, fixed, options, {"status": np.zeros(2)}, None)
+    result = wr_amplitude.AMPLITUDE.finalize(axes, fixed, options, {"status": np.zeros(2)}, None)
     alpha = result.variables["branch_alpha0_deg"]
     assert alpha.min() < 27.4 and alpha.max() >= 28.5 - 1e-9
     assert np.all(result.variables["branch_stable"] == 1)
-    model = wr.cubic_model(UNIFORM, VEHICLE, np.radians(alpha))
-    mts = np.degrees(wr.mts_amplitude(model.roll_damping, wr.mts_coefficients(model).p1))
+    model = cubic.cubic_model(UNIFORM, VEHICLE, np.radians(alpha))
+    mts = np.degrees(wr_mts.mts_amplitude(model.roll_damping, wr_mts.mts_coefficients(model).p1))
     error = np.abs(result.variables["branch_amplitude_deg"] / mts - 1)
     assert np.all(error <= 0.003 + 0.1 * model.roll_damping)
-    assert result.variables["cycle_bifurcation_kind"][0] == wr.BIFURCATION_KINDS["hopf"]
+    assert result.variables["cycle_bifurcation_kind"][0] == cycles.BIFURCATION_KINDS["hopf"]
     assert result.attributes["onset_alpha0_deg_hopf"] == pytest.approx(
         result.attributes["onset_alpha0_deg"], abs=1e-8
     )

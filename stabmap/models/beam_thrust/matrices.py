@@ -1,0 +1,212 @@
+"""The Galerkin matrices of Eq. (19): F (constant thrust, control) and G (pulsating thrust).
+
+``q'' + [F + γ cos(Ω̄ τ) G] q = 0``, both already multiplied by the inverse mass matrix.
+
+References
+----------
+E. Beal, "Dynamic stability of a flexible missile under constant and pulsating thrusts" (1965).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from stabmap.models.beam_thrust.basis import (
+    BASIS_FREE_FREE,
+    _basis,
+    _check_modes,
+    _projection,
+    _quadrature_order,
+    _reduce,
+)
+from stabmap.models.beam_thrust.parameters import LAMBDA1_4
+from stabmap.numerics.beam_modes import (
+    gauss_legendre_unit,
+)
+
+
+def _control_term(modes: int, sensor_station: np.ndarray,
+                  basis: str = BASIS_FREE_FREE) -> np.ndarray:
+    """M⁻¹ times the control load matrix b_i(1) b_j'(ξ_G), shape (n, m+1, m+1).
+
+    From the gimbal force T Kθ y'(ξ_G) δ(ξ − 1) of Eq. (9), whose Galerkin
+    weight b_i(1) takes the delta at the end with full weight as Eq. (18) does.
+    """
+    projection = _projection(modes, basis)
+    left = projection["inverse_mass"] @ projection["end"]
+    right = _basis(modes, sensor_station, 1, basis)
+    return left[None, :, None] * right[:, None, :]
+
+
+def constant_thrust_matrix(
+    modes: int,
+    thrust: np.ndarray,
+    control_gain: np.ndarray,
+    sensor_station: np.ndarray,
+    *,
+    basis: str = BASIS_FREE_FREE,
+) -> np.ndarray:
+    """F of ``q'' + F q = 0`` under constant thrust, for a batch of points.
+
+    Parameters
+    ----------
+    modes
+        Number N of free-free bending modes.
+    thrust
+        T̄0 = T0 l²/EI [-], shape (n,) (or scalar).
+    control_gain
+        Kθ, gimbal angle per sensed slope [rad/rad], shape (n,).
+    sensor_station
+        ξ_G = x_G/l [-], shape (n,).
+    basis
+        ``"free-free"`` (the paper's, default) or ``"shear-enriched"``
+        (adds the end-shear function ψ, coordinate q_S; see :data:`BASES`).
+
+    Returns
+    -------
+    numpy.ndarray
+        F, shape (n, m, m) with m = N+1 (free-free) or N+2 (shear-enriched),
+        coordinates (q1..qN[, q_S], q_B) (see :func:`coordinate_names`), time
+        τ = ω1 t; its eigenvalues are ω̄².
+
+    Notes
+    -----
+    Galerkin projection of Eq. (9) with γ = 0,
+
+        y'''' + T̄0 (ξ y')' + λ1⁴ ÿ + T̄0 Kθ y'(ξ_G) δ(ξ − 1) = 0,
+
+    on y = q_A + q_B ξ + Σ q_n φ_n (Eqs. 14, 15): with M_ij = ∫ b_i b_j,
+
+        λ1⁴ M q̈ + [E + T̄0 (A + Kθ C)] q = 0,
+        E_ij = ∫ b_i b_j'''',  A_ij = b_i(1) b_j'(1) − ∫ ξ b_i' b_j',
+        C_ij = b_i(1) b_j'(ξ_G),
+
+    and F = (M⁻¹ [E + T̄0 (A + Kθ C)] / λ1⁴) with the q_A row and column
+    dropped (the q_A column is zero).  With ``shear-enriched``, E is the
+    symmetric weak form ∫ b_i'' b_j'' (equal to ∫ b_i b_j'''' in every
+    free-free column; ψ has ψ'''(1) ≠ 0, which the boundary terms restore)
+    and F = M⁻¹K is formed the same way.  This reproduces Eq. (20) once the
+    misprints listed in ``docs/models/beam_thrust.md`` are corrected, e.g.
+    ``F_jk = ω̄j² δjk + T̄0/λ1⁴ [φj(1) φk'(1) − ∫ ξ φj' φk' + Kθ φj(1) φk'(ξG)]``
+    and ``F_{N+1,N+1} = 6 T̄0 Kθ/λ1⁴``.
+    """
+    modes = _check_modes(modes)
+    thrust, control_gain, sensor_station = np.broadcast_arrays(
+        np.atleast_1d(np.asarray(thrust, dtype=float)),
+        np.atleast_1d(np.asarray(control_gain, dtype=float)),
+        np.atleast_1d(np.asarray(sensor_station, dtype=float)),
+    )
+    projection = _projection(modes, basis)
+    inverse_mass = projection["inverse_mass"]
+    base = inverse_mass @ projection["elastic"] / LAMBDA1_4
+    axial = inverse_mass @ projection["axial"] / LAMBDA1_4
+    control = _control_term(modes, sensor_station, basis) / LAMBDA1_4
+    full = base[None] + thrust[:, None, None] * (
+        axial[None] + control_gain[:, None, None] * control
+    )
+    return _reduce(full, modes, basis)
+
+
+def longitudinal_force_shape(xi: np.ndarray, frequency_ratio: np.ndarray) -> np.ndarray:
+    """Φ(ξ) = sin(π σ̄ ξ)/sin(π σ̄), the pulsating axial-force distribution.
+
+    Parameters
+    ----------
+    xi
+        Stations, shape (q,).
+    frequency_ratio
+        σ̄ = Ω/ωL, shape (n,); 0 gives the rigid limit Φ = ξ.
+
+    Returns
+    -------
+    numpy.ndarray
+        Φ, shape (n, q); inf/nan at longitudinal resonance (σ̄ a nonzero
+        integer), where the steady longitudinal response does not exist.
+
+    Notes
+    -----
+    Beal 1965, Eq. (8), from the steady solution Eq. (4) of the longitudinal
+    wave equation (1) with P(0) = 0 and P(1) = T (Eq. 5).
+    """
+    ratio = np.asarray(frequency_ratio, dtype=float)[:, None]
+    xi = np.asarray(xi, dtype=float)[None, :]
+    # sin(πσ̄) at an integer σ̄ is ~1e-16, not 0: flag resonance explicitly
+    resonant = (ratio != 0.0) & (np.abs(ratio - np.round(ratio)) <= 8 * np.finfo(float).eps
+                                 * np.abs(ratio))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        shape = np.sin(np.pi * ratio * xi) / np.sin(np.pi * ratio)
+    shape = np.where(resonant, np.inf, shape)
+    return np.where(ratio == 0.0, xi, shape)
+
+
+def pulsating_thrust_matrix(
+    modes: int,
+    thrust: np.ndarray,
+    control_gain: np.ndarray,
+    sensor_station: np.ndarray,
+    frequency_ratio: np.ndarray,
+    *,
+    basis: str = BASIS_FREE_FREE,
+) -> np.ndarray:
+    """G of ``q'' + (F + γ cos(Ω̄τ) G) q = 0``, for a batch of points.
+
+    Parameters
+    ----------
+    modes
+        Number N of free-free bending modes.
+    thrust
+        T̄0 = T0 l²/EI [-], shape (n,).  G is proportional to it.
+    control_gain
+        Kθ [rad/rad], shape (n,).
+    sensor_station
+        ξ_G [-], shape (n,).
+    frequency_ratio
+        σ̄ = Ω/ωL = Ω̄/ω̄L [-], shape (n,); 0 = longitudinally rigid (Φ = ξ).
+    basis
+        As :func:`constant_thrust_matrix`.
+
+    Returns
+    -------
+    numpy.ndarray
+        G, shape (n, m, m), coordinates (q1..qN[, q_S], q_B), time τ = ω1 t.
+        At a longitudinal resonance (σ̄ = 1, 2, ...) the entries are inf/nan
+        (no exception): the caller records such points as singular.
+
+    Notes
+    -----
+    Projection of the pulsating part of Eq. (9),
+    ``γ cos(Ω̄τ) T̄0 [(Φ y')' + Kθ y'(ξ_G) δ(ξ − 1)]``, on the same basis as
+    :func:`constant_thrust_matrix`:
+
+        B_ij = b_i(1) Φ(1) b_j'(1) − ∫ Φ b_i' b_j',   Φ(1) = 1,
+        G = M⁻¹ T̄0 (B + Kθ C) / λ1⁴  without the q_A row and column.
+
+    For σ̄ = 0, Φ = ξ and G = F − diag(ω̄n², 0) exactly.  Compared with the
+    printed Eq. (20) the entry ``G_{j,N+1}`` reads
+    ``T̄0/λ1⁴ [∫ φj Φ' dξ + Kθ φj(1)]`` (the print has φj' for φj).
+    """
+    modes = _check_modes(modes)
+    thrust, control_gain, sensor_station, frequency_ratio = np.broadcast_arrays(
+        np.atleast_1d(np.asarray(thrust, dtype=float)),
+        np.atleast_1d(np.asarray(control_gain, dtype=float)),
+        np.atleast_1d(np.asarray(sensor_station, dtype=float)),
+        np.atleast_1d(np.asarray(frequency_ratio, dtype=float)),
+    )
+    projection = _projection(modes, basis)
+    ratio_max = float(np.nanmax(np.abs(frequency_ratio), initial=0.0))
+    if _quadrature_order(modes, ratio_max) > len(projection["nodes"]):
+        nodes, weights = gauss_legendre_unit(_quadrature_order(modes, ratio_max))
+        slope = _basis(modes, nodes, 1, basis)
+        products = weights[:, None, None] * slope[:, :, None] * slope[:, None, :]
+    else:
+        nodes, products = projection["nodes"], projection["slope_products"]
+    force_shape = longitudinal_force_shape(nodes, frequency_ratio)  # (n, q)
+    with np.errstate(invalid="ignore", over="ignore"):
+        axial = np.outer(projection["end"], projection["end_slope"])[None] - np.einsum(
+            "nq,qij->nij", force_shape, products
+        )
+        loads = projection["inverse_mass"] @ axial + control_gain[:, None, None] * (
+            _control_term(modes, sensor_station, basis)
+        )
+        full = thrust[:, None, None] * loads / LAMBDA1_4
+    return _reduce(full, modes, basis)

@@ -1,0 +1,68 @@
+"""Case-file parameters of the beam-thrust analyses and the constants they rest on."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from typing import Literal
+
+import numpy as np
+
+from stabmap.models.base import (
+    Parameter,
+)
+from stabmap.numerics.beam_modes import (
+    free_free_eigenvalues,
+)
+
+MODEL = "beam-thrust"
+
+# Largest number of bending modes accepted.  Beyond ~40 the Galerkin matrix
+# spans ω̄² up to 10⁵ and nothing in the paper needs it.
+MAX_MODES = 40
+
+LAMBDA1 = float(free_free_eigenvalues(1)[0])  # 4.730040744862704
+LAMBDA1_4 = LAMBDA1**4  # 500.5639..., Beal 1965 Eq. (25) prints 500.6
+
+PARAMETERS: tuple[Parameter, ...] = (
+    Parameter("modes", 5, "1", "number N of free-free bending modes in the Galerkin basis",
+              kind=int, minimum=1, maximum=MAX_MODES),
+    Parameter("thrust", 0.0, "1", "constant thrust T0 l^2/EI", minimum=0.0),
+    Parameter("control_gain", 0.0, "1",
+              "directional control gain K_theta (gimbal angle / sensed slope)", minimum=0.0),
+    Parameter("sensor_station", 0.5, "1", "direction-sensor station xi_G = x_G/l",
+              minimum=0.0, maximum=1.0),
+    Parameter("thrust_ratio", 0.1, "1", "pulsating thrust ratio gamma = T1/T0", minimum=0.0),
+    Parameter("forcing_frequency", 1.0, "1", "thrust pulsation frequency Omega/omega_1",
+              minimum=0.0, exclusive_minimum=True),
+    Parameter("longitudinal_frequency", np.inf, "1",
+              "fundamental longitudinal frequency omega_L/omega_1 (inf = rigid)",
+              minimum=0.0, exclusive_minimum=True, allow_inf=True),
+    Parameter("basis", "free-free", "1",
+              "Galerkin trial functions: free-free (the paper's rigid + free-free modes) or "
+              "shear-enriched (plus one function carrying end shear, fast with control)",
+              kind=object, sweepable=False, schema=Literal["free-free", "shear-enriched"]),
+)
+"""Parameters shared by every analysis of ``beam-thrust``.
+
+Defaults: N = 5 (the paper's converged count for the critical thrust,
+Part I), no thrust, no control system (Kθ = 0, Part I's first case), sensor
+at mid-length, γ = 0.1 (the paper's value in Part II), Ω̄ = 1, longitudinally
+rigid beam, the paper's free-free basis (``basis``, see :data:`BASES`).
+``thrust_ratio``, ``forcing_frequency`` and ``longitudinal_frequency`` only
+matter to the ``pulsating`` analysis.
+"""
+
+
+PULSATING_ONLY = ("thrust_ratio", "forcing_frequency", "longitudinal_frequency")
+
+
+def _not_sweepable(names: tuple[str, ...]) -> tuple[Parameter, ...]:
+    """PARAMETERS with the named ones fixed-only (same names and defaults)."""
+    return tuple(replace(p, sweepable=False) if p.name in names else p for p in PARAMETERS)
+
+
+# `constant` ignores the pulsation and `critical` also scans thrust itself:
+# sweeping a parameter that cannot change the result is refused by the case
+# loader (a typo must not look like a result).
+CONSTANT_PARAMETERS = _not_sweepable(PULSATING_ONLY)
+CRITICAL_PARAMETERS = _not_sweepable(("thrust",) + PULSATING_ONLY)

@@ -1,0 +1,203 @@
+"""Stability of q'' + [F + γ cos(Ω̄ τ) G(σ̄)] q = 0 at a batch of grid points.
+
+By the monodromy over half a period (:mod:`stabmap.numerics.floquet`) or by
+Hill's infinite determinant (:mod:`stabmap.numerics.hill`), selected by
+``solver.method`` from :data:`METHODS`."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from stabmap.models.base import (
+    STATUS_NOT_CONVERGED,
+    STATUS_OK,
+    STATUS_SINGULAR,
+    Variable,
+)
+from stabmap.models.beam_thrust.basis import basis_of
+from stabmap.models.beam_thrust.matrices import constant_thrust_matrix, pulsating_thrust_matrix
+from stabmap.models.beam_thrust.pulsating_options import PulsatingOptions
+from stabmap.numerics.floquet import (
+    cosine_stiffness,
+    edge_indicator,
+    floquet_even,
+    growth_rate_from_z,
+    half_period_steps,
+    region_type,
+    stability_margin,
+    z_tolerance,
+)
+from stabmap.numerics.hill import hill_floquet
+
+
+@dataclass(frozen=True)
+class PointStability:
+    """Floquet characteristics of a batch of grid points (one mode count)."""
+
+    z: np.ndarray
+    z_error: np.ndarray
+    period: np.ndarray
+
+
+def frequency_ratio(forcing_frequency: np.ndarray, longitudinal_frequency: np.ndarray
+                    ) -> np.ndarray:
+    """σ̄ = Ω̄/ω̄L (0 for a longitudinally rigid beam, ω̄L = inf)."""
+    return np.asarray(forcing_frequency, dtype=float) / np.asarray(
+        longitudinal_frequency, dtype=float
+    )
+
+
+def at_resonance(ratio: np.ndarray, tolerance: float) -> np.ndarray:
+    """True where ``sin(π σ̄)`` vanishes (σ̄ a positive integer), to ``tolerance``.
+
+    There Φ(ξ) of Beal's Eq. (8) and so G are unbounded: the steady
+    longitudinal response the model assumes (Eq. 4) does not exist.
+    """
+    ratio = np.asarray(ratio, dtype=float)
+    return (ratio > 0.5) & (np.abs(np.sin(np.pi * ratio)) < tolerance)
+
+
+def _floquet_method(mean: np.ndarray, amplitude: np.ndarray, frequency: np.ndarray,
+                    solver: PulsatingOptions) -> PointStability:
+    period = 2.0 * np.pi / frequency
+    norm = np.linalg.norm(mean, axis=(-2, -1)) + np.linalg.norm(amplitude, axis=(-2, -1))
+    steps = half_period_steps(period, norm, solver.steps_per_radian, solver.minimum_steps)
+    stiffness = cosine_stiffness(mean, amplitude, frequency)
+    result = floquet_even(stiffness, period, steps)
+    z, z_error = result.z.copy(), result.z_error.copy()
+    # points whose error estimate is too large (strong modulation near a
+    # longitudinal resonance) are redone with twice the steps, each on its
+    # own: the outcome of a point never depends on the rest of the batch
+    for _ in range(solver.refinements):
+        retry = np.nonzero(~(z_error <= solver.max_z_error * (1.0 + np.abs(z).max(axis=-1))))[0]
+        if retry.size == 0:
+            break
+        steps = steps.copy()
+        steps[retry] *= 2
+        again = floquet_even(stiffness.subset(retry), period[retry], steps[retry])
+        z[retry], z_error[retry] = again.z, again.z_error
+    return PointStability(z, z_error, period)
+
+
+def _hill_method(mean: np.ndarray, amplitude: np.ndarray, frequency: np.ndarray,
+                 solver: PulsatingOptions) -> PointStability:
+    result = hill_floquet(mean, amplitude, frequency, solver.extra_harmonics,
+                          solver.check_harmonics)
+    return PointStability(result.z, result.z_error, 2.0 * np.pi / frequency)
+
+
+METHODS: dict[str, Callable[..., PointStability]] = {
+    "floquet": _floquet_method,
+    "hill": _hill_method,
+}
+"""Solver method name -> ``method(F, γG, Ω̄, solver) -> PointStability``."""
+
+
+def _outputs(fixed: Mapping[str, Any], axes: Mapping[str, np.ndarray],
+             solver: Any) -> list[Variable]:
+    return [
+        Variable("growth_rate", "1",
+                 "largest Floquet exponent real part max ln|rho| / T per unit tau = omega_1 t"),
+        Variable("stable", "1", "1 if every Z = cos(2 pi alpha) is real in [-1, 1]",
+                 dtype="int8", fill=0),
+        Variable("region_type", "1",
+                 "Mettler type: 0 stable, 1 real Z beyond +-1, 2 complex Z", dtype="int8",
+                 fill=0),
+        Variable("stability_margin", "1",
+                 "signed distance to the nearest onset in the Z plane (<0 unstable)"),
+        Variable("z_error", "1", "estimated absolute error of Z = cos(2 pi alpha)"),
+        Variable("edge_indicator", "1",
+                 "signed indicator analytic across edges: 1-|Z| or ((Zi-Zj)/2)^2 (<0 unstable)"),
+        Variable("max_multiplier", "1", "largest Floquet multiplier modulus max |rho|"),
+    ]
+
+
+def _group_by_modes(modes: np.ndarray) -> list[tuple[int, np.ndarray]]:
+    modes = np.asarray(modes).astype(int)
+    return [(int(value), np.nonzero(modes == value)[0]) for value in np.unique(modes)]
+
+
+def evaluate_points(points: Mapping[str, np.ndarray], solver: PulsatingOptions
+                    ) -> dict[str, np.ndarray]:
+    """Stability of a batch of grid points (the ``evaluate`` of ``PULSATING``).
+
+    Parameters
+    ----------
+    points
+        Every parameter of :data:`stabmap.models.beam_thrust.PARAMETERS`,
+        arrays of shape (n,).
+    solver
+        :class:`PulsatingOptions`.
+
+    Returns
+    -------
+    dict
+        The outputs of :func:`_outputs` and ``status``, each shape (n,).
+
+    Notes
+    -----
+    ``q'' + (F + γ cos(Ω̄τ) G) q = 0`` (Beal 1965, Eq. 19); the point is
+    stable when every ``Z`` of the characteristic polynomial is real within
+    [-1, 1] (text after Eq. 40), judged with the tolerance
+    :func:`stabmap.numerics.floquet.z_tolerance` of the method's own error
+    estimate.
+    """
+    thrust = np.asarray(points["thrust"], dtype=float)
+    n = thrust.shape[0]
+    growth = np.full(n, np.nan)
+    stable = np.zeros(n, dtype=np.int8)
+    kind = np.zeros(n, dtype=np.int8)
+    margin = np.full(n, np.nan)
+    z_error = np.full(n, np.nan)
+    edge = np.full(n, np.nan)
+    largest = np.full(n, np.nan)
+    status = np.full(n, STATUS_OK, dtype=np.int8)
+    method = METHODS[solver.method]
+    basis = basis_of(points)
+    for modes, group in _group_by_modes(points["modes"]):
+        omega = np.asarray(points["forcing_frequency"], dtype=float)[group]
+        ratio = frequency_ratio(omega, np.asarray(points["longitudinal_frequency"])[group])
+        singular = at_resonance(ratio, solver.resonance_tolerance)
+        status[group[singular]] = STATUS_SINGULAR
+        index = group[~singular]
+        if index.size == 0:
+            continue
+        arguments = (modes, thrust[index], np.asarray(points["control_gain"])[index],
+                     np.asarray(points["sensor_station"])[index])
+        mean = constant_thrust_matrix(*arguments, basis=basis)
+        amplitude = np.asarray(points["thrust_ratio"], dtype=float)[index, None, None] * (
+            pulsating_thrust_matrix(*arguments, ratio[~singular], basis=basis)
+        )
+        finite = np.isfinite(amplitude).all(axis=(-2, -1)) & np.isfinite(mean).all(axis=(-2, -1))
+        status[index[~finite]] = STATUS_SINGULAR
+        index, mean, amplitude = index[finite], mean[finite], amplitude[finite]
+        if index.size == 0:
+            continue
+        result = method(mean, amplitude, omega[~singular][finite], solver)
+        tolerance = z_tolerance(result.z_error, result.z)
+        growth[index] = growth_rate_from_z(result.z, result.period)
+        kind[index] = region_type(result.z, tolerance)
+        stable[index] = kind[index] == 0
+        margin[index] = stability_margin(result.z, tolerance)
+        z_error[index] = result.z_error
+        edge[index] = edge_indicator(result.z, tolerance)
+        largest[index] = np.exp(growth[index] * result.period)
+        # relative to max|Z|: deep inside a region |Z| is large and so is
+        # its absolute error, without doubt about the classification
+        scale = 1.0 + np.abs(result.z).max(axis=-1)
+        converged = result.z_error <= solver.max_z_error * scale
+        status[index[~converged]] = STATUS_NOT_CONVERGED
+    return {
+        "growth_rate": growth,
+        "stable": stable,
+        "region_type": kind,
+        "stability_margin": margin,
+        "z_error": z_error,
+        "edge_indicator": edge,
+        "max_multiplier": largest,
+        "status": status,
+    }

@@ -1,0 +1,80 @@
+"""Solver options and status codes of the ``pulsating`` analysis."""
+
+from __future__ import annotations
+
+from typing import Literal
+
+import pydantic
+
+
+class PulsatingOptions(pydantic.BaseModel):
+    """Solver options of the ``pulsating`` analysis.
+
+    Attributes
+    ----------
+    method
+        ``floquet`` (monodromy by a commutator-free Magnus integrator over
+        half a period, Richardson-extrapolated) or ``hill`` (Hill's
+        infinite determinant, the independent cross-check).
+    steps_per_radian
+        Floquet: steps per radian of phase of the fastest mode
+        (``sqrt ||F + γ cos G||``) over the half period.
+    minimum_steps
+        Floquet: fewest steps per half period.
+    extra_harmonics
+        Hill: harmonics beyond ``ceil(sqrt||F|| / Ω̄)``.
+    check_harmonics
+        Hill: the convergence check repeats with this many more harmonics.
+    max_z_error
+        Floquet: a point whose estimated error in Z exceeds this times
+        ``1 + max|Z|`` is integrated again with twice the steps, up to
+        ``refinements`` times, and then recorded as not converged (status 3).
+        Hill: the change between the two truncations is held to the same
+        bound.
+    refinements
+        Floquet: step doublings allowed per point (see ``max_z_error``).
+    resonance_tolerance
+        Points with ``|sin(π σ̄)|`` below this are at longitudinal
+        resonance, where G is unbounded: status 4, no values.
+    loci_order
+        Largest Mettler order k of the searched loci ``2ω(i)/k``,
+        ``|ω(i) ± ω(j)|/k``.
+    edge_tolerance
+        Absolute width in Ω̄ to which every region edge is located.
+    search_samples
+        Samples across each locus window (of ``search_window`` grid steps
+        either side of the locus) in the narrow-region search.
+    search_window
+        Half-width of a locus window in grid steps.
+    search_iterations
+        At most this many golden-section iterations minimising the stability
+        margin inside a window where no sample was unstable.
+    search_resolution
+        The golden-section search stops at this bracket width in Ω̄: a
+        region narrower than this around its margin minimum can be missed.
+    max_intervals
+        Size of the ``interval`` dimension (unstable intervals per row).
+    """
+
+    model_config = pydantic.ConfigDict(extra="forbid", frozen=True)
+
+    method: Literal["floquet", "hill"] = "floquet"
+    steps_per_radian: float = pydantic.Field(1.5, gt=0.0, le=100.0)
+    minimum_steps: int = pydantic.Field(8, ge=2, le=10_000)
+    extra_harmonics: int = pydantic.Field(8, ge=1, le=200)
+    check_harmonics: int = pydantic.Field(4, ge=1, le=50)
+    max_z_error: float = pydantic.Field(1e-7, gt=0.0)
+    refinements: int = pydantic.Field(3, ge=0, le=10)
+    resonance_tolerance: float = pydantic.Field(1e-9, gt=0.0, lt=0.1)
+    loci_order: int = pydantic.Field(1, ge=1, le=4)
+    edge_tolerance: float = pydantic.Field(1e-8, gt=0.0, le=1e-2)
+    search_samples: int = pydantic.Field(9, ge=3, le=1000)
+    search_window: float = pydantic.Field(1.0, gt=0.0, le=20.0)
+    search_iterations: int = pydantic.Field(40, ge=0, le=200)
+    search_resolution: float = pydantic.Field(1e-6, gt=0.0, le=1e-2)
+    max_intervals: int = pydantic.Field(24, ge=1, le=1000)
+
+
+STATUS_CODES: dict[int, str] = {}
+"""No model-specific codes: longitudinal resonance is ``STATUS_SINGULAR`` (4),
+an error estimate above ``max_z_error`` is ``STATUS_NOT_CONVERGED`` (3)."""

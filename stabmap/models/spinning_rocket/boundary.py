@@ -1,0 +1,325 @@
+"""The ``boundary`` analysis: growth rate and mechanism on the P-U grid, located boundaries.
+
+``finalize`` locates the stability boundary along each row of the grid and
+overlays the paper's closed forms (:mod:`stabmap.models.spinning_rocket.closed_forms`).
+
+References
+----------
+B. Tomita, "On the dynamic stability of rockets", Aeronautical Research
+Institute, University of Tokyo (1964), Eqs. (23)-(85).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from stabmap.models.base import (
+    STATUS_NONFINITE,
+    STATUS_OK,
+    Analysis,
+    Coordinate,
+    Finalized,
+    Variable,
+)
+from stabmap.models.spinning_rocket import closed_forms as closed
+from stabmap.models.spinning_rocket.classification import (
+    INSTABILITY_TYPES,
+    _weathercock,
+    classify,
+    contract_type,
+)
+from stabmap.models.spinning_rocket.equations import characteristic_coefficients, equation_matrices
+from stabmap.models.spinning_rocket.parameters import (
+    EQUATIONS_PRINTED,
+    PARAMETERS,
+    STRUCTURED_NAMES,
+    SUM_NAMES,
+    BoundarySolver,
+    prepare,
+)
+from stabmap.models.spinning_rocket.roots import ROOT_METHODS, rigid_block_roots
+from stabmap.numerics.brackets import bisect_flag, find_brackets, pad_rows, row_intervals
+
+
+def evaluate(points: Mapping[str, Any], solver: BoundarySolver) -> dict[str, np.ndarray]:
+    """Growth rate, stability, critical frequencies and type at a batch of points.
+
+    Parameters
+    ----------
+    points
+        Every scalar parameter as an array of shape (n,) (and ``stations``).
+    solver
+        :class:`BoundarySolver`.
+
+    Returns
+    -------
+    dict
+        ``growth_rate`` max Re(lambda) [1 per omega_B-time], ``stable``,
+        ``frequency`` Im(lambda) of that root in the body frame and
+        ``frequency_inertial`` in inertial axes [rad per omega_B-time],
+        ``instability_type`` (contract codes), ``instability_mechanism``, ``status``.
+    """
+    spin = np.asarray(points["spin"], dtype=float)
+    speed = np.asarray(points["speed"], dtype=float)
+    n = spin.shape[0]
+    damping, stiffness = equation_matrices(points, spin, speed)
+    finite = np.isfinite(damping).all(axis=(1, 2)) & np.isfinite(stiffness).all(axis=(1, 2))
+    roots = np.full((n, 4), np.nan, dtype=complex)
+    if finite.any():
+        roots[finite] = ROOT_METHODS[solver.method](damping[finite], stiffness[finite])
+    real = np.where(np.isfinite(roots.real), roots.real, -np.inf)
+    # a conjugate pair (P = 0) ties in real part: of the roots within rounding
+    # of the largest real part, the one of largest inertial frequency is taken
+    near = real >= real.max(axis=1, keepdims=True) - 1e-10
+    inertial = np.where(near, roots.imag + spin[:, None], -np.inf)
+    index = np.argmax(np.where(np.isfinite(inertial), inertial, -np.inf), axis=1)
+    index = np.where(near.any(axis=1), index, 0)
+    critical = roots[np.arange(n), index]
+    growth = critical.real
+    status = np.where(np.isfinite(growth), STATUS_OK, STATUS_NONFINITE).astype(np.int8)
+    unstable = growth > solver.stability_tolerance
+    kind = classify(critical, spin, _weathercock(points, speed), rigid_block_roots(damping),
+                    unstable)
+    return {
+        "growth_rate": growth,
+        "stable": (~unstable & np.isfinite(growth)).astype(np.int8),
+        "frequency": critical.imag,
+        "frequency_inertial": critical.imag + spin,
+        "instability_type": contract_type(kind),
+        "instability_mechanism": kind,
+        "status": status,
+    }
+
+
+def outputs(fixed: Mapping[str, Any], axes: Mapping[str, np.ndarray],
+            solver: BoundarySolver) -> list[Variable]:
+    """Per-point variables of ``boundary``."""
+    return [
+        Variable("growth_rate", "1",
+                 "largest real part of the characteristic exponents per unit omega_B t"),
+        Variable("stable", "1", "1 if every exponent has real part <= stability_tolerance",
+                 dtype="int8", fill=-1),
+        Variable("frequency", "1",
+                 "body-frame frequency Im(lambda)/omega_B of the least stable root"),
+        Variable("frequency_inertial", "1",
+                 "inertial-frame frequency (Im(lambda) + P)/omega_B of the least stable root"),
+        Variable("instability_type", "1",
+                 "0 none, 1 divergence, 2 flutter or whirl (contract codes)",
+                 dtype="int8", fill=-1),
+        Variable("instability_mechanism", "1",
+                 "0 none, 1 divergence, 2 flutter, 3 whirl (see docs/models)",
+                 dtype="int8", fill=-1),
+    ]
+
+
+# --------------------------------------------------------------------------
+# finalize: located edges, critical curves, closed-form overlays
+
+
+def _other_rows(axes: Mapping[str, np.ndarray], along: str) -> tuple[list[str], int]:
+    others = [name for name in axes if name != along]
+    rows = int(np.prod([axes[name].size for name in others])) if others else 1
+    return others, rows
+
+
+def _row_points(fixed: Mapping[str, Any], axes: Mapping[str, np.ndarray], along: str,
+                row: np.ndarray, x: np.ndarray) -> dict[str, Any]:
+    """Points for ``evaluate`` at abscissae x (along one axis) on given rows."""
+    others, _ = _other_rows(axes, along)
+    shape = tuple(axes[name].size for name in others)
+    points: dict[str, Any] = {k: v for k, v in fixed.items()}
+    n = x.shape[0]
+    for name, value in fixed.items():
+        if name not in STRUCTURED_NAMES:
+            points[name] = np.full(n, value, dtype=float)
+    if others:
+        unravelled = np.unravel_index(row, shape)
+        for name, index in zip(others, unravelled, strict=True):
+            points[name] = axes[name][index]
+    points[along] = x
+    return points
+
+
+def _grid_along(grid: np.ndarray, axes: Mapping[str, np.ndarray], along: str) -> np.ndarray:
+    """Move the ``along`` axis last and flatten the others into rows."""
+    names = list(axes)
+    moved = np.moveaxis(grid, names.index(along), -1)
+    return moved.reshape(-1, axes[along].size)
+
+
+def _edges(fixed: Mapping[str, Any], axes: Mapping[str, np.ndarray], along: str,
+           unstable_grid: np.ndarray, solver: BoundarySolver,
+           evaluate_batch: Any) -> tuple[np.ndarray, np.ndarray]:
+    """Unstable intervals along one axis for every row, bisected to tolerance."""
+    x = np.asarray(axes[along], dtype=float)
+    flags = _grid_along(unstable_grid, axes, along)
+    brackets = find_brackets(x, flags)
+
+    def predicate(row: np.ndarray, values: np.ndarray) -> np.ndarray:
+        if values.size == 0:
+            return np.zeros(0, dtype=bool)
+        result = evaluate_batch(_row_points(fixed, axes, along, row, values))
+        return np.asarray(result["stable"]) == 0
+
+    refined = bisect_flag(predicate, brackets, solver.boundary_tolerance)
+    edge = 0.5 * (refined.lower + refined.upper)
+    starts, ends = row_intervals(x, flags, refined, edge)
+    width = max(1, max(len(v) for v in starts))
+    return pad_rows(starts, width), pad_rows(ends, width)
+
+
+def finalize(axes: Mapping[str, np.ndarray], fixed: Mapping[str, Any], solver: BoundarySolver,
+             grid: Mapping[str, np.ndarray], evaluate: Any) -> Finalized:
+    """Edges along ``speed``, Ucr(P), Pcr(U) and the closed-form overlays."""
+    out = Finalized()
+    params = dict(fixed)
+    unstable_grid = np.asarray(grid["stable"]) == 0
+    add = out.descriptions.append
+    # which form of Eqs. (23) made the map (the overlays are always the paper's)
+    out.attributes["equations"] = str(params.get("equations", EQUATIONS_PRINTED))
+
+    # closed forms need every vehicle parameter fixed (one curve per chart)
+    vehicle = SUM_NAMES + ("mu", "gyration_sq", "magnus_force", "magnus_moment",
+                           "magnus_mode", "inertia_ratio")
+    closed_forms = all(name in params for name in vehicle)
+    if closed_forms:
+        _closed_form_attributes(params, out)
+    else:
+        out.attributes["overlays"] = ("not computed: a vehicle parameter is swept ("
+                                      + ", ".join(n for n in vehicle if n not in params) + ")")
+
+    if "speed" in axes:
+        others, rows = _other_rows(axes, "speed")
+        lo, hi = _edges(params, axes, "speed", unstable_grid, solver, evaluate)
+        shape = tuple(axes[name].size for name in others)
+        count = lo.shape[1]
+        out.variables["unstable_lo"] = lo.reshape(shape + (count,))
+        out.variables["unstable_hi"] = hi.reshape(shape + (count,))
+        out.coordinates.append(Coordinate("interval", np.arange(count), "1",
+                                          "index of an unstable interval along speed"))
+        dims = tuple(others) + ("interval",)
+        add(Variable("unstable_lo", "1", "lower edge U/(omega_B l) of an unstable interval",
+                     dims=dims, grid=False))
+        add(Variable("unstable_hi", "1", "upper edge U/(omega_B l) of an unstable interval",
+                     dims=dims, grid=False))
+        critical_speed = lo[:, 0].reshape(shape) if shape else lo[0, 0]
+        out.variables["critical_speed"] = np.asarray(critical_speed)
+        add(Variable("critical_speed", "1",
+                     "lowest speed U/(omega_B l) at which the rocket is unstable",
+                     dims=tuple(others), grid=False))
+    if "spin" in axes:
+        others, _ = _other_rows(axes, "spin")
+        lo_spin, _ = _edges(params, axes, "spin", unstable_grid, solver, evaluate)
+        # intervals come sorted along the axis: the first edge is the lowest
+        critical_spin = lo_spin[:, 0]
+        shape = tuple(axes[name].size for name in others)
+        out.variables["critical_spin"] = critical_spin.reshape(shape)
+        add(Variable("critical_spin", "1",
+                     "lowest spin P/omega_B (in the swept range) at which the rocket is unstable",
+                     dims=tuple(others), grid=False))
+    if closed_forms and ("spin" in axes or "speed" in axes):
+        _overlays(params, axes, solver, out)
+    return out
+
+
+def _closed_form_attributes(params: Mapping[str, Any], out: Finalized) -> None:
+    exact = closed.divergence_speed_exact(params)
+    eq29 = closed.divergence_speed_eq29(params)
+    rows = _p0_quartic_of_w(params)
+    F1, F2 = closed.flutter_coefficients_eq30(rows, float(params["mu"]))
+    flutter1, flutter2 = closed.flutter_speeds_eq32(F1, F2, float(params["mu"]))
+    out.attributes.update({
+        "divergence_speed_exact": exact,
+        "divergence_speed_eq29": eq29,
+        "flutter_F1": F1,
+        "flutter_F1_squared_minus_4F2": F1**2 - 4.0 * F2,
+        "flutter_speed_eq32_low": flutter1,
+        "flutter_speed_eq32_high": flutter2,
+        "rigid_flutter_ratio_eq40": closed.rigid_flutter_ratio_eq40(params),
+        "rigid_flutter_ratio_corrected": closed.rigid_flutter_ratio_eq40(params, corrected=True),
+        "rigid_flutter_ratio_eq42": closed.rigid_flutter_ratio_eq42(params),
+        "whirl_spin_eq47": 1.0,
+        "spin_scale_PcrU0": 1.0,
+        "speed_scale_UcrP0": exact,
+        "instability_mechanism_codes": "; ".join(f"{k} {v}" for k, v in INSTABILITY_TYPES.items()),
+    })
+
+
+def _p0_quartic_of_w(params: Mapping[str, Any]) -> np.ndarray:
+    """Exact P = 0 quartic in T-time, each A_k as (intercept, slope) in w.
+
+    From the determinant route at two speeds: A_k (T-time) = a_k / s^(4-k)
+    and each is linear in w = omega_bar^2 = 1/s^2 (w enters one entry).
+    """
+    speeds = np.array([1.0, 2.0])
+    damping, stiffness = equation_matrices(params, np.zeros(2), speeds)
+    tau = characteristic_coefficients(damping, stiffness).real
+    powers = 4 - np.arange(5)
+    T = tau / speeds[:, None] ** powers[None, :]
+    w = 1.0 / speeds**2
+    slope = (T[1] - T[0]) / (w[1] - w[0])
+    intercept = T[0] - slope * w[0]
+    return np.stack([intercept[:4], slope[:4]], axis=1)
+
+
+def _overlays(params: Mapping[str, Any], axes: Mapping[str, np.ndarray],
+              solver: BoundarySolver, out: Finalized) -> None:
+    count = solver.overlay_points
+    spin_values = axes.get("spin", np.array([0.0, 1.0]))
+    speed_values = axes.get("speed", np.array([0.0, 3.0]))
+    spin = np.linspace(min(0.0, float(np.min(spin_values))), float(np.max(spin_values)), count)
+    speed = np.linspace(min(0.0, float(np.min(speed_values))), float(np.max(speed_values)), count)
+    out.coordinates.append(Coordinate("overlay_spin", spin, "1", "spin P/omega_B of overlays"))
+    out.coordinates.append(Coordinate("overlay_speed", speed, "1",
+                                      "speed U/(omega_B l) of overlays"))
+    exact = out.attributes.get("divergence_speed_exact", np.nan)
+    ratio40 = out.attributes.get("rigid_flutter_ratio_eq40", np.nan)
+    ratio_c = out.attributes.get("rigid_flutter_ratio_corrected", np.nan)
+    curves: dict[str, tuple[np.ndarray, str, str]] = {
+        "overlay_divergence_eq29": (np.full(count, closed.divergence_speed_eq29(params)),
+                                    "overlay_spin", "Eq. (29) divergence speed (P = 0)"),
+        "overlay_divergence_exact": (np.full(count, exact), "overlay_spin",
+                                     "exact P = 0 divergence speed (root of exact A0)"),
+        "overlay_rigid_eq40": (ratio40 * spin, "overlay_spin",
+                               "Eq. (40) rigid-body flutter speed, as printed"),
+        "overlay_rigid_corrected": (ratio_c * spin, "overlay_spin",
+                                    "rigid-body flutter speed re-derived from Eq. (37)"),
+        "overlay_rigid_eq42": (closed.rigid_flutter_ratio_eq42(params) * spin, "overlay_spin",
+                               "Eq. (42) rigid-body flutter speed (i0 -> 0)"),
+        "overlay_low_speed_eq52": (closed.low_speed_ratio_eq52(params) * spin, "overlay_spin",
+                                   "Eq. (52) low-speed rigid-body critical speed"),
+        "overlay_small_spin_eq69": (closed.small_spin_rigid_eq69(params, spin), "overlay_spin",
+                                    "Eq. (69) A-type speed, small spin"),
+        "overlay_small_spin_eq70": (closed.small_spin_divergence_eq70(params, spin),
+                                    "overlay_spin", "Eq. (70) B-type speed, small spin"),
+        "overlay_empirical_eq84": (closed.empirical_eq84(spin, 1.0, exact), "overlay_spin",
+                                   "Eq. (84) empirical (P/P0)^1.5 + (U/U0)^1.5 = 1"),
+        "overlay_empirical_eq85": (closed.empirical_eq85(params, spin, solver.eq85_constant),
+                                   "overlay_spin", "Eq. (85) empirical rigid-body boundary"),
+        "overlay_whirl_eq54": (closed.whirl_spin_eq54(params, speed), "overlay_speed",
+                               "Eq. (54) whirl spin P/omega_B at low speed"),
+    }
+    for name, (values, dim, long_name) in curves.items():
+        out.variables[name] = np.asarray(values, dtype=float)
+        units_note = "speed U/(omega_B l)" if dim == "overlay_spin" else "spin P/omega_B"
+        out.descriptions.append(Variable(name, "1", f"{long_name} [{units_note}]",
+                                         dims=(dim,), grid=False))
+
+
+STATUS_CODES: dict[int, str] = {}
+
+BOUNDARY = Analysis(
+    model="spinning-rocket",
+    name="boundary",
+    parameters=PARAMETERS,
+    outputs=outputs,
+    evaluate=evaluate,
+    solver_options=BoundarySolver,
+    finalize=finalize,
+    prepare=prepare,
+    status_codes=STATUS_CODES,
+    description="P-U stability map of a spinning elastic rocket (Tomita 1964, Eqs. 23)",
+)

@@ -1,0 +1,368 @@
+"""Limit cycles of the exact equations: Hopf normal form and continuation of the cycle branches.
+
+The generic numerics (:mod:`stabmap.numerics.hopf`,
+:mod:`stabmap.numerics.periodic_orbits`) see the model through
+:class:`ParameterisedSystem`, ``rhs(state, alpha0_deg)``.
+
+References
+----------
+"Analysis of the Two-Degree-of-Freedom Wing Rock in Advanced Aircraft".
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from stabmap.models.wing_rock.aero import (
+    AeroModel,
+)
+from stabmap.models.wing_rock.cubic import CubicModel, asymmetric_terms
+from stabmap.models.wing_rock.equations import (
+    PITCH_MONOMIALS,
+    ROLL_MONOMIALS,
+    ExactSystem,
+    Vehicle,
+    exact_system,
+)
+from stabmap.models.wing_rock.parameters import ContinuationOptions
+
+
+class ParameterisedSystem:
+    """``rhs(state, alpha0_deg)`` of the exact equations for the generic numerics.
+
+    Accepts a state (4,) or a stack (k, 4) (``vectorized=True`` in
+    :mod:`stabmap.numerics.periodic_orbits` and :mod:`stabmap.numerics.hopf`);
+    the batched system of each α0 is built once and cached.
+    """
+
+    def __init__(self, aero: AeroModel, vehicle: Vehicle, cache_size: int = 16) -> None:
+        self.aero = aero
+        self.vehicle = vehicle
+        self.cache_size = cache_size
+        self._cache: dict[float, ExactSystem] = {}
+        self._scalar_cache: dict[float, tuple] = {}
+
+    def system(self, alpha0_deg: float) -> ExactSystem:
+        key = float(alpha0_deg)
+        if key not in self._cache:
+            if len(self._cache) >= self.cache_size:
+                self._cache.pop(next(iter(self._cache)))
+            self._cache[key] = exact_system(self.aero, self.vehicle, np.radians([key]))
+        return self._cache[key]
+
+    def _scalar(self, alpha0_deg: float) -> tuple:
+        """Plain-float form of one point's system: the shooting calls it per state,
+        where numpy's per-call overhead would dominate (about 5x slower)."""
+        key = float(alpha0_deg)
+        if key not in self._scalar_cache:
+            if len(self._scalar_cache) >= self.cache_size:
+                self._scalar_cache.pop(next(iter(self._scalar_cache)))
+            system = self.system(key)
+            terms = [
+                (
+                    float(system.coefficients[0, m, 0]),
+                    float(system.coefficients[1, m, 0]),
+                    tuple(int(e) for e in system.exponents[m]),
+                )
+                for m in range(system.exponents.shape[0])
+            ]
+            ratios = (float(system.izz_over_iyy[0]), float(system.n1[0]), float(system.n2[0]))
+            self._scalar_cache[key] = (terms, ratios, int(system.exponents.max()))
+        return self._scalar_cache[key]
+
+    def __call__(self, state: np.ndarray, alpha0_deg: float) -> np.ndarray:
+        x = np.asarray(state, dtype=float)
+        if x.ndim == 2:
+            return self.system(alpha0_deg).derivative(x.T).T
+        terms, (r, n1, n2), top = self._scalar(alpha0_deg)
+        values = x.tolist()
+        powers = [[v**p for p in range(top + 1)] for v in values]
+        f1 = f2 = 0.0
+        for c1, c2, (e0, e1, e2, e3) in terms:
+            monomial = powers[0][e0] * powers[1][e1] * powers[2][e2] * powers[3][e3]
+            f1 += c1 * monomial
+            f2 += c2 * monomial
+        phi = values[0]
+        m22 = 1.0 + r * phi * phi
+        det = m22 - n1 * n2 * phi * phi
+        return np.array(
+            [values[1], (m22 * f1 - n1 * phi * f2) / det, values[3], (f2 - n2 * phi * f1) / det]
+        )
+
+    def jacobian(self, state: np.ndarray, alpha0_deg: float) -> np.ndarray:
+        """Exact Df, shape (4, 4) (plain-float evaluation, see :meth:`_scalar`)."""
+        terms, (r, n1, n2), top = self._scalar(alpha0_deg)
+        values = np.asarray(state, dtype=float).tolist()
+        powers = [[v**p for p in range(top + 1)] for v in values]
+        f1 = f2 = 0.0
+        df1 = [0.0, 0.0, 0.0, 0.0]
+        df2 = [0.0, 0.0, 0.0, 0.0]
+        for c1, c2, exponent in terms:
+            factors = [powers[i][exponent[i]] for i in range(4)]
+            monomial = factors[0] * factors[1] * factors[2] * factors[3]
+            f1 += c1 * monomial
+            f2 += c2 * monomial
+            for j in range(4):
+                e = exponent[j]
+                if e:
+                    rest = e * powers[j][e - 1]
+                    for i in range(4):
+                        if i != j:
+                            rest *= factors[i]
+                    df1[j] += c1 * rest
+                    df2[j] += c2 * rest
+        phi = values[0]
+        m22 = 1.0 + r * phi * phi
+        det = m22 - n1 * n2 * phi * phi
+        phi_ddot = (m22 * f1 - n1 * phi * f2) / det
+        theta_ddot = (f2 - n2 * phi * f1) / det
+        d_det = 2 * (r - n1 * n2) * phi
+        jac = np.zeros((4, 4))
+        jac[0, 1] = 1.0
+        jac[2, 3] = 1.0
+        for j in range(4):
+            g1 = m22 * df1[j] - n1 * phi * df2[j]
+            g2 = df2[j] - n2 * phi * df1[j]
+            if j == 0:
+                g1 += 2 * r * phi * f1 - n1 * f2 - phi_ddot * d_det
+                g2 += -n2 * f1 - theta_ddot * d_det
+            jac[1, j] = g1 / det
+            jac[3, j] = g2 / det
+        return jac
+
+    def parameter_derivative(self, state: np.ndarray, alpha0_deg: float) -> np.ndarray:
+        """∂f/∂α0 [per deg] by a central difference of the polynomial coefficients.
+
+        The coefficients are polynomials in α0 and sin α0 (smooth), so a step of
+        1e-4 deg gives ~1e-9 relative error, far below the shooting tolerance.
+        """
+        step = 1e-4
+        return (self(state, alpha0_deg + step) - self(state, alpha0_deg - step)) / (2 * step)
+
+
+def cubic_rhs(
+    model: CubicModel,
+    index: int,
+    roll_damping: float | None = None,
+    pitch_damping: float | None = None,
+) -> Any:
+    """``rhs(state, parameter)`` of the truncated Eq. (16) at one point of a batch.
+
+    ``roll_damping``/``pitch_damping`` replace μ̃ and ν̃ (e.g. 0 for the MTS ordering,
+    in which both are O(ε)); the parameter argument is ignored.
+    """
+    mu = model.roll_damping[index] if roll_damping is None else roll_damping
+    nu = model.pitch_damping[index] if pitch_damping is None else pitch_damping
+    roll_terms = np.array(ROLL_MONOMIALS)
+    pitch_terms = np.array(PITCH_MONOMIALS)
+    c = model.roll[:, index]
+    d = model.pitch[:, index]
+    w2 = model.omega_sq[index]
+    big2 = model.pitch_frequency_sq[index]
+
+    def rhs(state: np.ndarray, _parameter: float) -> np.ndarray:
+        x = np.atleast_2d(np.asarray(state, dtype=float))  # (k, 4)
+        roll_monomials = np.prod(x[:, None, :] ** roll_terms[None], axis=2)
+        pitch_monomials = np.prod(x[:, None, :] ** pitch_terms[None], axis=2)
+        phi, phi_dot, theta, theta_dot = x.T
+        out = np.stack(
+            [
+                phi_dot,
+                -w2 * phi + mu * phi_dot + roll_monomials @ c,
+                theta_dot,
+                -big2 * theta + nu * theta_dot + pitch_monomials @ d,
+            ],
+            axis=1,
+        )
+        return out if np.ndim(state) == 2 else out[0]
+
+    return rhs
+
+
+def p1_from_normal_form(point: Any) -> float:
+    """p̃1 [1/(s rad²)] from a :class:`stabmap.numerics.hopf.HopfPoint`.
+
+    On the centre manifold x = z q + c.c., ρ' = Re(c1) ρ³, and the roll amplitude
+    is A = 2ρ|q_φ|, so dA/dt = Re(c1)/(4|q_φ|²) A³.
+    """
+    q_roll = abs(point.right_eigenvector[0])
+    return float(point.cubic_coefficient / (4 * q_roll**2))
+
+
+def p1_normal_form(model: CubicModel, relative_damping: float = 1e-3) -> np.ndarray:
+    """p̃1 from the first Lyapunov coefficient of Eq. (16) in the MTS ordering (third route).
+
+    The Hopf normal form (Kuznetsov's l1, finite-difference multilinear forms of
+    :mod:`stabmap.numerics.hopf`) of the 4-D truncated system with μ̃ = 0 and the
+    pitch damping ν̃ → 0 (both O(ε) in the MTS ordering).  ν̃ = 0 exactly would put
+    the pitch pair on the imaginary axis too, so l1 is evaluated at
+    ν̃ = −δΩ and −2δΩ (δ = ``relative_damping``) and extrapolated linearly to
+    ν̃ = 0 (error O(δ²)).  One Hopf analysis per point and damping (cheap).
+    """
+    from stabmap.numerics.hopf import hopf_analysis
+
+    out = np.full(model.omega_sq.shape, np.nan)
+    for index in range(out.size):
+        if not (model.omega_sq[index] > 0 and model.pitch_frequency_sq[index] > 0):
+            continue
+        values = []
+        for factor in (1.0, 2.0):
+            damping = -factor * relative_damping * model.pitch_frequency[index]
+            point = hopf_analysis(
+                cubic_rhs(model, index, 0.0, damping), np.zeros(4), 0.0, vectorized=True
+            )
+            values.append(p1_from_normal_form(point) if point.status == 0 else np.nan)
+        out[index] = 2 * values[0] - values[1]
+    return out
+
+
+BIFURCATION_KINDS: dict[str, int] = {
+    "hopf": 0,
+    "fold": 1,
+    "period_doubling": 2,
+    "symmetry_breaking": 3,
+    "branch_point": 4,
+    "neimark_sacker": 5,
+}
+MIRROR = np.diag([-1.0, -1.0, 1.0, 1.0])  # (φ, φ̇, θ, θ̇) -> (−φ, −φ̇, θ, θ̇)
+
+
+def _roll_measure(states: np.ndarray) -> np.ndarray:
+    """Roll half peak-to-peak and mean [deg] of one sampled period (samples, 4)."""
+    roll = states[:, 0]
+    return np.degrees([0.5 * (roll.max() - roll.min()), 0.5 * (roll.max() + roll.min())])
+
+
+def continue_cycles(
+    aero: AeroModel,
+    vehicle: Vehicle,
+    onset_deg: float,
+    upper_deg: float,
+    options: ContinuationOptions,
+    extra_starts: list[tuple[float, np.ndarray, float]] | None = None,
+) -> dict[str, Any]:
+    """Periodic-orbit branches in α0 from the Hopf point, and from extra starting cycles.
+
+    Parameters
+    ----------
+    aero, vehicle
+        The model.
+    onset_deg
+        Onset estimate [deg] (μ̃ = 0); the Hopf point is re-located on the exact system.
+    upper_deg
+        Upper α0 bound of the continuation [deg].
+    options
+        Step and size of the continuation.
+    extra_starts
+        (α0 [deg], state (4,), period [s]) near other cycles (e.g. a simulated
+        asymmetric attractor) to continue in both directions.
+
+    Returns
+    -------
+    dict
+        ``hopf`` (HopfPoint) and ``branches`` (list of PeriodicOrbitBranch).
+    """
+    from stabmap.numerics.hopf import locate_hopf
+    from stabmap.numerics.periodic_orbits import (
+        continue_periodic_orbits,
+        find_periodic_orbit,
+        hopf_cycle_guess,
+        switch_branch,
+    )
+
+    rhs = ParameterisedSystem(aero, vehicle)
+    symmetric = not asymmetric_terms(aero)
+    common: dict[str, Any] = dict(
+        symmetry=MIRROR if symmetric else None,
+        measure=_roll_measure,
+        max_points=options.max_points,
+        max_step=4 * options.step_deg,
+        min_step=1e-3 * options.step_deg,  # a lost corrector fails fast, not in 1e-6 steps
+        vectorized=True,
+        max_period=100.0,
+        rtol=options.rtol,
+        atol=options.atol,
+        tolerance=options.tolerance,
+        jacobian=rhs.jacobian,
+        parameter_derivative=rhs.parameter_derivative,
+    )
+    shooting: dict[str, Any] = dict(
+        vectorized=True,
+        symmetry=common["symmetry"],
+        jacobian=rhs.jacobian,
+        rtol=options.rtol,
+        atol=options.atol,
+        tolerance=options.tolerance,
+    )
+    hopf = locate_hopf(
+        rhs, np.zeros(4), onset_deg - 0.5, onset_deg + 0.5, vectorized=True, jacobian=rhs.jacobian
+    )
+    branches = []
+    origins: list[str] = []
+    if hopf.status == 0:
+        start = hopf.parameter + 0.1 * options.step_deg
+        guess = hopf_cycle_guess(
+            np.zeros(4),
+            hopf.right_eigenvector,
+            hopf.frequency,
+            float(hopf.predicted_radius(start)),
+        )
+        orbit = find_periodic_orbit(rhs, guess.state, guess.period, start, **shooting)
+        if orbit.status == 0:
+            branches.append(
+                continue_periodic_orbits(
+                    rhs,
+                    orbit.state,
+                    orbit.period,
+                    start,
+                    (hopf.parameter, upper_deg),
+                    step=options.step_deg,
+                    **common,
+                )
+            )
+            origins.append("from the Hopf point")
+    for alpha0_deg, state, period in extra_starts or []:
+        orbit = find_periodic_orbit(rhs, state, period, alpha0_deg, **shooting)
+        if orbit.status != 0:
+            continue
+        for direction in (1.0, -1.0):
+            branches.append(
+                continue_periodic_orbits(
+                    rhs,
+                    orbit.state,
+                    orbit.period,
+                    alpha0_deg,
+                    (hopf.parameter, upper_deg),
+                    step=direction * options.step_deg,
+                    **common,
+                )
+            )
+            way = "up" if direction > 0 else "down"
+            origins.append(f"from the simulated cycle at {alpha0_deg:g} deg, {way}")
+    if options.period_doubled_branch and branches:
+        # the period-doubled cycles born at the primary branch's first period doubling,
+        # followed for one degree (enough to see the next doubling of the cascade)
+        doubling = [
+            event
+            for event in branches[0].bifurcations
+            if event.kind == "period_doubling" and event.located
+        ]
+        if doubling:
+            branches.append(
+                switch_branch(
+                    rhs,
+                    doubling[0],
+                    (doubling[0].parameter, doubling[0].parameter + 1.0),
+                    step=0.4 * options.step_deg,
+                    **shooting,
+                    parameter_derivative=rhs.parameter_derivative,
+                    measure=_roll_measure,
+                    max_points=options.max_points,
+                    max_step=2 * options.step_deg,
+                    min_step=1e-3 * options.step_deg,
+                )
+            )
+            origins.append(f"period-doubled, from {doubling[0].parameter:.3f} deg")
+    return {"hopf": hopf, "branches": branches, "origins": origins}
