@@ -17,7 +17,7 @@ from stabmap.models.wing_rock.aero import (
     AeroModel,
     resolve_aero,
 )
-from stabmap.models.wing_rock.branches import _store_branches
+from stabmap.models.wing_rock.branches import store_branches
 from stabmap.models.wing_rock.cubic import cubic_model
 from stabmap.models.wing_rock.cycles import continue_cycles, p1_normal_form
 from stabmap.models.wing_rock.equations import VEHICLE_FIELDS, ExactSystem, Vehicle, exact_system
@@ -246,7 +246,7 @@ def finalize_amplitude(
             # it does not discard the sweep
             finalized.attributes["continuation_error"] = f"{type(error).__name__}: {error}"
         else:
-            _store_branches(finalized, found)
+            store_branches(finalized, found)
     return finalized
 
 

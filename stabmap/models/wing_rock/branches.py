@@ -1,42 +1,115 @@
-"""The continued cycle branches and their bifurcations as ``grid=False`` output variables."""
+"""The continued cycle branches and their bifurcations as ``grid=False`` output variables.
+
+:func:`store_branches` turns what :func:`~stabmap.models.wing_rock.cycles.continue_cycles`
+found into two tables: one row per continued orbit (dimension ``branch_point``)
+and one row per cycle bifurcation, the Hopf point first (``cycle_bifurcation``).
+"""
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 
-from stabmap.models.base import (
-    Coordinate,
-    Finalized,
-    Variable,
-)
+from stabmap.models.base import Coordinate, Finalized, Variable
 from stabmap.models.wing_rock.cycles import BIFURCATION_KINDS, p1_from_normal_form
 
+# (variable, units, long name, column, dtype) of the two tables
+POINT_VARIABLES: tuple[tuple[str, str, str, str, str], ...] = (
+    ("branch_alpha0_deg", "deg", "alpha0 of the continued periodic orbit", "alpha", "float64"),
+    (
+        "branch_amplitude_deg",
+        "deg",
+        "roll half peak-to-peak of the continued orbit",
+        "amp",
+        "float64",
+    ),
+    ("branch_roll_mean_deg", "deg", "roll mean of the continued orbit", "mean", "float64"),
+    ("branch_period", "s", "period of the continued orbit", "period", "float64"),
+    (
+        "branch_stable",
+        "1",
+        "1 if every Floquet multiplier is inside the unit circle",
+        "stable",
+        "int8",
+    ),
+    ("branch_id", "1", "index of the continued branch (0: from the Hopf point)", "branch", "int8"),
+    (
+        "branch_max_multiplier",
+        "1",
+        "largest modulus of the nontrivial Floquet multipliers",
+        "multiplier",
+        "float64",
+    ),
+)
+EVENT_VARIABLES: tuple[tuple[str, str, str, str, str], ...] = (
+    ("cycle_bifurcation_alpha0_deg", "deg", "alpha0 of the bifurcation", "alpha", "float64"),
+    (
+        "cycle_bifurcation_amplitude_deg",
+        "deg",
+        "roll amplitude at the bifurcation",
+        "amp",
+        "float64",
+    ),
+    (
+        "cycle_bifurcation_kind",
+        "1",
+        "kind code (see attribute cycle_bifurcation_kinds)",
+        "kind",
+        "int8",
+    ),
+    ("cycle_bifurcation_located", "1", "1 if refined by root finding", "located", "int8"),
+    ("cycle_bifurcation_branch", "1", "branch_id on which it was detected", "branch", "int8"),
+)
+POINT_DIMENSION = "branch_point"
+EVENT_DIMENSION = "cycle_bifurcation"
 
-def _store_branches(finalized: Finalized, found: dict[str, Any]) -> None:
-    """Branch points and cycle bifurcations as grid=False variables."""
+
+def store_branches(finalized: Finalized, found: dict[str, Any]) -> None:
+    """Branch points and cycle bifurcations as grid=False variables.
+
+    ``found`` is the result of ``continue_cycles``: ``hopf`` (the located Hopf
+    point), ``branches`` (periodic-orbit branches) and ``origins`` (how each
+    branch was started).
+    """
     hopf = found["hopf"]
     branches = found["branches"]
-    finalized.attributes["onset_alpha0_deg_hopf"] = float(hopf.parameter)
-    finalized.attributes["p1_exact_at_onset"] = (
-        p1_from_normal_form(hopf) if hopf.status == 0 else float("nan")
-    )
-    finalized.attributes["branch_origins"] = "; ".join(
-        f"{number}: {origin}" for number, origin in enumerate(found.get("origins", []))
-    )
-    finalized.attributes["cycle_bifurcation_kinds"] = ", ".join(
-        f"{code} {name}" for name, code in BIFURCATION_KINDS.items()
-    )
+    finalized.attributes.update(_branch_attributes(hopf, found.get("origins", [])))
+    points = _branch_points(branches)
+    events = _cycle_bifurcations(hopf, branches)
+    if points["alpha"]:  # no continued orbit: the point table is left out
+        _add_table(finalized, POINT_VARIABLES, points, POINT_DIMENSION)
+    _add_table(finalized, EVENT_VARIABLES, events, EVENT_DIMENSION)
+    for dimension, size in (
+        (POINT_DIMENSION, len(points["alpha"])),
+        (EVENT_DIMENSION, len(events["alpha"])),
+    ):
+        if size:
+            finalized.coordinates.append(
+                Coordinate(
+                    dimension, np.arange(size), "1", f"index of the {dimension.replace('_', ' ')}"
+                )
+            )
+
+
+def _branch_attributes(hopf: Any, origins: Sequence[str]) -> dict[str, Any]:
+    """Root attributes: the exactly located onset, p1 from the normal form, legends."""
+    return {
+        "onset_alpha0_deg_hopf": float(hopf.parameter),
+        "p1_exact_at_onset": p1_from_normal_form(hopf) if hopf.status == 0 else float("nan"),
+        "branch_origins": "; ".join(f"{number}: {origin}" for number, origin in enumerate(origins)),
+        "cycle_bifurcation_kinds": ", ".join(
+            f"{code} {name}" for name, code in BIFURCATION_KINDS.items()
+        ),
+    }
+
+
+def _branch_points(branches: Sequence[Any]) -> dict[str, list]:
+    """The columns of the point table: every orbit of every branch, in branch order."""
     rows: dict[str, list] = {
         k: [] for k in ("alpha", "amp", "mean", "period", "stable", "branch", "multiplier")
     }
-    events: dict[str, list] = {k: [] for k in ("alpha", "amp", "kind", "located", "branch")}
-    events["alpha"].append(hopf.parameter)
-    events["amp"].append(0.0)
-    events["kind"].append(BIFURCATION_KINDS["hopf"])
-    events["located"].append(int(hopf.status == 0))
-    events["branch"].append(0)
     for number, branch in enumerate(branches):
         amplitude = np.asarray(branch.amplitude)
         rows["alpha"].extend(branch.parameter)
@@ -46,6 +119,23 @@ def _store_branches(finalized: Finalized, found: dict[str, Any]) -> None:
         rows["stable"].extend(np.asarray(branch.stable, dtype=int))
         rows["branch"].extend([number] * len(branch.parameter))
         rows["multiplier"].extend(np.max(np.abs(branch.multipliers), axis=1))
+    return rows
+
+
+def _cycle_bifurcations(hopf: Any, branches: Sequence[Any]) -> dict[str, list]:
+    """The columns of the event table: the Hopf point, then each branch's bifurcations.
+
+    The amplitude of a bifurcation is interpolated along its branch (sorted by α0).
+    """
+    events: dict[str, list] = {
+        "alpha": [hopf.parameter],
+        "amp": [0.0],
+        "kind": [BIFURCATION_KINDS["hopf"]],
+        "located": [int(hopf.status == 0)],
+        "branch": [0],
+    }
+    for number, branch in enumerate(branches):
+        amplitude = np.asarray(branch.amplitude)
         order = np.argsort(branch.parameter)
         for event in branch.bifurcations:
             events["alpha"].append(event.parameter)
@@ -55,113 +145,26 @@ def _store_branches(finalized: Finalized, found: dict[str, Any]) -> None:
             events["kind"].append(BIFURCATION_KINDS.get(event.kind, -1))
             events["located"].append(int(event.located))
             events["branch"].append(number)
-    point = ("branch_point",)
-    event_dim = ("cycle_bifurcation",)
-    table = [
-        (
-            "branch_alpha0_deg",
-            "deg",
-            "alpha0 of the continued periodic orbit",
-            rows["alpha"],
-            "float64",
-            point,
-        ),
-        (
-            "branch_amplitude_deg",
-            "deg",
-            "roll half peak-to-peak of the continued orbit",
-            rows["amp"],
-            "float64",
-            point,
-        ),
-        (
-            "branch_roll_mean_deg",
-            "deg",
-            "roll mean of the continued orbit",
-            rows["mean"],
-            "float64",
-            point,
-        ),
-        ("branch_period", "s", "period of the continued orbit", rows["period"], "float64", point),
-        (
-            "branch_stable",
-            "1",
-            "1 if every Floquet multiplier is inside the unit circle",
-            rows["stable"],
-            "int8",
-            point,
-        ),
-        (
-            "branch_id",
-            "1",
-            "index of the continued branch (0: from the Hopf point)",
-            rows["branch"],
-            "int8",
-            point,
-        ),
-        (
-            "branch_max_multiplier",
-            "1",
-            "largest modulus of the nontrivial Floquet multipliers",
-            rows["multiplier"],
-            "float64",
-            point,
-        ),
-        (
-            "cycle_bifurcation_alpha0_deg",
-            "deg",
-            "alpha0 of the bifurcation",
-            events["alpha"],
-            "float64",
-            event_dim,
-        ),
-        (
-            "cycle_bifurcation_amplitude_deg",
-            "deg",
-            "roll amplitude at the bifurcation",
-            events["amp"],
-            "float64",
-            event_dim,
-        ),
-        (
-            "cycle_bifurcation_kind",
-            "1",
-            "kind code (see attribute cycle_bifurcation_kinds)",
-            events["kind"],
-            "int8",
-            event_dim,
-        ),
-        (
-            "cycle_bifurcation_located",
-            "1",
-            "1 if refined by root finding",
-            events["located"],
-            "int8",
-            event_dim,
-        ),
-        (
-            "cycle_bifurcation_branch",
-            "1",
-            "branch_id on which it was detected",
-            events["branch"],
-            "int8",
-            event_dim,
-        ),
-    ]
-    for name, units, long_name, data, dtype, dims in table:
-        if dims == point and not rows["alpha"]:
-            continue
-        finalized.variables[name] = np.asarray(data, dtype=dtype)
+    return events
+
+
+def _add_table(
+    finalized: Finalized,
+    variables: Sequence[tuple[str, str, str, str, str]],
+    columns: dict[str, list],
+    dimension: str,
+) -> None:
+    """One grid=False variable per column, along ``dimension``."""
+    for name, units, long_name, column, dtype in variables:
+        finalized.variables[name] = np.asarray(columns[column], dtype=dtype)
         finalized.descriptions.append(
             Variable(
-                name, units, long_name, dims=dims, dtype=dtype, grid=False, allow_nonfinite=True
+                name,
+                units,
+                long_name,
+                dims=(dimension,),
+                dtype=dtype,
+                grid=False,
+                allow_nonfinite=True,
             )
         )
-    for dim, size in (
-        ("branch_point", len(rows["alpha"])),
-        ("cycle_bifurcation", len(events["alpha"])),
-    ):
-        if size:
-            finalized.coordinates.append(
-                Coordinate(dim, np.arange(size), "1", f"index of the {dim.replace('_', ' ')}")
-            )
