@@ -26,6 +26,7 @@ See ``docs/models/beam_thrust_pulsating.md``.
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -38,8 +39,9 @@ from stabmap.models.base import (
     Variable,
 )
 from stabmap.models.beam_thrust.basis import basis_of
-from stabmap.models.beam_thrust.edges import DIRECT_EVALUATION_POINTS, locate_intervals
+from stabmap.models.beam_thrust.edges import DIRECT_EVALUATION_POINTS, Probe, locate_intervals
 from stabmap.models.beam_thrust.loci import (
+    Loci,
     assign_loci,
     constant_thrust_frequencies,
     critical_thrust,
@@ -50,25 +52,79 @@ from stabmap.models.beam_thrust.parameters import MODEL, PARAMETERS
 from stabmap.models.beam_thrust.point_stability import _outputs, evaluate_points
 from stabmap.models.beam_thrust.pulsating_options import STATUS_CODES, PulsatingOptions
 
+Evaluator = Callable[[Mapping[str, np.ndarray]], dict[str, np.ndarray]]
+
+
+@dataclass(frozen=True)
+class _Chart:
+    """The grid as rows along ``forcing_frequency`` (ascending), one row per slow value."""
+
+    slow_name: str
+    slow: np.ndarray  # (rows,) values of the other axis
+    frequency: np.ndarray  # (columns,) forcing_frequency, ascending
+    unstable: np.ndarray  # (rows, columns) bool; failed points (resonance) count as unstable
+    edge_values: np.ndarray  # (rows, columns) edge indicator, NaN at failed points
+
+
+@dataclass(frozen=True)
+class _IntervalTable:
+    """Located unstable intervals per row, padded to ``max_intervals``, and their loci."""
+
+    lower: np.ndarray  # (rows, max_intervals)
+    upper: np.ndarray
+    locus: np.ndarray  # (rows, max_intervals) int16, -1 none
+    locus_width: np.ndarray  # (rows, loci) total unstable width on each locus
+    truncated: int  # largest number of intervals of a row beyond max_intervals
+
 
 def _finalize(axes: Mapping[str, np.ndarray], fixed: Mapping[str, Any],
               solver: PulsatingOptions, grid: Mapping[str, np.ndarray],
-              evaluate: Callable[[Mapping[str, np.ndarray]], dict[str, np.ndarray]]
-              ) -> Finalized:
+              evaluate: Evaluator) -> Finalized:
+    """Critical thrust and, on a (slow axis, forcing_frequency) chart, the located intervals.
+
+    Steps: the critical thrust of the constant-thrust system (root attribute);
+    the grid's rows along forcing_frequency; a probe that evaluates extra points
+    of a row; the Mettler loci of each row; the located edges of every unstable
+    interval (grid brackets and loci); the intervals assigned to loci; the
+    output variables.
+    """
+    attributes = _critical_thrust_attribute(fixed)
     names = list(axes)
-    attributes: dict[str, Any] = {}
-    basis = basis_of(fixed)
-    constant = {name: fixed[name] for name in ("modes", "control_gain", "sensor_station")
-                if name in fixed}
-    if len(constant) == 3:
-        attributes["critical_thrust"] = critical_thrust(
-            int(constant["modes"]), float(constant["control_gain"]),
-            float(constant["sensor_station"]), basis=basis)
     if "forcing_frequency" not in names or len(names) != 2 or "modes" in names:
         return Finalized(attributes=attributes)
+    chart = _chart_rows(axes, grid)
+    probe = _row_probe(chart, fixed, solver, evaluate)
+    frequencies, loci = _row_loci(chart, fixed, solver)
+    # resonance loci are searched too: their centre sample is singular and
+    # counts as unstable, so the edges of the region around it get located
+    lower, upper = locate_intervals(chart.frequency, chart.unstable, chart.edge_values, probe,
+                                    loci.frequency, solver)
+    table = _interval_table(lower, upper, loci, solver.max_intervals)
+    attributes.update({
+        "locus_labels": ";".join(loci.labels),
+        "locus_kinds": ";".join(str(int(k)) for k in loci.kind),
+        "edge_tolerance": solver.edge_tolerance,
+        "intervals_truncated": int(table.truncated),
+    })
+    return _chart_outputs(chart.slow_name, table, loci, frequencies, attributes)
+
+
+def _critical_thrust_attribute(fixed: Mapping[str, Any]) -> dict[str, Any]:
+    """``critical_thrust`` of the constant system when modes, gain and station are fixed."""
+    constant = {name: fixed[name] for name in ("modes", "control_gain", "sensor_station")
+                if name in fixed}
+    if len(constant) != 3:
+        return {}
+    return {"critical_thrust": critical_thrust(
+        int(constant["modes"]), float(constant["control_gain"]),
+        float(constant["sensor_station"]), basis=basis_of(fixed))}
+
+
+def _chart_rows(axes: Mapping[str, np.ndarray], grid: Mapping[str, np.ndarray]) -> _Chart:
+    """Rows along forcing_frequency, sorted ascending, failed points marked unstable."""
+    names = list(axes)
     fast = names.index("forcing_frequency")
     slow_name = names[1 - fast]
-    slow = np.asarray(axes[slow_name], dtype=float)
     x = np.asarray(axes["forcing_frequency"], dtype=float)
     stable = np.asarray(grid["stable"])
     status = np.asarray(grid["status"])
@@ -80,8 +136,13 @@ def _finalize(axes: Mapping[str, np.ndarray], fixed: Mapping[str, Any],
     edge_values = np.where(status == STATUS_OK, edge_values[:, order], np.nan)
     # failed points (resonance) count as unstable: no stable operation there
     unstable = (stable == 0) | (status != STATUS_OK)
+    return _Chart(slow_name, np.asarray(axes[slow_name], dtype=float), x, unstable, edge_values)
 
-    if stable.size < DIRECT_EVALUATION_POINTS:
+
+def _row_probe(chart: _Chart, fixed: Mapping[str, Any], solver: PulsatingOptions,
+               evaluate: Evaluator) -> Probe:
+    """``probe(row, frequency)``: instability, margin and edge indicator at extra points."""
+    if chart.unstable.size < DIRECT_EVALUATION_POINTS:
         # small grids: the engine's callback would cut each probe into the
         # grid's tiny chunks (size/16 points), whose per-call overhead then
         # dominates; evaluate_points is pure and batch-independent, so the
@@ -97,28 +158,37 @@ def _finalize(axes: Mapping[str, np.ndarray], fixed: Mapping[str, Any],
               ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         if row.size == 0:
             return np.zeros(0, bool), np.zeros(0), np.zeros(0)
-        out = evaluate({slow_name: slow[row], "forcing_frequency": frequency})
+        out = evaluate({chart.slow_name: chart.slow[row], "forcing_frequency": frequency})
         ok = out["status"] == STATUS_OK
         return ((out["stable"] == 0) | ~ok, np.where(ok, out["stability_margin"], np.nan),
                 np.where(ok, out["edge_indicator"], np.nan))
 
+    return probe
+
+
+def _row_loci(chart: _Chart, fixed: Mapping[str, Any], solver: PulsatingOptions
+              ) -> tuple[np.ndarray, Loci]:
+    """Constant-thrust frequencies (rows, m) and the Mettler loci of every row."""
     modes = int(fixed["modes"])
-    values = {name: np.full(slow.shape, float(fixed[name])) for name in
+    basis = basis_of(fixed)
+    values = {name: np.full(chart.slow.shape, float(fixed[name])) for name in
               ("thrust", "control_gain", "sensor_station", "longitudinal_frequency")
-              if name != slow_name}
-    values[slow_name] = slow
+              if name != chart.slow_name}
+    values[chart.slow_name] = chart.slow
     frequencies = constant_thrust_frequencies(modes, values["thrust"], values["control_gain"],
                                               values["sensor_station"], basis=basis)
     longitudinal = values["longitudinal_frequency"]
     if not np.all(longitudinal == longitudinal[0]):
         raise ValueError("sweep: the pulsating boundaries need a fixed longitudinal_frequency")
-    loci = mettler_loci(frequencies, solver.loci_order, float(longitudinal[0]), float(x[-1]),
-                        frequency_names(modes, basis))
-    # resonance loci are searched too: their centre sample is singular and
-    # counts as unstable, so the edges of the region around it get located
-    lower, upper = locate_intervals(x, unstable, edge_values, probe, loci.frequency, solver)
+    loci = mettler_loci(frequencies, solver.loci_order, float(longitudinal[0]),
+                        float(chart.frequency[-1]), frequency_names(modes, basis))
+    return frequencies, loci
 
-    rows, count = slow.size, solver.max_intervals
+
+def _interval_table(lower: list[np.ndarray], upper: list[np.ndarray], loci: Loci,
+                    count: int) -> _IntervalTable:
+    """Pad each row's intervals to ``count`` and sum their widths on the loci."""
+    rows = len(lower)
     lo = np.full((rows, count), np.nan)
     hi = np.full((rows, count), np.nan)
     locus_of = np.full((rows, count), -1, dtype=np.int16)
@@ -133,12 +203,13 @@ def _finalize(axes: Mapping[str, np.ndarray], fixed: Mapping[str, Any],
         for index, w in zip(assigned, upper[r] - lower[r], strict=True):
             if index >= 0:
                 width[r, index] += w
-    attributes.update({
-        "locus_labels": ";".join(loci.labels),
-        "locus_kinds": ";".join(str(int(k)) for k in loci.kind),
-        "edge_tolerance": solver.edge_tolerance,
-        "intervals_truncated": int(truncated),
-    })
+    return _IntervalTable(lo, hi, locus_of, width, truncated)
+
+
+def _chart_outputs(slow_name: str, table: _IntervalTable, loci: Loci, frequencies: np.ndarray,
+                   attributes: dict[str, Any]) -> Finalized:
+    """The grid=False variables of the chart: intervals, loci, constant-thrust frequencies."""
+    count = table.lower.shape[1]
     interval_dims = (slow_name, "interval")
     locus_dims = (slow_name, "locus")
     descriptions = [
@@ -168,9 +239,9 @@ def _finalize(axes: Mapping[str, np.ndarray], fixed: Mapping[str, Any],
                    "constant-thrust frequency number (0 = B, then 1..N)"),
     ]
     return Finalized(
-        variables={"unstable_lo": lo, "unstable_hi": hi, "interval_locus": locus_of,
-                   "locus_frequency": loci.frequency, "locus_width": width,
-                   "constant_frequency": frequencies},
+        variables={"unstable_lo": table.lower, "unstable_hi": table.upper,
+                   "interval_locus": table.locus, "locus_frequency": loci.frequency,
+                   "locus_width": table.locus_width, "constant_frequency": frequencies},
         descriptions=descriptions,
         coordinates=coordinates,
         attributes=attributes,
