@@ -11,6 +11,7 @@ References
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -265,104 +266,149 @@ def continue_cycles(
         ``hopf`` (HopfPoint) and ``branches`` (list of PeriodicOrbitBranch).
     """
     from stabmap.numerics.hopf import locate_hopf
+
+    rhs = ParameterisedSystem(aero, vehicle)
+    settings = _Settings.of(rhs, aero, options)
+    hopf = locate_hopf(
+        rhs, np.zeros(4), onset_deg - 0.5, onset_deg + 0.5, vectorized=True, jacobian=rhs.jacobian
+    )
+    bounds = (hopf.parameter, upper_deg)
+    found: list[tuple[Any, str]] = []
+    if hopf.status == 0:
+        found += _branch_from_hopf(rhs, hopf, bounds, options, settings)
+    for alpha0_deg, state, period in extra_starts or []:
+        found += _branches_from_cycle(rhs, alpha0_deg, state, period, bounds, options, settings)
+    if options.period_doubled_branch and found:
+        found += _period_doubled_branch(rhs, found[0][0], options, settings)
+    return {
+        "hopf": hopf,
+        "branches": [branch for branch, _ in found],
+        "origins": [origin for _, origin in found],
+    }
+
+
+@dataclass(frozen=True)
+class _Settings:
+    """Keyword arguments of the generic continuation (``common``) and shooting."""
+
+    common: dict[str, Any]
+    shooting: dict[str, Any]
+
+    @classmethod
+    def of(
+        cls, rhs: ParameterisedSystem, aero: AeroModel, options: ContinuationOptions
+    ) -> _Settings:
+        symmetric = not asymmetric_terms(aero)
+        common: dict[str, Any] = dict(
+            symmetry=MIRROR if symmetric else None,
+            measure=_roll_measure,
+            max_points=options.max_points,
+            max_step=4 * options.step_deg,
+            min_step=1e-3 * options.step_deg,  # a lost corrector fails fast, not in 1e-6 steps
+            vectorized=True,
+            max_period=100.0,
+            rtol=options.rtol,
+            atol=options.atol,
+            tolerance=options.tolerance,
+            jacobian=rhs.jacobian,
+            parameter_derivative=rhs.parameter_derivative,
+        )
+        shooting: dict[str, Any] = dict(
+            vectorized=True,
+            symmetry=common["symmetry"],
+            jacobian=rhs.jacobian,
+            rtol=options.rtol,
+            atol=options.atol,
+            tolerance=options.tolerance,
+        )
+        return cls(common, shooting)
+
+
+def _branch_from_hopf(
+    rhs: ParameterisedSystem,
+    hopf: Any,
+    bounds: tuple[float, float],
+    options: ContinuationOptions,
+    settings: _Settings,
+) -> list[tuple[Any, str]]:
+    """The primary branch, started from the normal form's cycle just past the Hopf point."""
     from stabmap.numerics.periodic_orbits import (
         continue_periodic_orbits,
         find_periodic_orbit,
         hopf_cycle_guess,
-        switch_branch,
     )
 
-    rhs = ParameterisedSystem(aero, vehicle)
-    symmetric = not asymmetric_terms(aero)
-    common: dict[str, Any] = dict(
-        symmetry=MIRROR if symmetric else None,
+    start = hopf.parameter + 0.1 * options.step_deg
+    guess = hopf_cycle_guess(
+        np.zeros(4),
+        hopf.right_eigenvector,
+        hopf.frequency,
+        float(hopf.predicted_radius(start)),
+    )
+    orbit = find_periodic_orbit(rhs, guess.state, guess.period, start, **settings.shooting)
+    if orbit.status != 0:
+        return []
+    branch = continue_periodic_orbits(
+        rhs, orbit.state, orbit.period, start, bounds, step=options.step_deg, **settings.common
+    )
+    return [(branch, "from the Hopf point")]
+
+
+def _branches_from_cycle(
+    rhs: ParameterisedSystem,
+    alpha0_deg: float,
+    state: np.ndarray,
+    period: float,
+    bounds: tuple[float, float],
+    options: ContinuationOptions,
+    settings: _Settings,
+) -> list[tuple[Any, str]]:
+    """The branch through a cycle near (α0, state, period), continued up and down."""
+    from stabmap.numerics.periodic_orbits import continue_periodic_orbits, find_periodic_orbit
+
+    orbit = find_periodic_orbit(rhs, state, period, alpha0_deg, **settings.shooting)
+    if orbit.status != 0:
+        return []
+    found = []
+    for direction in (1.0, -1.0):
+        branch = continue_periodic_orbits(
+            rhs,
+            orbit.state,
+            orbit.period,
+            alpha0_deg,
+            bounds,
+            step=direction * options.step_deg,
+            **settings.common,
+        )
+        way = "up" if direction > 0 else "down"
+        found.append((branch, f"from the simulated cycle at {alpha0_deg:g} deg, {way}"))
+    return found
+
+
+def _period_doubled_branch(
+    rhs: ParameterisedSystem, primary: Any, options: ContinuationOptions, settings: _Settings
+) -> list[tuple[Any, str]]:
+    """The period-doubled cycles born at the primary branch's first period doubling.
+
+    Followed for one degree (enough to see the next doubling of the cascade).
+    """
+    from stabmap.numerics.periodic_orbits import switch_branch
+
+    doubling = [
+        event for event in primary.bifurcations if event.kind == "period_doubling" and event.located
+    ]
+    if not doubling:
+        return []
+    branch = switch_branch(
+        rhs,
+        doubling[0],
+        (doubling[0].parameter, doubling[0].parameter + 1.0),
+        step=0.4 * options.step_deg,
+        **settings.shooting,
+        parameter_derivative=rhs.parameter_derivative,
         measure=_roll_measure,
         max_points=options.max_points,
-        max_step=4 * options.step_deg,
-        min_step=1e-3 * options.step_deg,  # a lost corrector fails fast, not in 1e-6 steps
-        vectorized=True,
-        max_period=100.0,
-        rtol=options.rtol,
-        atol=options.atol,
-        tolerance=options.tolerance,
-        jacobian=rhs.jacobian,
-        parameter_derivative=rhs.parameter_derivative,
+        max_step=2 * options.step_deg,
+        min_step=1e-3 * options.step_deg,
     )
-    shooting: dict[str, Any] = dict(
-        vectorized=True,
-        symmetry=common["symmetry"],
-        jacobian=rhs.jacobian,
-        rtol=options.rtol,
-        atol=options.atol,
-        tolerance=options.tolerance,
-    )
-    hopf = locate_hopf(
-        rhs, np.zeros(4), onset_deg - 0.5, onset_deg + 0.5, vectorized=True, jacobian=rhs.jacobian
-    )
-    branches = []
-    origins: list[str] = []
-    if hopf.status == 0:
-        start = hopf.parameter + 0.1 * options.step_deg
-        guess = hopf_cycle_guess(
-            np.zeros(4),
-            hopf.right_eigenvector,
-            hopf.frequency,
-            float(hopf.predicted_radius(start)),
-        )
-        orbit = find_periodic_orbit(rhs, guess.state, guess.period, start, **shooting)
-        if orbit.status == 0:
-            branches.append(
-                continue_periodic_orbits(
-                    rhs,
-                    orbit.state,
-                    orbit.period,
-                    start,
-                    (hopf.parameter, upper_deg),
-                    step=options.step_deg,
-                    **common,
-                )
-            )
-            origins.append("from the Hopf point")
-    for alpha0_deg, state, period in extra_starts or []:
-        orbit = find_periodic_orbit(rhs, state, period, alpha0_deg, **shooting)
-        if orbit.status != 0:
-            continue
-        for direction in (1.0, -1.0):
-            branches.append(
-                continue_periodic_orbits(
-                    rhs,
-                    orbit.state,
-                    orbit.period,
-                    alpha0_deg,
-                    (hopf.parameter, upper_deg),
-                    step=direction * options.step_deg,
-                    **common,
-                )
-            )
-            way = "up" if direction > 0 else "down"
-            origins.append(f"from the simulated cycle at {alpha0_deg:g} deg, {way}")
-    if options.period_doubled_branch and branches:
-        # the period-doubled cycles born at the primary branch's first period doubling,
-        # followed for one degree (enough to see the next doubling of the cascade)
-        doubling = [
-            event
-            for event in branches[0].bifurcations
-            if event.kind == "period_doubling" and event.located
-        ]
-        if doubling:
-            branches.append(
-                switch_branch(
-                    rhs,
-                    doubling[0],
-                    (doubling[0].parameter, doubling[0].parameter + 1.0),
-                    step=0.4 * options.step_deg,
-                    **shooting,
-                    parameter_derivative=rhs.parameter_derivative,
-                    measure=_roll_measure,
-                    max_points=options.max_points,
-                    max_step=2 * options.step_deg,
-                    min_step=1e-3 * options.step_deg,
-                )
-            )
-            origins.append(f"period-doubled, from {doubling[0].parameter:.3f} deg")
-    return {"hopf": hopf, "branches": branches, "origins": origins}
+    return [(branch, f"period-doubled, from {doubling[0].parameter:.3f} deg")]
