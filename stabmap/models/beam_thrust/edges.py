@@ -6,6 +6,7 @@ the grid step) are refined by the Illinois method, batched over rows."""
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -267,23 +268,69 @@ def locate_intervals(
        to ``edge_tolerance``; intervals are merged per row.
     Everything is batched over all rows and loci per iteration.
     """
-    rows, samples = unstable.shape
+    rows = unstable.shape[0]
     tol = solver.edge_tolerance
-    lo_parts: list[np.ndarray] = []
-    hi_parts: list[np.ndarray] = []
-    row_parts: list[np.ndarray] = []
-
     # 1. grid brackets (refined below together with the seeded ones)
     grid = find_brackets(x, unstable)
     column = np.searchsorted(x, grid.lower)
     grid_lower = edge_values[grid.row, column]
     grid_upper = edge_values[grid.row, column + 1]
-    seeded: tuple[Brackets, np.ndarray, np.ndarray] | None = None
-    seed_rows = np.zeros(0, dtype=int)
-    left_ok = right_ok = np.zeros(0, dtype=bool)
-    lo_seed = hi_seed = np.zeros(0)
-
     # 2. narrow regions near the loci
+    seeds = _seed_narrow_regions(x, unstable, probe, loci, solver)
+    # 3. every edge of the chart refined in the same batched rounds
+    all_brackets, all_lower, all_upper = grid, grid_lower, grid_upper
+    if seeds is not None:
+        all_brackets = Brackets(*(np.concatenate([getattr(grid, name),
+                                                  getattr(seeds.brackets, name)])
+                                  for name in ("row", "lower", "upper", "rising")))
+        all_lower = np.concatenate([grid_lower, seeds.edge_lower])
+        all_upper = np.concatenate([grid_upper, seeds.edge_upper])
+    located = refine_edges(all_brackets, all_lower, all_upper, probe, tol)
+    edge, located = located[:grid.row.size], located[grid.row.size:]
+    starts, ends = row_intervals(x, unstable, grid, edge)
+    lo_parts: list[np.ndarray] = list(starts)
+    hi_parts: list[np.ndarray] = list(ends)
+    row_parts: list[np.ndarray] = [np.full(len(s), r) for r, s in enumerate(starts)]
+    if seeds is not None:
+        count_left = int(seeds.left_ok.sum())
+        seeds.lower[seeds.left_ok] = located[:count_left]
+        seeds.upper[seeds.right_ok] = located[count_left:]
+        lo_parts.append(seeds.lower)
+        hi_parts.append(seeds.upper)
+        row_parts.append(seeds.rows)
+    return _merge_rows(rows, row_parts, lo_parts, hi_parts, 4.0 * tol)
+
+
+@dataclass(frozen=True)
+class _Seeds:
+    """Brackets seeded by the unstable points found near the loci.
+
+    Each point seeds a bracket to each end of its search window (``left_ok``,
+    ``right_ok``: the end is stable, so the bracket holds an edge); ``lower``
+    and ``upper`` are the seeded intervals before refinement (the window ends),
+    overwritten by the refined edges.
+    """
+
+    brackets: Brackets
+    edge_lower: np.ndarray
+    edge_upper: np.ndarray
+    rows: np.ndarray
+    left_ok: np.ndarray
+    right_ok: np.ndarray
+    lower: np.ndarray
+    upper: np.ndarray
+
+
+def _seed_narrow_regions(x: np.ndarray, unstable: np.ndarray, probe: Probe, loci: np.ndarray,
+                         solver: PulsatingOptions) -> _Seeds | None:
+    """Step 2 of :func:`locate_intervals`: unstable points near the loci the grid missed.
+
+    A window of ``search_samples`` points across ``+- search_window`` grid steps
+    around each locus whose window holds no unstable grid sample; where none is
+    unstable, :func:`_golden_search` of the stability margin.  None if no
+    unstable point is found.
+    """
+    rows, samples = unstable.shape
     step = float(np.median(np.diff(x))) if samples > 1 else 1.0
     row_index, locus_index = np.nonzero(
         np.isfinite(loci) & (loci > x[0]) & (loci < x[-1])
@@ -297,91 +344,90 @@ def locate_intervals(
     cumulative = np.concatenate([np.zeros((rows, 1), int), np.cumsum(unstable, axis=1)], axis=1)
     resolved = cumulative[row_index, last] - cumulative[row_index, first] > 0
     row_index, locus_index, centre = (v[~resolved] for v in (row_index, locus_index, centre))
-    if centre.size:
-        offsets = np.linspace(-solver.search_window, solver.search_window,
-                              solver.search_samples) * step
-        window = np.clip(centre[:, None] + offsets[None, :], x[0], x[-1])
-        flat_rows = np.repeat(row_index, offsets.size)
-        flags, values, edges = (v.reshape(window.shape)
-                                for v in probe(flat_rows, window.ravel()))
-        values = np.where(np.isfinite(values), values, np.inf)
-        found = np.asarray(flags.any(axis=1), dtype=bool)
-        best = np.argmin(np.where(flags, -np.inf, values), axis=1)
-        unstable_at = window[np.arange(centre.size), best]
-        edge_at = edges[np.arange(centre.size), best]
-        # golden section where the window shows no unstable sample
-        search = np.nonzero(~found)[0]
-        a = window[search, np.maximum(best[search] - 1, 0)]
-        b = window[search, np.minimum(best[search] + 1, offsets.size - 1)]
-        c = b - _GOLDEN * (b - a)
-        d = a + _GOLDEN * (b - a)
-        uc, fc, ec = probe(row_index[search], c)
-        ud, fd, ed = probe(row_index[search], d)
-        for _ in range(solver.search_iterations):
-            hit = uc | ud
-            if hit.any():
-                where = np.nonzero(hit)[0]
-                found[search[where]] = True
-                unstable_at[search[where]] = np.where(uc[where], c[where], d[where])
-                edge_at[search[where]] = np.where(uc[where], ec[where], ed[where])
-            keep = ~hit & (b - a > solver.search_resolution)
-            if not keep.any():
-                break
-            search, a, b, c, d, fc, fd, ec, ed = (
-                v[keep] for v in (search, a, b, c, d, fc, fd, ec, ed))
-            move_left = ~(fc >= fd)  # minimum in [a, d] (NaN counts as left)
-            b = np.where(move_left, d, b)
-            a = np.where(move_left, a, c)
-            new = np.where(move_left, b - _GOLDEN * (b - a), a + _GOLDEN * (b - a))
-            u_new, value, e_new = probe(row_index[search], new)
-            fd, d, ed, fc, c, ec, uc, ud = (
-                np.where(move_left, fc, value), np.where(move_left, c, new),
-                np.where(move_left, ec, e_new),
-                np.where(move_left, value, fd), np.where(move_left, new, d),
-                np.where(move_left, e_new, ed),
-                move_left & u_new, ~move_left & u_new)
-        seeds = np.nonzero(found)[0]
-        if seeds.size:
-            seed_rows = row_index[seeds]
-            inside = unstable_at[seeds]
-            # the window's ends are stable unless a wide region reaches them;
-            # such regions are grid regions already located in step 1
-            left_ok = ~flags[seeds, 0]
-            right_ok = ~flags[seeds, -1]
-            brackets = Brackets(
-                row=np.concatenate([seed_rows[left_ok], seed_rows[right_ok]]),
-                lower=np.concatenate([window[seeds, 0][left_ok], inside[right_ok]]),
-                upper=np.concatenate([inside[left_ok], window[seeds, -1][right_ok]]),
-                rising=np.concatenate([np.ones(left_ok.sum(), bool),
-                                       np.zeros(right_ok.sum(), bool)]),
-            )
-            edge_lower = np.concatenate([edges[seeds, 0][left_ok], edge_at[seeds][right_ok]])
-            edge_upper = np.concatenate([edge_at[seeds][left_ok], edges[seeds, -1][right_ok]])
-            seeded = (brackets, edge_lower, edge_upper)
-            lo_seed = window[seeds, 0].copy()
-            hi_seed = window[seeds, -1].copy()
+    if not centre.size:
+        return None
+    offsets = np.linspace(-solver.search_window, solver.search_window,
+                          solver.search_samples) * step
+    window = np.clip(centre[:, None] + offsets[None, :], x[0], x[-1])
+    flat_rows = np.repeat(row_index, offsets.size)
+    flags, values, edges = (v.reshape(window.shape)
+                            for v in probe(flat_rows, window.ravel()))
+    values = np.where(np.isfinite(values), values, np.inf)
+    found = np.asarray(flags.any(axis=1), dtype=bool)
+    best = np.argmin(np.where(flags, -np.inf, values), axis=1)
+    unstable_at = window[np.arange(centre.size), best]
+    edge_at = edges[np.arange(centre.size), best]
+    _golden_search(row_index, window, best, found, unstable_at, edge_at, probe, solver)
+    seeds = np.nonzero(found)[0]
+    if not seeds.size:
+        return None
+    seed_rows = row_index[seeds]
+    inside = unstable_at[seeds]
+    # the window's ends are stable unless a wide region reaches them;
+    # such regions are grid regions already located in step 1
+    left_ok = ~flags[seeds, 0]
+    right_ok = ~flags[seeds, -1]
+    brackets = Brackets(
+        row=np.concatenate([seed_rows[left_ok], seed_rows[right_ok]]),
+        lower=np.concatenate([window[seeds, 0][left_ok], inside[right_ok]]),
+        upper=np.concatenate([inside[left_ok], window[seeds, -1][right_ok]]),
+        rising=np.concatenate([np.ones(left_ok.sum(), bool),
+                               np.zeros(right_ok.sum(), bool)]),
+    )
+    edge_lower = np.concatenate([edges[seeds, 0][left_ok], edge_at[seeds][right_ok]])
+    edge_upper = np.concatenate([edge_at[seeds][left_ok], edges[seeds, -1][right_ok]])
+    return _Seeds(brackets, edge_lower, edge_upper, seed_rows, left_ok, right_ok,
+                  window[seeds, 0].copy(), window[seeds, -1].copy())
 
-    # 3. every edge of the chart refined in the same batched rounds
-    all_brackets, all_lower, all_upper = grid, grid_lower, grid_upper
-    if seeded is not None:
-        all_brackets = Brackets(*(np.concatenate([getattr(grid, name), getattr(seeded[0], name)])
-                                  for name in ("row", "lower", "upper", "rising")))
-        all_lower = np.concatenate([grid_lower, seeded[1]])
-        all_upper = np.concatenate([grid_upper, seeded[2]])
-    located = refine_edges(all_brackets, all_lower, all_upper, probe, tol)
-    edge, located = located[:grid.row.size], located[grid.row.size:]
-    starts, ends = row_intervals(x, unstable, grid, edge)
-    lo_parts += starts
-    hi_parts += ends
-    row_parts += [np.full(len(s), r) for r, s in enumerate(starts)]
-    if seeded is not None:
-        count_left = int(left_ok.sum())
-        lo_seed[left_ok] = located[:count_left]
-        hi_seed[right_ok] = located[count_left:]
-        lo_parts.append(lo_seed)
-        hi_parts.append(hi_seed)
-        row_parts.append(seed_rows)
 
+def _golden_search(row_index: np.ndarray, window: np.ndarray, best: np.ndarray,
+                   found: np.ndarray, unstable_at: np.ndarray, edge_at: np.ndarray,
+                   probe: Probe, solver: PulsatingOptions) -> None:
+    """Golden-section minimum of the stability margin where a window shows no unstable sample.
+
+    Between the neighbours of each window's best sample, down to
+    ``search_resolution``; an unstable point met on the way is recorded in
+    ``found``, ``unstable_at`` and ``edge_at`` (updated in place).  Batched over
+    the windows: one probe per iteration for all of them, which is why the
+    iteration stays one loop.
+    """
+    samples = window.shape[1]
+    search = np.nonzero(~found)[0]
+    a = window[search, np.maximum(best[search] - 1, 0)]
+    b = window[search, np.minimum(best[search] + 1, samples - 1)]
+    c = b - _GOLDEN * (b - a)
+    d = a + _GOLDEN * (b - a)
+    uc, fc, ec = probe(row_index[search], c)
+    ud, fd, ed = probe(row_index[search], d)
+    for _ in range(solver.search_iterations):
+        hit = uc | ud
+        if hit.any():
+            where = np.nonzero(hit)[0]
+            found[search[where]] = True
+            unstable_at[search[where]] = np.where(uc[where], c[where], d[where])
+            edge_at[search[where]] = np.where(uc[where], ec[where], ed[where])
+        keep = ~hit & (b - a > solver.search_resolution)
+        if not keep.any():
+            break
+        search, a, b, c, d, fc, fd, ec, ed = (
+            v[keep] for v in (search, a, b, c, d, fc, fd, ec, ed))
+        move_left = ~(fc >= fd)  # minimum in [a, d] (NaN counts as left)
+        b = np.where(move_left, d, b)
+        a = np.where(move_left, a, c)
+        new = np.where(move_left, b - _GOLDEN * (b - a), a + _GOLDEN * (b - a))
+        u_new, value, e_new = probe(row_index[search], new)
+        fd, d, ed, fc, c, ec, uc, ud = (
+            np.where(move_left, fc, value), np.where(move_left, c, new),
+            np.where(move_left, ec, e_new),
+            np.where(move_left, value, fd), np.where(move_left, new, d),
+            np.where(move_left, e_new, ed),
+            move_left & u_new, ~move_left & u_new)
+
+
+def _merge_rows(rows: int, row_parts: list[np.ndarray], lo_parts: list[np.ndarray],
+                hi_parts: list[np.ndarray], gap: float
+                ) -> tuple[list[np.ndarray], list[np.ndarray]]:
+    """Per row, the union of its intervals (from the grid and from the seeds)."""
     all_rows = np.concatenate(row_parts) if row_parts else np.zeros(0, int)
     all_lo = np.concatenate(lo_parts) if lo_parts else np.zeros(0)
     all_hi = np.concatenate(hi_parts) if hi_parts else np.zeros(0)
@@ -389,7 +435,7 @@ def locate_intervals(
     upper: list[np.ndarray] = []
     for r in range(rows):
         mine = all_rows == r
-        lo, hi = _merge_intervals(all_lo[mine], all_hi[mine], 4.0 * tol)
+        lo, hi = _merge_intervals(all_lo[mine], all_hi[mine], gap)
         lower.append(lo)
         upper.append(hi)
     return lower, upper
