@@ -5,6 +5,8 @@ zero (divergence); see :data:`MECHANISM_CODES`."""
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from stabmap.models.beam_thrust.basis import BASIS_FREE_FREE, coordinate_count
@@ -252,61 +254,116 @@ def locate_events(
     k, s = control_gain.shape[0], samples.shape[0]
     pairs, negative, near, slope = _scan(modes, control_gain, sensor_station, samples, basis=basis)
     row, column = np.nonzero(np.ones((k, max(s - 1, 0)), dtype=bool))
-    a, b = samples[column], samples[column + 1]
-    sig_a = np.stack([pairs[row, column], negative[row, column]])
-    sig_b = np.stack([pairs[row, column + 1], negative[row, column + 1]])
-    near_a, slope_a = near[row, column], slope[row, column]
-    near_b, slope_b = near[row, column + 1], slope[row, column + 1]
+    work = _Intervals(
+        row, samples[column], samples[column + 1],
+        np.stack([pairs[row, column], negative[row, column]]),
+        np.stack([pairs[row, column + 1], negative[row, column + 1]]),
+        near[row, column], slope[row, column], near[row, column + 1], slope[row, column + 1])
     spacing = float(np.min(np.diff(samples))) if s > 1 else 1.0
     nonzero = np.abs(samples[samples != 0])
     # one absolute width for every bracket: rtol relative at the smallest thrust
     xtol = rtol * float(np.min(nonzero, initial=float(np.max(np.abs(samples), initial=1.0))))
+    model = (modes, control_gain, sensor_station)
     events: list[tuple[np.ndarray, ...]] = []
     for _ in range(16):  # each pass separates one more change per interval
-        if row.size == 0:
+        if work.row.size == 0:
             break
-        changed = (sig_a != sig_b).any(axis=0)
-        pieces: list[tuple[np.ndarray, ...]] = []
+        changed = (work.sig_a != work.sig_b).any(axis=0)
         # equal ends: look for hidden regions, split where one is found
-        clean = np.nonzero(~changed & (b - a > 2 * xtol))[0]
-        index, inside, inside_sig = _hidden_changes(
-            modes, control_gain, sensor_station, row[clean], a[clean], b[clean],
-            sig_a[:, clean], near_a[clean], slope_a[clean], near_b[clean], slope_b[clean],
-            rtol, spacing, basis=basis)
-        if index.size:
-            hidden = clean[index]
-            _, _, n_in, d_in = _probe(modes, row[hidden], inside, control_gain, sensor_station,
-                                      basis=basis)
-            pieces.append((row[hidden], a[hidden], inside, sig_a[:, hidden], inside_sig,
-                           near_a[hidden], slope_a[hidden], n_in, d_in))
-            pieces.append((row[hidden], inside, b[hidden], inside_sig, sig_b[:, hidden],
-                           n_in, d_in, near_b[hidden], slope_b[hidden]))
+        clean = np.nonzero(~changed & (work.b - work.a > 2 * xtol))[0]
+        pieces = _split_at_hidden(model, work, clean, rtol, spacing, basis)
         # different ends: locate the change to the upper signature
         ch = np.nonzero(changed)[0]
         if ch.size:
-            refined = _bisect_to_target(modes, control_gain, sensor_station, row[ch], a[ch],
-                                        b[ch], sig_b[:, ch], xtol, basis=basis)
-            p_lo, q_lo, n_lo, d_lo = _probe(modes, row[ch], refined.lower, control_gain,
-                                            sensor_station, basis=basis)
-            _, _, n_hi, d_hi = _probe(modes, row[ch], refined.upper, control_gain,
-                                      sensor_station, basis=basis)
-            at_lower = np.stack([p_lo, q_lo])
-            events.append((row[ch], refined.lower, refined.upper, at_lower, sig_b[:, ch]))
-            below = refined.lower - a[ch] > 2 * xtol
-            above = b[ch] - refined.upper > 2 * xtol
-            pieces.append((row[ch][below], a[ch][below], refined.lower[below],
-                           sig_a[:, ch][:, below], at_lower[:, below], near_a[ch][below],
-                           slope_a[ch][below], n_lo[below], d_lo[below]))
-            pieces.append((row[ch][above], refined.upper[above], b[ch][above],
-                           sig_b[:, ch][:, above], sig_b[:, ch][:, above], n_hi[above],
-                           d_hi[above], near_b[ch][above], slope_b[ch][above]))
+            event, rest = _locate_changes(model, work, ch, xtol, basis)
+            events.append(event)
+            pieces += rest
         if not pieces:
             break
+        work = _Intervals.concatenate(pieces)
+    return _sorted_events(events)
+
+
+@dataclass(frozen=True)
+class _Intervals:
+    """Thrust intervals still to search: row, ends, end signatures and nearness data.
+
+    ``sig_a``, ``sig_b``: (2, n) signatures (complex pairs, negative roots) at
+    the ends ``a`` < ``b``; ``near_*``, ``slope_*``: the :func:`_nearness`
+    indicators and their slopes there.
+    """
+
+    row: np.ndarray
+    a: np.ndarray
+    b: np.ndarray
+    sig_a: np.ndarray
+    sig_b: np.ndarray
+    near_a: np.ndarray
+    slope_a: np.ndarray
+    near_b: np.ndarray
+    slope_b: np.ndarray
+
+    @staticmethod
+    def concatenate(pieces: list[tuple[np.ndarray, ...]]) -> _Intervals:
+        """Pieces as (row, a, b, sig_a, sig_b, near_a, slope_a, near_b, slope_b)."""
         row, a, b = (np.concatenate([piece[i] for piece in pieces]) for i in range(3))
         sig_a, sig_b = (np.concatenate([piece[i] for piece in pieces], axis=1)
                         for i in (3, 4))
         near_a, slope_a, near_b, slope_b = (np.concatenate([piece[i] for piece in pieces])
                                             for i in range(5, 9))
+        return _Intervals(row, a, b, sig_a, sig_b, near_a, slope_a, near_b, slope_b)
+
+
+def _split_at_hidden(model: tuple[int, np.ndarray, np.ndarray], work: _Intervals,
+                     clean: np.ndarray, rtol: float, spacing: float, basis: str
+                     ) -> list[tuple[np.ndarray, ...]]:
+    """Intervals with equal end signatures split at a hidden change, if one is found."""
+    modes, control_gain, sensor_station = model
+    w = work
+    index, inside, inside_sig = _hidden_changes(
+        modes, control_gain, sensor_station, w.row[clean], w.a[clean], w.b[clean],
+        w.sig_a[:, clean], w.near_a[clean], w.slope_a[clean], w.near_b[clean], w.slope_b[clean],
+        rtol, spacing, basis=basis)
+    if not index.size:
+        return []
+    hidden = clean[index]
+    _, _, n_in, d_in = _probe(modes, w.row[hidden], inside, control_gain, sensor_station,
+                              basis=basis)
+    return [(w.row[hidden], w.a[hidden], inside, w.sig_a[:, hidden], inside_sig,
+             w.near_a[hidden], w.slope_a[hidden], n_in, d_in),
+            (w.row[hidden], inside, w.b[hidden], inside_sig, w.sig_b[:, hidden],
+             n_in, d_in, w.near_b[hidden], w.slope_b[hidden])]
+
+
+def _locate_changes(model: tuple[int, np.ndarray, np.ndarray], work: _Intervals,
+                    ch: np.ndarray, xtol: float, basis: str
+                    ) -> tuple[tuple[np.ndarray, ...], list[tuple[np.ndarray, ...]]]:
+    """Bisect the intervals whose ends differ; the event, and what is left on either side."""
+    modes, control_gain, sensor_station = model
+    w = work
+    refined = _bisect_to_target(modes, control_gain, sensor_station, w.row[ch], w.a[ch],
+                                w.b[ch], w.sig_b[:, ch], xtol, basis=basis)
+    p_lo, q_lo, n_lo, d_lo = _probe(modes, w.row[ch], refined.lower, control_gain,
+                                    sensor_station, basis=basis)
+    _, _, n_hi, d_hi = _probe(modes, w.row[ch], refined.upper, control_gain,
+                              sensor_station, basis=basis)
+    at_lower = np.stack([p_lo, q_lo])
+    event = (w.row[ch], refined.lower, refined.upper, at_lower, w.sig_b[:, ch])
+    below = refined.lower - w.a[ch] > 2 * xtol
+    above = w.b[ch] - refined.upper > 2 * xtol
+    rest: list[tuple[np.ndarray, ...]] = [
+        (w.row[ch][below], w.a[ch][below], refined.lower[below],
+         w.sig_a[:, ch][:, below], at_lower[:, below], w.near_a[ch][below],
+         w.slope_a[ch][below], n_lo[below], d_lo[below]),
+        (w.row[ch][above], refined.upper[above], w.b[ch][above],
+         w.sig_b[:, ch][:, above], w.sig_b[:, ch][:, above], n_hi[above],
+         d_hi[above], w.near_b[ch][above], w.slope_b[ch][above])]
+    return event, rest
+
+
+def _sorted_events(events: list[tuple[np.ndarray, ...]]
+                   ) -> tuple[Brackets, np.ndarray, np.ndarray]:
+    """The located events as brackets, rows ascending and thrust ascending within a row."""
     if not events:
         empty = np.zeros(0, dtype=int)
         return (Brackets(empty, np.zeros(0), np.zeros(0), np.zeros(0, dtype=bool)),
