@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 
@@ -17,8 +17,6 @@ from stabmap.numerics.periodic_orbits.results import (
     _Point,
 )
 from stabmap.numerics.periodic_orbits.shooting import _newton, _setup
-
-# --------------------------------------------------------------------------- continuation
 
 
 def _half_peak_to_peak(states: np.ndarray) -> np.ndarray:
@@ -138,23 +136,82 @@ def continue_periodic_orbits(
     problem, y = _setup(rhs, state, period, parameter, jacobian, parameter_derivative,
                         segments, symmetry, enforce_half_period_symmetry, integrator,
                         rtol, atol, vectorized)
-    n, size = problem.n, problem.size
     measure_function = measure if measure is not None else _half_peak_to_peak
-    natural = method == "natural"
-    direction = 1.0 if step >= 0 else -1.0
-    e_p = np.zeros(size)
-    e_p[-1] = 1.0
+    corrector = _Corrector(problem, method == "natural", 1.0 if step >= 0 else -1.0,
+                           tolerance, max_iterations)
 
-    def correct(
-        start: np.ndarray, base: _Point, constraint: np.ndarray, value: float
-    ) -> _Point | None:
+    def orbit_samples(point: _Point) -> np.ndarray:
+        return _samples(problem, point, samples, integrator, rtol, atol)
+
+    # first point: fixed p
+    first_base = _Point(y, corrector.e_p * corrector.direction, None)  # type: ignore[arg-type]
+    first = corrector(y, first_base, corrector.e_p, float(parameter))
+    if first is None:
+        return _empty_branch(problem.n, 3)
+    points = [first]
+    amplitudes = [np.asarray(measure_function(orbit_samples(first)))]
+    ds = abs(step)
+    resolve_step = max(min_step, 1e-3 * abs(step))
+    status = 1
+    while len(points) < max_points:
+        current = points[-1]
+        accepted, ds = _advance(corrector, points, ds, min_step, resolve_step)
+        if accepted is None:
+            status = 2
+            break
+        ds = _adapted_step(ds, accepted.orbit.iterations, min_step, max_step)
+        clipped = _onto_bounds(corrector, current, accepted, low, high)
+        if clipped is None:
+            status = 0
+            break
+        accepted, p_new, at_bound = clipped
+        if _through_equilibrium(problem, current, accepted, p_new):
+            status = 5
+            break
+        sampled = orbit_samples(accepted)
+        points.append(accepted)
+        amplitudes.append(np.asarray(measure_function(sampled)))
+        stop = _stop_status(accepted, sampled, max_period, collapse_tolerance, at_bound)
+        if stop is not None:
+            status = stop
+            break
+
+    bifurcations = _detect(problem, points, corrector.natural, locate, locate_tolerance,
+                           corrector, corrector.e_p)
+    return _branch(points, amplitudes, bifurcations, status)
+
+
+class _Corrector:
+    """Newton correction of a predicted point onto the branch, with its tangent and orbit.
+
+    ``corrector(start, base, constraint, value)`` solves the shooting and phase
+    equations (phase condition from ``base``) with the extra row
+    ``constraint @ y = value``: fixed p (``constraint = e_p``) or the
+    pseudo-arclength condition.  None where Newton, the tangent or the orbit's
+    characterisation fails.
+    """
+
+    def __init__(self, problem: _Shooting, natural: bool, direction: float, tolerance: float,
+                 max_iterations: int) -> None:
+        self.problem = problem
+        self.natural = natural
+        self.direction = direction
+        self.tolerance = tolerance
+        self.max_iterations = max_iterations
+        self.e_p = np.zeros(problem.size)
+        self.e_p[-1] = 1.0
+
+    def __call__(self, start: np.ndarray, base: _Point, constraint: np.ndarray,
+                 value: float) -> _Point | None:
+        problem, n = self.problem, self.problem.n
         x_reference = base.y[:n]
         phase_direction = problem.field.value(x_reference, float(base.y[-1]))
         correction = _newton(problem, start, x_reference, phase_direction, constraint, value,
-                             True, tolerance, max_iterations)
+                             True, self.tolerance, self.max_iterations)
         if correction.status != 0:
             return None
-        tangent = e_p * direction if natural else _tangent(correction.jacobian, base.tangent)
+        tangent = (self.e_p * self.direction if self.natural
+                   else _tangent(correction.jacobian, base.tangent))
         if tangent is None:
             return None
         orbit = _characterise(problem, correction.y, correction.flows, correction.iterations,
@@ -163,89 +220,103 @@ def continue_periodic_orbits(
             return None
         return _Point(correction.y, tangent, orbit)
 
-    # first point: fixed p
-    first_base = _Point(y, e_p * direction, None)  # type: ignore[arg-type]
-    first = correct(y, first_base, e_p, float(parameter))
-    if first is None:
-        return _empty_branch(n, 3)
-    points = [first]
-    amplitudes = [np.asarray(measure_function(_samples(problem, first, samples, integrator,
-                                                        rtol, atol)))]
-    ds = abs(step)
-    resolve_step = max(min_step, 1e-3 * abs(step))
-    status = 1
-    while len(points) < max_points:
-        current = points[-1]
-        accepted: _Point | None = None
-        while ds >= min_step:
-            if natural:
-                predictor = current.y + ds * direction * e_p
-                if len(points) >= 2:  # secant predictor in p
-                    previous = points[-2]
-                    dp = current.y[-1] - previous.y[-1]
-                    if dp != 0.0:
-                        predictor = current.y + (ds * direction / dp) * (current.y - previous.y)
-                candidate = correct(predictor, current, e_p, float(current.y[-1] + ds * direction))
-            else:
-                predictor = current.y + ds * current.tangent
-                value = float(current.tangent @ current.y + ds)
-                candidate = correct(predictor, current, current.tangent, value)
-            if candidate is not None and (
-                natural or float(candidate.tangent @ current.tangent) > 0.9
-            ):
-                if ds > resolve_step and _suspect_jump(current, candidate, natural):
-                    # a multiplier through +1 without a turning point is either a
-                    # genuine branch point (persists at any step) or a jump across
-                    # the gap of an imperfect one (disappears at a smaller step)
-                    ds = max(resolve_step, 0.25 * ds)
-                    continue
-                accepted = candidate
-                break
-            ds *= 0.5
-        if accepted is None:
-            status = 2
-            break
-        iterations = accepted.orbit.iterations
-        if iterations <= 3:
-            ds = min(max_step, 1.5 * ds)
-        elif iterations >= 6:
-            ds = max(min_step, 0.6 * ds)
-        p_new = float(accepted.y[-1])
-        at_bound = False
-        if not low <= p_new <= high:
-            # last point exactly on the bound: corrected at fixed p from the
-            # secant interpolation between the current and the rejected point
-            bound = high if p_new > high else low
-            p_current = float(current.y[-1])
-            fraction = (bound - p_current) / (p_new - p_current)
-            predictor = current.y + fraction * (accepted.y - current.y)
-            end = correct(predictor, current, e_p, bound) if fraction > 1e-9 else None
-            if end is None:
-                status = 0
-                break
-            accepted, p_new, at_bound = end, bound, True
-        # through an equilibrium (the Hopf point) the section point's velocity
-        # reverses: the "new" cycle is the old one traversed from the other side
-        flow_before = problem.field.value(current.orbit.state, current.orbit.parameter)
-        flow_after = problem.field.value(accepted.orbit.state, p_new)
-        if float(flow_before @ flow_after) <= 0.0:
-            status = 5
-            break
-        orbit_samples = _samples(problem, accepted, samples, integrator, rtol, atol)
-        points.append(accepted)
-        amplitudes.append(np.asarray(measure_function(orbit_samples)))
-        if accepted.orbit.period > max_period:
-            status = 4
-            break
-        excursion = float(np.max(_half_peak_to_peak(orbit_samples)))
-        if not excursion > collapse_tolerance * (1.0 + float(np.max(np.abs(orbit_samples)))):
-            status = 5
-            break
-        if at_bound:
-            status = 0
-            break
 
-    bifurcations = _detect(problem, points, natural, locate, locate_tolerance, correct, e_p)
+def _advance(corrector: _Corrector, points: list[_Point], ds: float, min_step: float,
+             resolve_step: float) -> tuple[_Point | None, float]:
+    """One accepted step from the last point: predictor, corrector, step halving.
+
+    Returns the new point (None when the step fell below ``min_step``) and the
+    step it was taken with.
+    """
+    current = points[-1]
+    natural, direction, e_p = corrector.natural, corrector.direction, corrector.e_p
+    while ds >= min_step:
+        if natural:
+            predictor = current.y + ds * direction * e_p
+            if len(points) >= 2:  # secant predictor in p
+                previous = points[-2]
+                dp = current.y[-1] - previous.y[-1]
+                if dp != 0.0:
+                    predictor = current.y + (ds * direction / dp) * (current.y - previous.y)
+            candidate = corrector(predictor, current, e_p, float(current.y[-1] + ds * direction))
+        else:
+            predictor = current.y + ds * current.tangent
+            value = float(current.tangent @ current.y + ds)
+            candidate = corrector(predictor, current, current.tangent, value)
+        if candidate is not None and (
+            natural or float(candidate.tangent @ current.tangent) > 0.9
+        ):
+            if ds > resolve_step and _suspect_jump(current, candidate, natural):
+                # a multiplier through +1 without a turning point is either a
+                # genuine branch point (persists at any step) or a jump across
+                # the gap of an imperfect one (disappears at a smaller step)
+                ds = max(resolve_step, 0.25 * ds)
+                continue
+            return candidate, ds
+        ds *= 0.5
+    return None, ds
+
+
+def _adapted_step(ds: float, iterations: int, min_step: float, max_step: float) -> float:
+    """Grow the step by 1.5 after an easy correction (<= 3 iterations), shrink by 0.6
+    after a hard one (>= 6)."""
+    if iterations <= 3:
+        return min(max_step, 1.5 * ds)
+    if iterations >= 6:
+        return max(min_step, 0.6 * ds)
+    return ds
+
+
+def _onto_bounds(corrector: _Corrector, current: _Point, accepted: _Point, low: float,
+                 high: float) -> tuple[_Point, float, bool] | None:
+    """The accepted point, or the last point exactly on the bound it crossed.
+
+    Returns (point, its p, on the bound); None when the point on the bound
+    cannot be corrected (the branch then ends at ``current``).
+    """
+    p_new = float(accepted.y[-1])
+    if low <= p_new <= high:
+        return accepted, p_new, False
+    # last point exactly on the bound: corrected at fixed p from the
+    # secant interpolation between the current and the rejected point
+    bound = high if p_new > high else low
+    p_current = float(current.y[-1])
+    fraction = (bound - p_current) / (p_new - p_current)
+    predictor = current.y + fraction * (accepted.y - current.y)
+    end = corrector(predictor, current, corrector.e_p, bound) if fraction > 1e-9 else None
+    if end is None:
+        return None
+    return end, bound, True
+
+
+def _through_equilibrium(problem: _Shooting, current: _Point, accepted: _Point,
+                         p_new: float) -> bool:
+    """True when the step went through an equilibrium (the Hopf point).
+
+    The section point's velocity then reverses: the "new" cycle is the old one
+    traversed from the other side.
+    """
+    flow_before = problem.field.value(current.orbit.state, current.orbit.parameter)
+    flow_after = problem.field.value(accepted.orbit.state, p_new)
+    return float(flow_before @ flow_after) <= 0.0
+
+
+def _stop_status(accepted: _Point, sampled: np.ndarray, max_period: float,
+                 collapse_tolerance: float, at_bound: bool) -> int | None:
+    """Why the branch ends at this (appended) point, as a BRANCH_STATUS code, or None."""
+    if accepted.orbit.period > max_period:
+        return 4
+    excursion = float(np.max(_half_peak_to_peak(sampled)))
+    if not excursion > collapse_tolerance * (1.0 + float(np.max(np.abs(sampled)))):
+        return 5
+    if at_bound:
+        return 0
+    return None
+
+
+def _branch(points: list[_Point], amplitudes: list[np.ndarray], bifurcations: list[Any],
+            status: int) -> PeriodicOrbitBranch:
+    """The branch's arrays, one row per point."""
     orbits = [point.orbit for point in points]
     return PeriodicOrbitBranch(
         parameter=np.array([o.parameter for o in orbits]),

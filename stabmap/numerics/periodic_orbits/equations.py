@@ -13,8 +13,6 @@ import numpy as np
 
 from stabmap.numerics.periodic_orbits.flow import _Flow, _flow, _VectorField
 
-# --------------------------------------------------------------------------- shooting core
-
 
 class _Shooting:
     """Residual and Jacobian of the m-segment shooting equations in y = (X, T, p)."""

@@ -25,7 +25,6 @@ _EPS = np.finfo(float).eps
 _DIFFERENCE_STEP = _EPS ** (1.0 / 3.0)  # central differences: O(h^2) + O(eps/h)
 
 
-# --------------------------------------------------------------------------- vector field
 
 
 class _VectorField:

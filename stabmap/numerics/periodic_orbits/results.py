@@ -38,7 +38,6 @@ SYMMETRY_KINDS: dict[int, str] = {
 }
 
 
-# --------------------------------------------------------------------------- results
 
 
 @dataclass(frozen=True)
