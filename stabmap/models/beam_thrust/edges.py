@@ -135,78 +135,21 @@ def refine_edges(brackets: Brackets, edge_lower: np.ndarray, edge_upper: np.ndar
     rising = brackets.rising
     lo, hi = brackets.lower.astype(float).copy(), brackets.upper.astype(float).copy()
     f_lo, f_hi = edge_lower.astype(float).copy(), edge_upper.astype(float).copy()
-
-    def signed(values: np.ndarray) -> np.ndarray:
-        # undefined (resonance, failed point) counts as unstable
-        return np.where(np.isfinite(values), values, -1.0)
-
-    f_lo, f_hi = signed(f_lo), signed(f_hi)
+    f_lo, f_hi = _signed(f_lo), _signed(f_hi)
+    ends = (lo, hi, f_lo, f_hi)  # refined in place by steps 0 and 1
     # 0. stable end inside the tolerance band: walk outward
-    stuck = np.nonzero((f_lo < 0.0) & (f_hi < 0.0))[0]
-    flagged = np.zeros(lo.shape, dtype=bool)
-    if stuck.size:
-        rise = rising[stuck]
-        stable_end = np.where(rise, lo[stuck], hi[stuck])
-        stable_value = np.where(rise, f_lo[stuck], f_hi[stuck])
-        direction = np.where(rise, -1.0, 1.0) * (hi[stuck] - lo[stuck])
-        pending = np.ones(stuck.size, dtype=bool)
-        for _ in range(max_extensions):
-            index = np.nonzero(pending)[0]
-            if index.size == 0:
-                break
-            # never step to Ω̄ <= 0 (the period would not exist)
-            trial = np.maximum(stable_end[index] + direction[index], 0.5 * stable_end[index])
-            value = signed(probe(rows[stuck[index]], trial)[2])
-            positive = value >= 0.0
-            # the zero lies between the last negative point and this one
-            done = index[positive]
-            target = stuck[done]
-            outer, outer_value = trial[positive], value[positive]
-            inner, inner_value = stable_end[done], stable_value[done]
-            lo[target] = np.where(rise[done], outer, inner)
-            f_lo[target] = np.where(rise[done], outer_value, inner_value)
-            hi[target] = np.where(rise[done], inner, outer)
-            f_hi[target] = np.where(rise[done], inner_value, outer_value)
-            pending[done] = False
-            going = index[~positive]
-            stable_end[going] = trial[~positive]
-            stable_value[going] = value[~positive]
-            direction[going] *= 2.0
-        flagged[stuck[pending]] = True
+    flagged = _extend_stuck(rows, rising, ends, probe, max_extensions)
     active = ~flagged
     # 1. bisection on the indicator's sign
-    for _ in range(200):
-        wide = np.nonzero(active & (hi - lo > switch_width))[0]
-        if wide.size == 0:
-            break
-        middle = 0.5 * (lo[wide] + hi[wide])
-        indicator = signed(probe(rows[wide], middle)[2])
-        same_as_upper = np.sign(indicator) == np.sign(f_hi[wide])
-        up, down = wide[same_as_upper], wide[~same_as_upper]
-        hi[up], f_hi[up] = middle[same_as_upper], indicator[same_as_upper]
-        lo[down], f_lo[down] = middle[~same_as_upper], indicator[~same_as_upper]
-
-    def edge(row: np.ndarray, x: np.ndarray) -> np.ndarray:
-        return probe(row, x)[2]
-
+    _bisect_indicator(rows, active, ends, probe, switch_width)
     # 2. Illinois on the indicator
-    estimate, converged, narrow = illinois_rows(edge, rows, lo, hi, f_lo, f_hi, xtol)
-    converged &= active
-    if (converged & ~narrow).any():
-        index = np.nonzero(converged & ~narrow)[0]
-        left = signed(probe(rows[index], estimate[index] - 0.5 * xtol)[1])
-        right = signed(probe(rows[index], estimate[index] + 0.5 * xtol)[1])
-        # the unstable side (negative) is the upper side of a rising edge
-        consistent = np.where(rising[index], (left >= 0.0) & (right < 0.0),
-                              (left < 0.0) & (right >= 0.0))
-        converged[index[~consistent]] = False
-    result = estimate
+    result, converged = _illinois_edges(rows, rising, active, ends, probe, xtol)
     # 3. bisection for the rest
     rest = np.nonzero(~converged & active)[0]
     if rest.size:
 
         def negative(row: np.ndarray, x: np.ndarray) -> np.ndarray:
-            return signed(probe(row, x)[2]) < 0.0
+            return _signed(probe(row, x)[2]) < 0.0
 
         refined = bisect_flag(negative, Brackets(rows[rest], lo[rest], hi[rest], rising[rest]),
                               xtol=xtol)
@@ -222,6 +165,101 @@ def refine_edges(brackets: Brackets, edge_lower: np.ndarray, edge_upper: np.ndar
                               xtol=xtol)
         result[index] = 0.5 * (refined.lower + refined.upper)
     return result
+
+
+Ends = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+"""(lower, upper, indicator at lower, indicator at upper) of every bracket."""
+
+
+def _signed(values: np.ndarray) -> np.ndarray:
+    """The edge indicator with undefined values (resonance, failed point) as unstable."""
+    return np.where(np.isfinite(values), values, -1.0)
+
+
+def _extend_stuck(rows: np.ndarray, rising: np.ndarray, ends: Ends, probe: Probe,
+                  max_extensions: int) -> np.ndarray:
+    """Step 0 of :func:`refine_edges`: brackets with a negative indicator at both ends
+    extended outward from their stable end by doubling steps (``ends`` updated in place).
+
+    Returns the brackets that could not be extended (flagged for bisection on the flag).
+    """
+    lo, hi, f_lo, f_hi = ends
+    stuck = np.nonzero((f_lo < 0.0) & (f_hi < 0.0))[0]
+    flagged = np.zeros(lo.shape, dtype=bool)
+    if not stuck.size:
+        return flagged
+    rise = rising[stuck]
+    stable_end = np.where(rise, lo[stuck], hi[stuck])
+    stable_value = np.where(rise, f_lo[stuck], f_hi[stuck])
+    direction = np.where(rise, -1.0, 1.0) * (hi[stuck] - lo[stuck])
+    pending = np.ones(stuck.size, dtype=bool)
+    for _ in range(max_extensions):
+        index = np.nonzero(pending)[0]
+        if index.size == 0:
+            break
+        # never step to Ω̄ <= 0 (the period would not exist)
+        trial = np.maximum(stable_end[index] + direction[index], 0.5 * stable_end[index])
+        value = _signed(probe(rows[stuck[index]], trial)[2])
+        positive = value >= 0.0
+        # the zero lies between the last negative point and this one
+        done = index[positive]
+        target = stuck[done]
+        outer, outer_value = trial[positive], value[positive]
+        inner, inner_value = stable_end[done], stable_value[done]
+        lo[target] = np.where(rise[done], outer, inner)
+        f_lo[target] = np.where(rise[done], outer_value, inner_value)
+        hi[target] = np.where(rise[done], inner, outer)
+        f_hi[target] = np.where(rise[done], inner_value, outer_value)
+        pending[done] = False
+        going = index[~positive]
+        stable_end[going] = trial[~positive]
+        stable_value[going] = value[~positive]
+        direction[going] *= 2.0
+    flagged[stuck[pending]] = True
+    return flagged
+
+
+def _bisect_indicator(rows: np.ndarray, active: np.ndarray, ends: Ends, probe: Probe,
+                      switch_width: float) -> None:
+    """Step 1: bisection on the indicator's sign until every active bracket is narrower
+    than ``switch_width`` (``ends`` updated in place)."""
+    lo, hi, f_lo, f_hi = ends
+    for _ in range(200):
+        wide = np.nonzero(active & (hi - lo > switch_width))[0]
+        if wide.size == 0:
+            break
+        middle = 0.5 * (lo[wide] + hi[wide])
+        indicator = _signed(probe(rows[wide], middle)[2])
+        same_as_upper = np.sign(indicator) == np.sign(f_hi[wide])
+        up, down = wide[same_as_upper], wide[~same_as_upper]
+        hi[up], f_hi[up] = middle[same_as_upper], indicator[same_as_upper]
+        lo[down], f_lo[down] = middle[~same_as_upper], indicator[~same_as_upper]
+
+
+def _illinois_edges(rows: np.ndarray, rising: np.ndarray, active: np.ndarray, ends: Ends,
+                    probe: Probe, xtol: float) -> tuple[np.ndarray, np.ndarray]:
+    """Step 2: Illinois on the indicator; (estimates, accepted).
+
+    An estimate in a bracket still wider than ``xtol`` is accepted only if the
+    signed margin changes sign across ``estimate +- xtol/2`` as the edge's
+    direction says.
+    """
+    lo, hi, f_lo, f_hi = ends
+
+    def edge(row: np.ndarray, x: np.ndarray) -> np.ndarray:
+        return probe(row, x)[2]
+
+    estimate, converged, narrow = illinois_rows(edge, rows, lo, hi, f_lo, f_hi, xtol)
+    converged &= active
+    if (converged & ~narrow).any():
+        index = np.nonzero(converged & ~narrow)[0]
+        left = _signed(probe(rows[index], estimate[index] - 0.5 * xtol)[1])
+        right = _signed(probe(rows[index], estimate[index] + 0.5 * xtol)[1])
+        # the unstable side (negative) is the upper side of a rising edge
+        consistent = np.where(rising[index], (left >= 0.0) & (right < 0.0),
+                              (left < 0.0) & (right >= 0.0))
+        converged[index[~consistent]] = False
+    return estimate, converged
 
 
 def locate_intervals(
