@@ -1,7 +1,7 @@
 """Independent re-derivation of Tomita's spinning elastic rocket (test-side only).
 
 Written from the paper's physical statement (Sections 2-3), not from
-``stabmap/models/spinning_rocket.py``.  See
+``stabmap/models/spinning_rocket/``.  See
 ``docs/models/spinning_rocket_independent.md`` for the derivation.
 
 Body axes spin with the rocket at rate P.  Complex variables (y + j z):

@@ -12,7 +12,8 @@ Nondimensionalisation (Beal 1965, Eq. 9)
 - thrust T̄0 = T0 l²/EI (parameter ``thrust``; Euler load = π²);
 - frequencies ω̄ = ω/ω1; forcing Ω̄ = Ω/ω1 (``forcing_frequency``);
   longitudinal ω̄L = ωL/ω1 (``longitudinal_frequency``, ``inf`` = rigid);
-  σ̄ = Ω/ωL = Ω̄/ω̄L (``frequency_ratio`` of :func:`pulsating_thrust_matrix`).
+  σ̄ = Ω/ωL = Ω̄/ω̄L (``frequency_ratio`` of
+  :func:`~stabmap.models.beam_thrust.matrices.pulsating_thrust_matrix`).
 
 Generalised coordinates
 -----------------------
@@ -23,13 +24,13 @@ m = N + 1 coordinates remain, in the paper's order (Eq. 19)::
 
 q1..qN are bending coordinates (index 0..N-1) and qB, the rigid-body rotation
 (slope of the straight-line term q_B ξ), is the last one (index N, see
-:func:`rigid_coordinate_index`).  The equations of motion are
+:func:`~stabmap.models.beam_thrust.basis.rigid_coordinate_index`).  The equations of motion are
 
     q'' + [F + γ cos(Ω̄ τ) G] q = 0,   (') = d/dτ         (Beal 1965, Eq. 19)
 
-with F from :func:`constant_thrust_matrix` and G from
-:func:`pulsating_thrust_matrix` (both already multiplied by the inverse mass
-matrix).
+with F from :func:`~stabmap.models.beam_thrust.matrices.constant_thrust_matrix` and G
+from :func:`~stabmap.models.beam_thrust.matrices.pulsating_thrust_matrix` (both already
+multiplied by the inverse mass matrix).
 
 Modules
 -------

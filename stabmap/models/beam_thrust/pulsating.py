@@ -5,7 +5,7 @@ are (Beal 1965, Eq. 19)
 
     q'' + [F + γ cos(Ω̄ τ) G(σ̄)] q = 0,   σ̄ = Ω̄ / ω̄L,
 
-with ``F`` and ``G`` from :mod:`stabmap.models.beam_thrust` (coordinates
+with ``F`` and ``G`` from :mod:`stabmap.models.beam_thrust.matrices` (coordinates
 ``(q1..qN, qB)``, time ``τ = ω1 t``).  The coefficient is even and periodic
 with period ``T = 2π/Ω̄``, so the stability follows from the monodromy over
 half a period (:mod:`stabmap.numerics.floquet`) or from Hill's infinite
