@@ -665,38 +665,73 @@ def locate_hopf(
     transversality is the central difference of Re(lambda) of the selected
     eigenvalue, d mu/dp = Re <p, A'(p*) q> (Kuznetsov 2004, eq. (3.14)).
     """
-    guess_holder: dict[str, np.ndarray] = {}
-    if not callable(equilibrium):
-        guess_holder["last"] = np.asarray(equilibrium, dtype=float)
+    branch = _EquilibriumBranch(rhs, equilibrium, jacobian, vectorized)
+    reference = np.asarray(equilibrium(lower) if callable(equilibrium) else equilibrium, float)
+    try:
+        g_lower, g_upper = branch.growth(lower), branch.growth(upper)
+        if not g_lower * g_upper <= 0.0:
+            return _failed(3, reference, lower)
+        root = float(brentq(branch.growth, lower, upper, xtol=xtol, rtol=4 * _EPS))
+        point = _hopf_point_at(branch, root, bilinear, trilinear, vectorized)
+        h = (1e-4 if parameter_step is None else parameter_step) * max(1.0, abs(root))
+        slope = (branch.growth(root + h) - branch.growth(root - h)) / (2.0 * h)
+    except _Failure as failure:
+        return _failed(failure.status, reference, lower)
+    except (ValueError, RuntimeError):
+        return _failed(3, reference, lower)
+    return _with_transversality(point, slope)
 
-    def equilibrium_at(parameter: float) -> np.ndarray | None:
-        if callable(equilibrium):
-            return np.asarray(equilibrium(parameter), dtype=float)
+
+class _Failure(Exception):
+    """A Hopf-point search failed with ``status`` (see STATUS_MESSAGES)."""
+
+    def __init__(self, status: int) -> None:
+        self.status = status
+
+
+class _EquilibriumBranch:
+    """The equilibrium x*(p), its Jacobian and the critical growth rate along p.
+
+    ``equilibrium`` is a callable ``p -> x*(p)`` or a Newton guess; with a guess
+    the last solution seeds the next (so the order of the calls matters).
+    """
+
+    def __init__(self, rhs: Rhs, equilibrium: Callable[[float], np.ndarray] | np.ndarray,
+                 jacobian: JacobianFunction | None, vectorized: bool) -> None:
+        self.rhs = rhs
+        self.equilibrium = equilibrium
+        self.jacobian = jacobian
+        self.vectorized = vectorized
+        self.guess_holder: dict[str, np.ndarray] = {}
+        if not callable(equilibrium):
+            self.guess_holder["last"] = np.asarray(equilibrium, dtype=float)
+
+    def equilibrium_at(self, parameter: float) -> np.ndarray | None:
+        if callable(self.equilibrium):
+            return np.asarray(self.equilibrium(parameter), dtype=float)
         solved = solve_equilibrium(
-            rhs, guess_holder["last"], parameter, jacobian, vectorized=vectorized
+            self.rhs, self.guess_holder["last"], parameter, self.jacobian,
+            vectorized=self.vectorized
         )
         if not solved.converged:
             return None
-        guess_holder["last"] = solved.state
+        self.guess_holder["last"] = solved.state
         return solved.state
 
-    def matrix_at(parameter: float) -> tuple[np.ndarray, np.ndarray] | None:
-        x = equilibrium_at(parameter)
+    def matrix_at(self, parameter: float) -> tuple[np.ndarray, np.ndarray] | None:
+        x = self.equilibrium_at(parameter)
         if x is None:
             return None
         matrix = (
-            np.asarray(jacobian(x, parameter), dtype=float)
-            if jacobian is not None
-            else jacobian_matrix(rhs, x, parameter, vectorized=vectorized)
+            np.asarray(self.jacobian(x, parameter), dtype=float)
+            if self.jacobian is not None
+            else jacobian_matrix(self.rhs, x, parameter, vectorized=self.vectorized)
         )
         return x, matrix
 
-    class _Failure(Exception):
-        def __init__(self, status: int) -> None:
-            self.status = status
-
-    def growth(parameter: float) -> float:
-        evaluated = matrix_at(parameter)
+    def growth(self, parameter: float) -> float:
+        """max{Re lambda : Im lambda > 0} of Df(x*(p), p); raises :class:`_Failure`."""
+        evaluated = self.matrix_at(parameter)
         if evaluated is None:
             raise _Failure(2)
         if not np.all(np.isfinite(evaluated[1])):
@@ -707,30 +742,27 @@ def locate_hopf(
             raise _Failure(1)
         return float(eigenvalues[index].real)
 
-    reference = np.asarray(equilibrium(lower) if callable(equilibrium) else equilibrium, float)
-    try:
-        g_lower, g_upper = growth(lower), growth(upper)
-        if not g_lower * g_upper <= 0.0:
-            return _failed(3, reference, lower)
-        root = float(brentq(growth, lower, upper, xtol=xtol, rtol=4 * _EPS))
-        evaluated = matrix_at(root)
-        if evaluated is None:
-            raise _Failure(2)
-        x, matrix = evaluated
-        eigenvalues = np.linalg.eigvals(matrix)
-        index = _critical_index(eigenvalues, nearest_axis=False)
-        if index is None:
-            raise _Failure(1)
-        point = _normal_form(
-            rhs, x, root, matrix, eigenvalues, index, bilinear, trilinear,
-            (None, None), vectorized,
-        )
-        h = (1e-4 if parameter_step is None else parameter_step) * max(1.0, abs(root))
-        slope = (growth(root + h) - growth(root - h)) / (2.0 * h)
-    except _Failure as failure:
-        return _failed(failure.status, reference, lower)
-    except (ValueError, RuntimeError):
-        return _failed(3, reference, lower)
+
+def _hopf_point_at(branch: _EquilibriumBranch, root: float,
+                   bilinear: BilinearFunction | None, trilinear: TrilinearFunction | None,
+                   vectorized: bool) -> HopfPoint:
+    """Eigenvectors and normal form at the located root; raises :class:`_Failure`."""
+    evaluated = branch.matrix_at(root)
+    if evaluated is None:
+        raise _Failure(2)
+    x, matrix = evaluated
+    eigenvalues = np.linalg.eigvals(matrix)
+    index = _critical_index(eigenvalues, nearest_axis=False)
+    if index is None:
+        raise _Failure(1)
+    return _normal_form(
+        branch.rhs, x, root, matrix, eigenvalues, index, bilinear, trilinear,
+        (None, None), vectorized,
+    )
+
+
+def _with_transversality(point: HopfPoint, slope: float) -> HopfPoint:
+    """The point with its transversality d Re(lambda)/dp (status 4 if not finite)."""
     status = point.status if np.isfinite(slope) else 4
     return HopfPoint(
         parameter=point.parameter,
