@@ -235,7 +235,10 @@ def integrate_batch(
     -----
     Each iteration takes one step attempt for every active point at that
     point's (t, h); points that finish, diverge or fail leave the active set
-    (the arrays are compacted), so they cost nothing afterwards.
+    (the arrays are compacted), so they cost nothing afterwards.  The loop
+    stays in one function because its ten per-point arrays are compacted
+    together; the attempt (:func:`_dop853_attempt`), the step control
+    (:func:`_step_control`) and the dense output (:func:`_sample`) are apart.
     """
     y0 = np.array(y0, dtype=float, ndmin=2)
     t_eval = np.asarray(t_eval, dtype=float)
@@ -312,32 +315,11 @@ def integrate_batch(
             t_new = np.where(t_new > t_end, t_end, t_new)
             h = t_new - t
 
-            # the 12 stages of DOP853 (stage 12 is f at the new state, FSAL)
             if stages.shape[2] != index.size:
                 stages = np.empty((_dop853.N_STAGES_EXTENDED, dim, index.size))
-            stages[0] = f
-            for s in range(1, _N_STAGES):
-                dy = _STAGE_WEIGHTS[s](stages)[0] * h
-                stages[s] = fun(t + _C[s] * h, y + dy, index)
-            y_new = y + h * _SOLUTION_WEIGHTS(stages)[0]
-            f_new = fun(t_new, y_new, index)
-            stages[_N_STAGES] = f_new
-
-            # error norm of each point over its own components (scipy's DOP853 norm)
-            scale = atol + np.maximum(np.abs(y), np.abs(y_new)) * rtol
-            error = _ERROR_WEIGHTS(stages) / scale
-            err5 = _squared_norm(error[0])
-            err3 = _squared_norm(error[1])
-            zero = (err5 == 0) & (err3 == 0)
-            with np.errstate(divide="ignore"):
-                error_norm = np.where(zero, 0.0, h * err5 / np.sqrt((err5 + 0.01 * err3) * dim))
-                power = _SAFETY * error_norm**_ERROR_EXPONENT
-            finite = np.isfinite(error_norm) & np.all(np.isfinite(y_new), axis=0)
-            accept = finite & (error_norm < 1)
-            grow = np.where(error_norm == 0, _MAX_FACTOR, np.minimum(_MAX_FACTOR, power))
-            grow = np.where(retry, np.minimum(1.0, grow), grow)
-            shrink = np.where(finite, np.maximum(_MIN_FACTOR, power), _MIN_FACTOR)
-            h_abs = h_abs * np.where(accept, grow, shrink)
+            y_new, f_new = _dop853_attempt(fun, stages, t, y, f, h, t_new, index)
+            accept, factor = _step_control(stages, y, y_new, h, retry, rtol, atol)
+            h_abs = h_abs * factor
             retry = ~accept
             rejected = rejected + retry
 
@@ -355,6 +337,48 @@ def integrate_batch(
                     stop = index[accept & np.asarray(diverged(t, y, index), dtype=bool)]
                     status[stop[status[stop] == STATUS_OK]] = STATUS_DIVERGED
     return BatchedOdeResult(t_eval, out, status, steps_out, rejected_out, t_stop)
+
+
+def _dop853_attempt(fun: RightHandSide, stages: np.ndarray, t: np.ndarray, y: np.ndarray,
+                    f: np.ndarray, h: np.ndarray, t_new: np.ndarray, index: np.ndarray
+                    ) -> tuple[np.ndarray, np.ndarray]:
+    """One DOP853 step attempt of every active point: ``stages`` filled in place.
+
+    The 12 stages (stage 12 is f at the new state, FSAL); returns the new state
+    and f there.
+    """
+    stages[0] = f
+    for s in range(1, _N_STAGES):
+        dy = _STAGE_WEIGHTS[s](stages)[0] * h
+        stages[s] = fun(t + _C[s] * h, y + dy, index)
+    y_new = y + h * _SOLUTION_WEIGHTS(stages)[0]
+    f_new = fun(t_new, y_new, index)
+    stages[_N_STAGES] = f_new
+    return y_new, f_new
+
+
+def _step_control(stages: np.ndarray, y: np.ndarray, y_new: np.ndarray, h: np.ndarray,
+                  retry: np.ndarray, rtol: float, atol: float) -> tuple[np.ndarray, np.ndarray]:
+    """Accepted attempts and the factor of each point's next step (scipy's DOP853 rules).
+
+    The error norm of each point is taken over its own components; the step
+    may not grow right after a rejection.
+    """
+    dim = y.shape[0]
+    scale = atol + np.maximum(np.abs(y), np.abs(y_new)) * rtol
+    error = _ERROR_WEIGHTS(stages) / scale
+    err5 = _squared_norm(error[0])
+    err3 = _squared_norm(error[1])
+    zero = (err5 == 0) & (err3 == 0)
+    with np.errstate(divide="ignore"):
+        error_norm = np.where(zero, 0.0, h * err5 / np.sqrt((err5 + 0.01 * err3) * dim))
+        power = _SAFETY * error_norm**_ERROR_EXPONENT
+    finite = np.isfinite(error_norm) & np.all(np.isfinite(y_new), axis=0)
+    accept = finite & (error_norm < 1)
+    grow = np.where(error_norm == 0, _MAX_FACTOR, np.minimum(_MAX_FACTOR, power))
+    grow = np.where(retry, np.minimum(1.0, grow), grow)
+    shrink = np.where(finite, np.maximum(_MIN_FACTOR, power), _MIN_FACTOR)
+    return accept, np.where(accept, grow, shrink)
 
 
 def _sample(
