@@ -92,17 +92,10 @@ def stability_intervals(
     located, before, after = locate_events(modes, control_gain, sensor_station, samples, rtol,
                                            basis=basis)
     delta_complex, delta_negative = after - before
-    row = located.row
     where = 0.5 * (located.lower + located.upper)
     kind = _event_kind(delta_complex, delta_negative)
     truncated = np.zeros(k, dtype=bool)
-
-    rank = _rank_in_row(row)
-    keep = rank < max_events
-    truncated[row[~keep]] = True
-    out["event_thrust"][row[keep], rank[keep]] = where[keep]
-    out["event_kind"][row[keep], rank[keep]] = kind[keep]
-
+    _store_events(out, located.row, where, kind, max_events, truncated)
     # stability changes are the events across which "stable" flips
     first = _signature(modes, np.arange(k), np.full(k, samples[0]), control_gain,
                        sensor_station, basis=basis)[2]
@@ -110,9 +103,43 @@ def stability_intervals(
     unstable_before = np.asarray((before > 0).any(axis=0))
     unstable_after = np.asarray((after > 0).any(axis=0))
     flip = np.nonzero(unstable_before != unstable_after)[0]
-    f_row, f_where, f_rising = row[flip], where[flip], unstable_after[flip]
+    f_row, f_where, f_rising = located.row[flip], where[flip], unstable_after[flip]
     f_mechanism = np.where(np.abs(kind[flip]) == 1, MECHANISM_COALESCENCE,
                            MECHANISM_DIVERGENCE).astype(np.int8)
+    slot, rising = _store_intervals(out, f_row, f_where, f_rising, f_mechanism, initially,
+                                    samples, max_intervals, truncated)
+    # the critical thrust is the first onset; find the root that causes it
+    out["critical_thrust"] = out["unstable_lo"][:, 0].copy()
+    out["mechanism"] = out["onset_mechanism"][:, 0].copy()
+    onset = np.nonzero(rising & (slot == 0))[0]
+    if onset.size:
+        points = f_row[onset]
+        out["critical_omega_sq"][points] = _critical_omega_sq(
+            modes, points, located.upper[flip][onset], f_mechanism[onset], control_gain,
+            sensor_station, basis)
+    out["status"] = np.where(truncated, STATUS_TRUNCATED, STATUS_OK).astype(np.int8)
+    return out
+
+
+def _store_events(out: dict[str, np.ndarray], row: np.ndarray, where: np.ndarray,
+                  kind: np.ndarray, max_events: int, truncated: np.ndarray) -> None:
+    """Every event's thrust and kind, in its row's next slot; a full row is truncated."""
+    rank = _rank_in_row(row)
+    keep = rank < max_events
+    truncated[row[~keep]] = True
+    out["event_thrust"][row[keep], rank[keep]] = where[keep]
+    out["event_kind"][row[keep], rank[keep]] = kind[keep]
+
+
+def _store_intervals(out: dict[str, np.ndarray], f_row: np.ndarray, f_where: np.ndarray,
+                     f_rising: np.ndarray, f_mechanism: np.ndarray, initially: np.ndarray,
+                     samples: np.ndarray, max_intervals: int, truncated: np.ndarray
+                     ) -> tuple[np.ndarray, np.ndarray]:
+    """Unstable intervals from the stability flips: a rising flip opens one, a falling
+    flip closes it; open at the start or the end of the scan takes the scan's end.
+
+    Returns each flip's interval slot and which flips opened an interval that fits.
+    """
     slot = (_rank_in_row(f_row) + initially[f_row]) // 2
     keep = slot < max_intervals
     truncated[f_row[~keep]] = True
@@ -124,23 +151,21 @@ def stability_intervals(
     out["unstable_lo"][initially, 0] = samples[0]
     lo, hi = out["unstable_lo"], out["unstable_hi"]
     out["unstable_hi"] = np.where(np.isfinite(lo) & ~np.isfinite(hi), samples[-1], hi)
+    return slot, rising
 
-    # the critical thrust is the first onset; find the root that causes it
-    out["critical_thrust"] = lo[:, 0].copy()
-    out["mechanism"] = out["onset_mechanism"][:, 0].copy()
-    onset = np.nonzero(rising & (slot == 0))[0]
-    if onset.size:
-        points = f_row[onset]
-        spectrum = _signature(modes, points, located.upper[flip][onset], control_gain,
-                              sensor_station, basis=basis)[2]
-        values = np.where(spectrum.vibratory, spectrum.values, np.nan)
-        coalesced = np.abs(values.imag) > IMAG_TOLERANCE * np.maximum(1.0, np.abs(values))
-        # the pair that has just appeared has the smallest |Im|
-        newest = np.argmin(np.where(coalesced, np.abs(values.imag), np.inf), axis=1)
-        out["critical_omega_sq"][points] = np.where(
-            f_mechanism[onset] == MECHANISM_COALESCENCE,
-            values[np.arange(points.size), newest].real,
-            0.0,
-        )
-    out["status"] = np.where(truncated, STATUS_TRUNCATED, STATUS_OK).astype(np.int8)
-    return out
+
+def _critical_omega_sq(modes: int, points: np.ndarray, thrust: np.ndarray,
+                       mechanism: np.ndarray, control_gain: np.ndarray,
+                       sensor_station: np.ndarray, basis: str) -> np.ndarray:
+    """ω̄² of the root that destabilises each point just above its critical thrust:
+    the real part of the pair that has just coalesced, 0 for a divergence."""
+    spectrum = _signature(modes, points, thrust, control_gain, sensor_station, basis=basis)[2]
+    values = np.where(spectrum.vibratory, spectrum.values, np.nan)
+    coalesced = np.abs(values.imag) > IMAG_TOLERANCE * np.maximum(1.0, np.abs(values))
+    # the pair that has just appeared has the smallest |Im|
+    newest = np.argmin(np.where(coalesced, np.abs(values.imag), np.inf), axis=1)
+    return np.where(
+        mechanism == MECHANISM_COALESCENCE,
+        values[np.arange(points.size), newest].real,
+        0.0,
+    )
