@@ -33,6 +33,18 @@ class PulsatingOptions(pydantic.BaseModel):
         bound.
     refinements
         Floquet: step doublings allowed per point (see ``max_z_error``).
+    max_steps
+        Floquet: step budget, the most steps one integration over a half
+        period may take.  A point that needs more (large thrust, very low
+        forcing frequency: the steps grow like ``sqrt(||F||) / Ω̄``) is not
+        integrated and is recorded as not converged (status 3) at once; a
+        refinement that would exceed the budget is not made (the point stays
+        status 3 if its error is still above ``max_z_error``).
+    max_matrix_size
+        Hill: the largest truncated Hill matrix, of order ``(2H + 1) 2m``
+        with the check harmonics included (its eigenvalues cost
+        ``O(size^3)``); a point that needs a larger one is recorded as not
+        converged (status 3) without being computed.
     resonance_tolerance
         Points with ``|sin(π σ̄)|`` below this are at longitudinal
         resonance, where G is unbounded: status 4, no values.
@@ -65,6 +77,11 @@ class PulsatingOptions(pydantic.BaseModel):
     check_harmonics: int = pydantic.Field(4, ge=1, le=50)
     max_z_error: float = pydantic.Field(1e-7, gt=0.0)
     refinements: int = pydantic.Field(3, ge=0, le=10)
+    # ~3 s per point at two modes; the Fig. 7-9 charts need at most 236
+    # (1.9e3 after three refinements), far inside the budget
+    max_steps: int = pydantic.Field(100_000, ge=16, le=100_000_000)
+    # a complex eigenproblem of order 1200 takes ~1 s; the Fig. 7-9 charts need <= 468
+    max_matrix_size: int = pydantic.Field(1200, ge=16, le=20_000)
     resonance_tolerance: float = pydantic.Field(1e-9, gt=0.0, lt=0.1)
     loci_order: int = pydantic.Field(1, ge=1, le=4)
     edge_tolerance: float = pydantic.Field(1e-8, gt=0.0, le=1e-2)
@@ -74,6 +91,11 @@ class PulsatingOptions(pydantic.BaseModel):
     search_resolution: float = pydantic.Field(1e-6, gt=0.0, le=1e-2)
     max_intervals: int = pydantic.Field(24, ge=1, le=1000)
 
+
+MAX_FREQUENCY_RATIO = 1.0e4
+"""Largest σ̄ = Ω̄/ω̄L whose G is computed: its Gauss-Legendre quadrature takes
+about π σ̄ / 2 nodes (1.6e4 here); beyond, the point is not converged (status
+3), instead of a quadrature order that cannot be allocated."""
 
 STATUS_CODES: dict[int, str] = {}
 """No model-specific codes: longitudinal resonance is ``STATUS_SINGULAR`` (4),
