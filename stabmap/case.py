@@ -842,6 +842,8 @@ def _validity_warnings(analysis: Analysis, spec: CaseSpec, fixed: Mapping[str, A
         low, high = parameter.valid_minimum, parameter.valid_maximum
         if (low is None and high is None) or parameter.kind not in (int, float):
             continue
+        if parameter.validity_applies is not None and not parameter.validity_applies(fixed):
+            continue
         if parameter.name in axes:
             values, location = np.asarray(axes[parameter.name], float), ("sweep",
                                                                         parameter.name)

@@ -86,9 +86,6 @@ def _write_coordinate(handle: h5py.File, name: str, values: np.ndarray, units: s
     if values.dtype.kind not in "US":  # a label coordinate has no units
         dataset.attrs["units"] = units
     dataset.attrs["long_name"] = long_name
-    if name == "time" and units == "s":  # elapsed simulated time (CF 4.4)
-        dataset.attrs["standard_name"] = "time"
-        dataset.attrs["axis"] = "T"
     dataset.make_scale(name)
 
 
@@ -364,7 +361,7 @@ def open_dataset(path: str | Path, part: str | None = None) -> Any:
         return dataset
     axes = _axes_of(dataset, path)
     names = [name for name, variable in dataset.data_vars.items()
-             if part_of(tuple(variable.dims), axes) == part]
+             if part_of(tuple(str(dim) for dim in variable.dims), axes) == part]
     selected = dataset[names]
     unused = [name for name in selected.coords if name not in selected.dims]
     return selected.drop_vars(unused)

@@ -29,6 +29,9 @@ STATUS_NOT_CONVERGED = 3  # an iteration or integrator did not converge
 STATUS_SINGULAR = 4  # parameters at a singularity of the model (e.g. resonance)
 STATUS_DIVERGED = 5  # the trajectory left every bounded set (no attractor)
 
+# ``flags`` of a 0/1 ``stable`` variable (CF flag_meanings words)
+STABLE_FLAGS: dict[int, str] = {0: "unstable", 1: "stable"}
+
 ENGINE_STATUS_CODES: dict[int, str] = {
     STATUS_OK: "ok",
     STATUS_EXCEPTION: "solver raised an exception at this point",
@@ -73,6 +76,9 @@ class Parameter:
     valid_minimum: float | None = None
     valid_maximum: float | None = None
     validity_note: str = ""
+    # The range holds only for some fixed values (e.g. the default aerodynamic
+    # data, not a user's own): ``validity_applies(fixed)``; None: always.
+    validity_applies: Callable[[Mapping[str, Any]], bool] | None = None
 
 
 @dataclass(frozen=True)

@@ -60,6 +60,20 @@ def locus_mathtext(label: str) -> str:
     return f"${text}$"
 
 
+def _loci(result: Result) -> tuple[list[str], list[int]]:
+    """Each locus's label (the string coordinate ``locus``) and kind
+    (``locus_kind``); files before CF-1.10 kept both as ``;``-joined root
+    attributes."""
+    if "locus" in result.data and result.data["locus"].dtype.kind in "USO":
+        labels = [str(label) for label in result.data["locus"]]
+        kinds = [int(k) for k in result.data.get("locus_kind", np.zeros(len(labels), int))]
+        return labels, kinds
+    labels = [label for label in _as_text(result.attrs.get("locus_labels", "")).split(";")
+              if label]
+    kinds = [int(k) for k in _as_text(result.attrs.get("locus_kinds", "")).split(";") if k]
+    return labels, kinds
+
+
 def _as_text(value: object) -> str:
     return value.decode() if isinstance(value, bytes) else str(value)
 
@@ -94,9 +108,8 @@ def _draw_chart(ax: Axes, result: Result, options: FigureOptions, slow_name: str
         ax.pcolormesh(x, y, shaded, shading="nearest", cmap=_CMAP, norm=norm,
                       rasterized=True, antialiased=False)
 
-    labels = _as_text(result.attrs.get("locus_labels", "")).split(";")
-    kinds = [int(k) for k in _as_text(result.attrs.get("locus_kinds", "")).split(";") if k]
-    if "locus_frequency" in data and labels != [""]:
+    labels, kinds = _loci(result)
+    if "locus_frequency" in data and labels:
         loci = ordered(result, "locus_frequency", [slow_name, "locus"]).astype(float)
         positions, numbers = [], []
         for index, _label in enumerate(labels):
@@ -193,9 +206,8 @@ def _draw_intervals(ax: Axes, data: dict[str, np.ndarray], x: np.ndarray, y: np.
 
 def _locus_key(figure: Figure, result: Result, columns: int, unsampled: bool) -> None:
     """The numbered loci spelled out: a legend table under the chart."""
-    labels = _as_text(result.attrs.get("locus_labels", "")).split(";")
-    kinds = [int(k) for k in _as_text(result.attrs.get("locus_kinds", "")).split(";") if k]
-    if "locus_frequency" not in result.data or labels == [""]:
+    labels, kinds = _loci(result)
+    if "locus_frequency" not in result.data or not labels:
         return
     x = np.asarray(result.data["forcing_frequency"], dtype=float)
     loci = np.asarray(result.data["locus_frequency"], dtype=float)

@@ -196,6 +196,7 @@ def units_text(units: object) -> str:
     text = str(units or "").strip()
     if text in ("", "1"):
         return ""
+    text = re.sub(r"\bdegree\b", "deg", text)  # the UDUNITS name, as figures print it
     return re.sub(r"\b([A-Za-z]+)(-?\d+)\b", r"\1$^{\2}$", text)
 
 

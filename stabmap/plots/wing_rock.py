@@ -274,7 +274,9 @@ def draw_response(result: Result, options: FigureOptions) -> Figure:
     if len(combinations) > _MAX_RESPONSES:
         return draw_generic(result, options, "amplitude_mts_deg",
                             _title(result, "Wing rock: MTS limit-cycle amplitude"))
-    time = np.asarray(result["time"], dtype=float)
+    # "elapsed_time" since CF-1.10 files; "time" before
+    time_name = "elapsed_time" if "elapsed_time" in result.data else "time"
+    time = np.asarray(result[time_name], dtype=float)
     columns = len(combinations)
     per_row = min(columns, 4)
     blocks = int(np.ceil(columns / per_row))
@@ -286,8 +288,8 @@ def draw_response(result: Result, options: FigureOptions) -> Figure:
     def series(name: str, combination: tuple[int, ...]) -> np.ndarray:
         values = np.asarray(result[name], dtype=float)
         # a stored result names its dims; a hand-built one has the contract's order
-        dims = list(result.dims.get(name, (*axes_names, "time")))
-        order = [dims.index(a) for a in axes_names] + [dims.index("time")]
+        dims = list(result.dims.get(name, (*axes_names, time_name)))
+        order = [dims.index(a) for a in axes_names] + [dims.index(time_name)]
         return np.transpose(values, order)[combination]
 
     for column, combination in enumerate(combinations):

@@ -362,7 +362,8 @@ def test_constant_analysis_pads_tracks_and_locates():
     imag = final.variables["omega_sq_imag"]
     assert real.shape == (2, 131, 3)
     assert np.isnan(real[0, :, 2]).all()  # N = 1 has two slots, padded to three
-    assert final.coordinates[0].values.tolist() == [1, 2, 3]
+    # index coordinates count from 0 (CF files)
+    assert final.coordinates[0].values.tolist() == [0, 1, 2]
     # N = 2: the two bending curves meet (coalescence) and continue as a pair
     after = thrust > 118.0
     np.testing.assert_allclose(real[1, after, 1], real[1, after, 2], rtol=1e-12)

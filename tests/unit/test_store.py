@@ -65,7 +65,11 @@ def test_layout_follows_the_contract(result, tmp_path: Path) -> None:
         assert attrs["failed_points"] == 6  # a = 13, 17, 19 at both counts
         codes = json.loads(attrs["status_codes"])
         assert codes["1"] == "solver raised an exception at this point"
-        assert "1:solver_raised_an_exception_at_this_point" in status.attrs["flag_meanings"]
+        # CF syntax: one word per flag value, in the order of flag_values
+        meanings = status.attrs["flag_meanings"].split(" ")
+        values = list(status.attrs["flag_values"])
+        assert meanings[values.index(1)] == "solver_raised_an_exception_at_this_point"
+        assert status.attrs["flag_values"].dtype == status.dtype
 
 
 def test_round_trip(result, tmp_path: Path) -> None:

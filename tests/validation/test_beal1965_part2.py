@@ -41,7 +41,8 @@ def _chart(thrust: np.ndarray, frequency: np.ndarray, solver=None, **fixed):
     grid = {name: value.reshape(rows.shape) for name, value in out.items()}
     final = pulsating._finalize({"thrust": thrust, "forcing_frequency": frequency}, parameters,
                          solver, grid, evaluate)
-    labels = final.attributes["locus_labels"].split(";")
+    labels = [str(label) for label in next(
+        c.values for c in final.coordinates if c.name == "locus")]
     return grid, final, labels
 
 

@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
-import json
 from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
 
 from stabmap.models.base import (
+    STABLE_FLAGS,
     STATUS_NONFINITE,
     STATUS_OK,
     Analysis,
@@ -17,7 +17,7 @@ from stabmap.models.base import (
     Variable,
 )
 from stabmap.models.beam_thrust.basis import _group_by_modes, basis_of, coordinate_count
-from stabmap.models.beam_thrust.events import MECHANISM_CODES
+from stabmap.models.beam_thrust.events import MECHANISM_FLAGS
 from stabmap.models.beam_thrust.intervals import stability_intervals
 from stabmap.models.beam_thrust.parameters import CONSTANT_PARAMETERS, MAX_MODES, MODEL
 from stabmap.models.beam_thrust.spectrum import constant_thrust_spectrum
@@ -37,14 +37,14 @@ def _constant_outputs(fixed: Mapping[str, Any], axes: Mapping[str, np.ndarray],
                  dims=("mode",), allow_nonfinite=True),
         Variable("omega_sq_imag", "1", "imaginary part of squared frequency (omega/omega_1)^2",
                  dims=("mode",), allow_nonfinite=True),
-        Variable("stable", "1", "1 if every vibratory (omega/omega_1)^2 is real and positive",
-                 dtype="int8", fill=0),
+        Variable("stable", "1", "every vibratory (omega/omega_1)^2 real and positive",
+                 dtype="int8", fill=0, flags=STABLE_FLAGS),
     ]
 
 
 def _mode_coordinate(count: int) -> Coordinate:
-    return Coordinate("mode", np.arange(1, count + 1, dtype=np.int64), "1",
-                      "eigenvalue curve number (ascending at the first thrust sample)")
+    return Coordinate("mode", np.arange(count, dtype=np.int32), "1",
+                      "eigenvalue curve index from 0 (ascending at the first thrust sample)")
 
 
 def _constant_coordinates(fixed: Mapping[str, Any], axes: Mapping[str, np.ndarray],
@@ -89,7 +89,6 @@ def _constant_finalize(axes: Mapping[str, np.ndarray], fixed: Mapping[str, Any],
                  "omega_sq_imag": np.ascontiguousarray(values.imag)}
     attributes: dict[str, Any] = {
         "euler_load": float(np.pi**2),
-        "mechanism_codes": json.dumps({str(k): v for k, v in MECHANISM_CODES.items()}),
     }
     thrust = np.asarray(axes.get("thrust", []), dtype=float)
     if thrust.size > 1 and np.all(np.diff(thrust) > 0):
@@ -100,8 +99,9 @@ def _constant_finalize(axes: Mapping[str, np.ndarray], fixed: Mapping[str, Any],
             Variable("critical_thrust", "1",
                      "critical thrust T0 l^2/EI located within the thrust axis (NaN: none)",
                      dims=tuple(others), grid=False, allow_nonfinite=True),
-            Variable("mechanism", "1", "mechanism at the critical thrust (see mechanism_codes)",
-                     dims=tuple(others), dtype="int8", grid=False, fill=0),
+            Variable("mechanism", "1", "mechanism at the critical thrust",
+                     dims=tuple(others), dtype="int8", grid=False, fill=0,
+                     flags=MECHANISM_FLAGS),
         ]
     return Finalized(variables=variables, descriptions=descriptions,
                      coordinates=[_mode_coordinate(count)], attributes=attributes)
@@ -141,6 +141,7 @@ CONSTANT = Analysis(
     coordinates=_constant_coordinates,
     evaluate=_constant_evaluate,
     finalize=_constant_finalize,
+    finalize_stage="locating critical thrusts",
     description=(
         "Squared frequencies (omega/omega_1)^2 = eigenvalues of F under constant thrust "
         "(Beal 1965, Eq. 22), curves tracked continuously along the thrust axis; "

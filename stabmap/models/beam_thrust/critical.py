@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 from collections.abc import Mapping
 from typing import Any
 
@@ -16,7 +15,7 @@ from stabmap.models.base import (
     Variable,
 )
 from stabmap.models.beam_thrust.basis import _group_by_modes, basis_of
-from stabmap.models.beam_thrust.events import EVENT_CODES, MECHANISM_CODES
+from stabmap.models.beam_thrust.events import EVENT_FLAGS, MECHANISM_FLAGS
 from stabmap.models.beam_thrust.intervals import STATUS_TRUNCATED, stability_intervals
 from stabmap.models.beam_thrust.parameters import CRITICAL_PARAMETERS, MODEL
 
@@ -85,8 +84,8 @@ def _critical_outputs(fixed: Mapping[str, Any], axes: Mapping[str, np.ndarray],
     return [
         Variable("critical_thrust", "1", "critical thrust T0 l^2/EI (lowest onset of instability)",
                  allow_nonfinite=True),
-        Variable("mechanism", "1", "mechanism at the critical thrust (see mechanism_codes)",
-                 dtype="int8", fill=0),
+        Variable("mechanism", "1", "mechanism at the critical thrust",
+                 dtype="int8", fill=0, flags=MECHANISM_FLAGS),
         Variable("critical_omega_sq", "1",
                  "(omega/omega_1)^2 of the destabilising root at the critical thrust",
                  allow_nonfinite=True),
@@ -96,25 +95,25 @@ def _critical_outputs(fixed: Mapping[str, Any], axes: Mapping[str, np.ndarray],
                  "upper end of each unstable thrust interval (max_thrust if still unstable)",
                  dims=("interval",), allow_nonfinite=True),
         Variable("onset_mechanism", "1", "mechanism at the lower end of each interval",
-                 dims=("interval",), dtype="int8", fill=0),
+                 dims=("interval",), dtype="int8", fill=0, flags=MECHANISM_FLAGS),
         Variable("end_mechanism", "1",
-                 "mechanism at the upper end of each interval (0: open at max_thrust)",
-                 dims=("interval",), dtype="int8", fill=0),
+                 "mechanism at the upper end of each interval (none: open at max_thrust)",
+                 dims=("interval",), dtype="int8", fill=0, flags=MECHANISM_FLAGS),
         Variable("event_thrust", "1",
                  "thrust of each change of the spectrum's type (coalescence, zero crossing)",
                  dims=("event",), allow_nonfinite=True),
-        Variable("event_kind", "1", "kind of each event (see event_codes)",
-                 dims=("event",), dtype="int8", fill=0),
+        Variable("event_kind", "1", "kind of each change of the spectrum's type",
+                 dims=("event",), dtype="int8", fill=0, flags=EVENT_FLAGS),
     ]
 
 
 def _critical_coordinates(fixed: Mapping[str, Any], axes: Mapping[str, np.ndarray],
                           solver: CriticalOptions) -> list[Coordinate]:
     return [
-        Coordinate("interval", np.arange(1, solver.max_intervals + 1, dtype=np.int64), "1",
-                   "unstable thrust interval number, ascending thrust"),
-        Coordinate("event", np.arange(1, solver.max_events + 1, dtype=np.int64), "1",
-                   "spectrum event number, ascending thrust"),
+        Coordinate("interval", np.arange(solver.max_intervals, dtype=np.int32), "1",
+                   "unstable thrust interval index from 0, ascending thrust"),
+        Coordinate("event", np.arange(solver.max_events, dtype=np.int32), "1",
+                   "spectrum event index from 0, ascending thrust"),
     ]
 
 
@@ -141,8 +140,6 @@ def _critical_finalize(axes: Mapping[str, np.ndarray], fixed: Mapping[str, Any],
                        solver: CriticalOptions, grid: Mapping[str, np.ndarray],
                        evaluate: Any) -> Finalized:
     return Finalized(attributes={
-        "mechanism_codes": json.dumps({str(k): v for k, v in MECHANISM_CODES.items()}),
-        "event_codes": json.dumps({str(k): v for k, v in EVENT_CODES.items()}),
         "euler_load": float(np.pi**2),
         "silverberg_limit": silverberg_limit(),
     })
@@ -174,6 +171,7 @@ CRITICAL = Analysis(
     evaluate=_critical_evaluate,
     solver_options=CriticalOptions,
     finalize=_critical_finalize,
+    finalize_stage="collecting critical thrusts",
     status_codes=CRITICAL_STATUS_CODES,
     description=(
         "Critical thrust and its mechanism (coalescence or frequency through zero), every "

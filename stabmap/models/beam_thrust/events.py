@@ -29,6 +29,20 @@ MECHANISM_CODES: dict[int, str] = {
                           "turns negative (onset) or positive again (end)",
 }
 
+# The same codes as CF flag meanings (one word each) for the files.
+MECHANISM_FLAGS: dict[int, str] = {
+    MECHANISM_NONE: "none",
+    MECHANISM_COALESCENCE: "coalescence_flutter",
+    MECHANISM_DIVERGENCE: "frequency_through_zero_divergence",
+}
+EVENT_FLAGS: dict[int, str] = {
+    -2: "negative_root_through_zero_to_positive",
+    -1: "complex_pair_splits_into_real_roots",
+    0: "no_event",
+    1: "real_roots_meet_as_complex_pair",
+    2: "real_root_through_zero_to_negative",
+}
+
 EVENT_CODES: dict[int, str] = {
     1: "two real (omega/omega_1)^2 meet and become a complex pair",
     -1: "a complex pair splits into two real (omega/omega_1)^2",

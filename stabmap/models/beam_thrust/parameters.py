@@ -56,13 +56,20 @@ matter to the ``pulsating`` analysis.
 PULSATING_ONLY = ("thrust_ratio", "forcing_frequency", "longitudinal_frequency")
 
 
-def _not_sweepable(names: tuple[str, ...]) -> tuple[Parameter, ...]:
-    """PARAMETERS with the named ones fixed-only (same names and defaults)."""
-    return tuple(replace(p, sweepable=False) if p.name in names else p for p in PARAMETERS)
+def _unused(names: tuple[str, ...], reason: str,
+            parameters: tuple[Parameter, ...] = PARAMETERS) -> tuple[Parameter, ...]:
+    """``parameters`` with the named ones unused by an analysis, for ``reason``
+    (same names and defaults: the engine still passes the defaults)."""
+    return tuple(replace(p, sweepable=False, not_sweepable_reason=reason, unused_reason=reason)
+                 if p.name in names else p for p in parameters)
 
 
 # `constant` ignores the pulsation and `critical` also scans thrust itself:
-# sweeping a parameter that cannot change the result is refused by the case
-# loader (a typo must not look like a result).
-CONSTANT_PARAMETERS = _not_sweepable(PULSATING_ONLY)
-CRITICAL_PARAMETERS = _not_sweepable(("thrust",) + PULSATING_ONLY)
+# sweeping or setting a parameter that cannot change the result is refused by
+# the case loader with the reason (a typo must not look like a result).
+PULSATION_UNUSED = ("has no effect on this analysis (only the pulsating analysis uses the "
+                    "pulsation)")
+CONSTANT_PARAMETERS = _unused(PULSATING_ONLY, PULSATION_UNUSED)
+CRITICAL_PARAMETERS = _unused(
+    ("thrust",), "critical scans thrust itself (set solver.max_thrust)",
+    _unused(PULSATING_ONLY, PULSATION_UNUSED))

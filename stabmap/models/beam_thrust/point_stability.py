@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 
 from stabmap.models.base import (
+    STABLE_FLAGS,
     STATUS_NOT_CONVERGED,
     STATUS_OK,
     STATUS_SINGULAR,
@@ -127,16 +128,23 @@ AFFORDABLE: dict[str, Callable[..., np.ndarray]] = {
 fits the method's budget (``max_steps``, ``max_matrix_size``)."""
 
 
+# Mettler's types (numerics.floquet.region_type) as CF flag meanings
+REGION_FLAGS: dict[int, str] = {
+    0: "stable",
+    1: "type_1_real_Z_beyond_plus_or_minus_1",
+    2: "type_2_complex_Z",
+}
+
+
 def _outputs(fixed: Mapping[str, Any], axes: Mapping[str, np.ndarray],
              solver: Any) -> list[Variable]:
     return [
         Variable("growth_rate", "1",
                  "largest Floquet exponent real part max ln|rho| / T per unit tau = omega_1 t"),
-        Variable("stable", "1", "1 if every Z = cos(2 pi alpha) is real in [-1, 1]",
-                 dtype="int8", fill=0),
-        Variable("region_type", "1",
-                 "Mettler type: 0 stable, 1 real Z beyond +-1, 2 complex Z", dtype="int8",
-                 fill=0),
+        Variable("stable", "1", "every Z = cos(2 pi alpha) real in [-1, 1]",
+                 dtype="int8", fill=0, flags=STABLE_FLAGS),
+        Variable("region_type", "1", "Mettler type of the region (Z = cos(2 pi alpha))",
+                 dtype="int8", fill=0, flags=REGION_FLAGS),
         Variable("stability_margin", "1",
                  "signed distance to the nearest onset in the Z plane (<0 unstable)"),
         Variable("z_error", "1", "estimated absolute error of Z = cos(2 pi alpha)"),

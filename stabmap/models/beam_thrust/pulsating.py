@@ -121,8 +121,6 @@ def _finalize(axes: Mapping[str, np.ndarray], fixed: Mapping[str, Any],
                                     loci.frequency, solver)
     table = _interval_table(lower, upper, loci, solver.max_intervals)
     attributes.update({
-        "locus_labels": ";".join(loci.labels),
-        "locus_kinds": ";".join(str(int(k)) for k in loci.kind),
         "edge_tolerance": solver.edge_tolerance,
         "intervals_truncated": int(table.truncated),
     })
@@ -238,7 +236,7 @@ def _chart_outputs(slow_name: str, table: _IntervalTable, loci: Loci, frequencie
         Variable("unstable_hi", "1", "upper edge Omega/omega_1 of each unstable interval",
                  dims=interval_dims, grid=False, allow_nonfinite=True),
         Variable("interval_locus", "1",
-                 "index of the locus (locus_labels) each interval belongs to, -1 none",
+                 "position along locus of the locus each interval belongs to, -1 none",
                  dims=interval_dims, dtype="int16", grid=False, fill=-1),
         Variable("locus_frequency", "1", "Omega/omega_1 of each Mettler/resonance locus",
                  dims=locus_dims, grid=False, allow_nonfinite=True),
@@ -246,27 +244,37 @@ def _chart_outputs(slow_name: str, table: _IntervalTable, loci: Loci, frequencie
                  "total width in Omega/omega_1 of the unstable intervals of each locus "
                  "(0: no instability found, the paper's dashed lines)",
                  dims=locus_dims, grid=False, allow_nonfinite=True),
+        Variable("locus_kind", "1", "kind of each locus (which Mettler type it bounds)",
+                 dims=("locus",), dtype="int8", grid=False, fill=0, flags=LOCUS_FLAGS),
         Variable("constant_frequency", "1",
                  "constant-thrust frequencies omega_(i)/omega_1, ascending (B, 1, ..., N)",
-                 dims=(slow_name, "frequency"), grid=False, allow_nonfinite=True),
+                 dims=(slow_name, "constant_root"), grid=False, allow_nonfinite=True),
     ]
     coordinates = [
-        Coordinate("interval", np.arange(1, count + 1, dtype=np.int64), "1",
-                   "unstable interval number along forcing_frequency, ascending"),
-        Coordinate("locus", np.arange(len(loci.labels), dtype=np.int64), "1",
-                   "locus number (labels in the root attribute locus_labels)"),
-        Coordinate("frequency", np.arange(frequencies.shape[1], dtype=np.int64), "1",
-                   "constant-thrust frequency number (0 = B, then 1..N)"),
+        Coordinate("interval", np.arange(count, dtype=np.int32), "1",
+                   "unstable interval index along forcing_frequency from 0, ascending"),
+        Coordinate("locus", np.asarray(loci.labels, dtype=str), "1",
+                   "Mettler/resonance locus, e.g. 2*omega(1) or omega(2)+omega(1)"),
+        Coordinate("constant_root", np.arange(frequencies.shape[1], dtype=np.int32), "1",
+                   "constant-thrust frequency index (0 = B, then 1..N)"),
     ]
     return Finalized(
         variables={"unstable_lo": table.lower, "unstable_hi": table.upper,
                    "interval_locus": table.locus, "locus_frequency": loci.frequency,
-                   "locus_width": table.locus_width, "constant_frequency": frequencies},
+                   "locus_width": table.locus_width, "constant_frequency": frequencies,
+                   "locus_kind": np.asarray(loci.kind, dtype=np.int8)},
         descriptions=descriptions,
         coordinates=coordinates,
         attributes=attributes,
     )
 
+
+# the kinds of loci (loci.Loci.kind) as CF flag meanings
+LOCUS_FLAGS: dict[int, str] = {
+    0: "longitudinal_resonance",
+    1: "type_1_twice_a_frequency",
+    2: "type_2_sum_or_difference_of_frequencies",
+}
 
 PULSATING = Analysis(
     model=MODEL,
@@ -276,6 +284,7 @@ PULSATING = Analysis(
     evaluate=evaluate_points,
     solver_options=PulsatingOptions,
     finalize=_finalize,
+    finalize_stage="locating edges",
     status_codes=STATUS_CODES,
     check_sweep=check_sweep,
     description=(

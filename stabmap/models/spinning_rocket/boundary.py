@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from stabmap.models.base import (
+    STABLE_FLAGS,
     STATUS_NONFINITE,
     STATUS_OK,
     Analysis,
@@ -26,7 +27,8 @@ from stabmap.models.base import (
 )
 from stabmap.models.spinning_rocket import closed_forms as closed
 from stabmap.models.spinning_rocket.classification import (
-    INSTABILITY_TYPES,
+    INSTABILITY_MECHANISM_FLAGS,
+    INSTABILITY_TYPE_FLAGS,
     _weathercock,
     classify,
     contract_type,
@@ -100,18 +102,16 @@ def outputs(fixed: Mapping[str, Any], axes: Mapping[str, np.ndarray],
     return [
         Variable("growth_rate", "1",
                  "largest real part of the characteristic exponents per unit omega_B t"),
-        Variable("stable", "1", "1 if every exponent has real part <= stability_tolerance",
-                 dtype="int8", fill=-1),
+        Variable("stable", "1", "every exponent with real part <= stability_tolerance",
+                 dtype="int8", fill=-1, flags={-1: "not_computed", **STABLE_FLAGS}),
         Variable("frequency", "1",
                  "body-frame frequency Im(lambda)/omega_B of the least stable root"),
         Variable("frequency_inertial", "1",
                  "inertial-frame frequency (Im(lambda) + P)/omega_B of the least stable root"),
-        Variable("instability_type", "1",
-                 "0 none, 1 divergence, 2 flutter or whirl (contract codes)",
-                 dtype="int8", fill=-1),
-        Variable("instability_mechanism", "1",
-                 "0 none, 1 divergence, 2 flutter, 3 whirl (see docs/models)",
-                 dtype="int8", fill=-1),
+        Variable("instability_type", "1", "type of instability (contract codes)",
+                 dtype="int8", fill=-1, flags=INSTABILITY_TYPE_FLAGS),
+        Variable("instability_mechanism", "1", "mechanism of instability (docs/models)",
+                 dtype="int8", fill=-1, flags=INSTABILITY_MECHANISM_FLAGS),
     ]
 
 
@@ -199,7 +199,7 @@ def finalize(axes: Mapping[str, np.ndarray], fixed: Mapping[str, Any], solver: B
         count = lo.shape[1]
         out.variables["unstable_lo"] = lo.reshape(shape + (count,))
         out.variables["unstable_hi"] = hi.reshape(shape + (count,))
-        out.coordinates.append(Coordinate("interval", np.arange(count), "1",
+        out.coordinates.append(Coordinate("interval", np.arange(count, dtype=np.int32), "1",
                                           "index of an unstable interval along speed"))
         dims = tuple(others) + ("interval",)
         add(Variable("unstable_lo", "1", "lower edge U/(omega_B l) of an unstable interval",
@@ -281,7 +281,6 @@ def _closed_form_attributes(params: Mapping[str, Any], out: Finalized,
         "whirl_spin_eq47": 1.0,
         "spin_scale_PcrU0": 1.0,
         "speed_scale_UcrP0": exact,
-        "instability_mechanism_codes": "; ".join(f"{k} {v}" for k, v in INSTABILITY_TYPES.items()),
     })
 
 
@@ -369,6 +368,7 @@ BOUNDARY = Analysis(
     evaluate=evaluate,
     solver_options=BoundarySolver,
     finalize=finalize,
+    finalize_stage="locating edges and closed-form boundaries",
     prepare=prepare,
     status_codes=STATUS_CODES,
     description="P-U stability map of a spinning elastic rocket (Tomita 1964, Eqs. 23)",

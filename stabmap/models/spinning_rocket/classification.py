@@ -21,6 +21,17 @@ INSTABILITY_TYPES: dict[int, str] = {
     TYPE_WHIRL: "whirl: bending root whirling forward slower than the spin (P > omega_B)",
 }
 
+# The codes as CF flag meanings (one word each) for the files; -1: a failed point.
+INSTABILITY_MECHANISM_FLAGS: dict[int, str] = {
+    -1: "not_computed", TYPE_NONE: "none", TYPE_DIVERGENCE: "divergence",
+    TYPE_FLUTTER: "flutter", TYPE_WHIRL: "whirl",
+}
+# the contract's instability_type: flutter and whirl merged into 2
+INSTABILITY_TYPE_FLAGS: dict[int, str] = {
+    -1: "not_computed", TYPE_NONE: "none", TYPE_DIVERGENCE: "divergence",
+    TYPE_FLUTTER: "flutter_or_whirl",
+}
+
 # The divergence root of a spinning rocket is not exactly static in inertial
 # space (its frequency is O(mu p)); it is told from rigid-body flutter by
 # comparing with the rigid weathercock frequency s sqrt(-mu Cm/k^2), and

@@ -17,20 +17,20 @@ from stabmap.models.wing_rock.cycles import BIFURCATION_KINDS, p1_from_normal_fo
 
 # (variable, units, long name, column, dtype) of the two tables
 POINT_VARIABLES: tuple[tuple[str, str, str, str, str], ...] = (
-    ("branch_alpha0_deg", "deg", "alpha0 of the continued periodic orbit", "alpha", "float64"),
+    ("branch_alpha0_deg", "degree", "alpha0 of the continued periodic orbit", "alpha", "float64"),
     (
         "branch_amplitude_deg",
-        "deg",
+        "degree",
         "roll half peak-to-peak of the continued orbit",
         "amp",
         "float64",
     ),
-    ("branch_roll_mean_deg", "deg", "roll mean of the continued orbit", "mean", "float64"),
+    ("branch_roll_mean_deg", "degree", "roll mean of the continued orbit", "mean", "float64"),
     ("branch_period", "s", "period of the continued orbit", "period", "float64"),
     (
         "branch_stable",
         "1",
-        "1 if every Floquet multiplier is inside the unit circle",
+        "every Floquet multiplier inside the unit circle",
         "stable",
         "int8",
     ),
@@ -44,10 +44,10 @@ POINT_VARIABLES: tuple[tuple[str, str, str, str, str], ...] = (
     ),
 )
 EVENT_VARIABLES: tuple[tuple[str, str, str, str, str], ...] = (
-    ("cycle_bifurcation_alpha0_deg", "deg", "alpha0 of the bifurcation", "alpha", "float64"),
+    ("cycle_bifurcation_alpha0_deg", "degree", "alpha0 of the bifurcation", "alpha", "float64"),
     (
         "cycle_bifurcation_amplitude_deg",
-        "deg",
+        "degree",
         "roll amplitude at the bifurcation",
         "amp",
         "float64",
@@ -55,13 +55,19 @@ EVENT_VARIABLES: tuple[tuple[str, str, str, str, str], ...] = (
     (
         "cycle_bifurcation_kind",
         "1",
-        "kind code (see attribute cycle_bifurcation_kinds)",
+        "kind of the bifurcation",
         "kind",
         "int8",
     ),
-    ("cycle_bifurcation_located", "1", "1 if refined by root finding", "located", "int8"),
+    ("cycle_bifurcation_located", "1", "refined by root finding", "located", "int8"),
     ("cycle_bifurcation_branch", "1", "branch_id on which it was detected", "branch", "int8"),
 )
+# the categorical columns' codes (CF flag_values/flag_meanings)
+FLAGS: dict[str, dict[int, str]] = {
+    "branch_stable": {0: "unstable", 1: "stable"},
+    "cycle_bifurcation_kind": {code: name for name, code in BIFURCATION_KINDS.items()},
+    "cycle_bifurcation_located": {0: "detected_between_samples", 1: "located"},
+}
 POINT_DIMENSION = "branch_point"
 EVENT_DIMENSION = "cycle_bifurcation"
 
@@ -88,7 +94,10 @@ def store_branches(finalized: Finalized, found: dict[str, Any]) -> None:
         if size:
             finalized.coordinates.append(
                 Coordinate(
-                    dimension, np.arange(size), "1", f"index of the {dimension.replace('_', ' ')}"
+                    dimension,
+                    np.arange(size, dtype=np.int32),
+                    "1",
+                    f"index of the {dimension.replace('_', ' ')}",
                 )
             )
 
@@ -99,9 +108,6 @@ def _branch_attributes(hopf: Any, origins: Sequence[str]) -> dict[str, Any]:
         "onset_alpha0_deg_hopf": float(hopf.parameter),
         "p1_exact_at_onset": p1_from_normal_form(hopf) if hopf.status == 0 else float("nan"),
         "branch_origins": "; ".join(f"{number}: {origin}" for number, origin in enumerate(origins)),
-        "cycle_bifurcation_kinds": ", ".join(
-            f"{code} {name}" for name, code in BIFURCATION_KINDS.items()
-        ),
     }
 
 
@@ -166,5 +172,6 @@ def _add_table(
                 dtype=dtype,
                 grid=False,
                 allow_nonfinite=True,
+                flags=FLAGS.get(name),
             )
         )

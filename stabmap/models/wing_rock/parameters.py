@@ -36,12 +36,16 @@ PARAMETERS: tuple[Parameter, ...] = (
     Parameter(
         "alpha0_deg",
         31.0,
-        "deg",
+        "degree",
         "nominal angle of attack",
         minimum=0.0,
         maximum=90.0,
         exclusive_minimum=True,
         exclusive_maximum=True,
+        valid_minimum=20.0,
+        valid_maximum=40.0,
+        validity_note="the paper's Appendix B aerodynamic fit",
+        validity_applies=lambda fixed: isinstance(fixed.get("aero"), str),
     ),
     Parameter(
         "Ixx", 36_610.0, "kg m2", "roll moment of inertia", minimum=0.0, exclusive_minimum=True
@@ -70,7 +74,7 @@ PARAMETERS: tuple[Parameter, ...] = (
     Parameter(
         "initial_roll_deg",
         float(np.degrees(0.04)),
-        "deg",
+        "degree",
         "initial roll angle",
         minimum=-90.0,
         maximum=90.0,
@@ -78,7 +82,7 @@ PARAMETERS: tuple[Parameter, ...] = (
     Parameter(
         "initial_pitch_deg",
         float(np.degrees(-0.02)),
-        "deg",
+        "degree",
         "initial pitch angle",
         minimum=-90.0,
         maximum=90.0,

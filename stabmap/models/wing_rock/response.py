@@ -29,43 +29,47 @@ from stabmap.models.wing_rock.parameters import (
 )
 from stabmap.models.wing_rock.simulation import integrate
 
+# The time histories' dimension: elapsed simulated time in s.  Not ``time``:
+# CF reserves that name for a time axis with a reference epoch ("s since ...").
+TIME = "elapsed_time"
+
 
 def _response_time(solver: ResponseOptions) -> np.ndarray:
     return np.linspace(0.0, solver.duration, solver.samples)
 
 
 def _response_outputs(fixed: Any, axes: Any, solver: Any) -> list[Variable]:
-    time = ("time",)
+    time = (TIME,)
     return [
         _v(
             "roll_deg",
-            "deg",
+            "degree",
             "roll angle phi, numerical integration",
             dims=time,
         ),
         _v(
             "pitch_deg",
-            "deg",
+            "degree",
             "pitch angle theta, numerical integration",
             dims=time,
         ),
         _v(
             "roll_mts_deg",
-            "deg",
+            "degree",
             "roll angle phi, MTS transient solution (Eqs. 28, 69)",
             dims=time,
             allow_nonfinite=True,
         ),
         _v(
             "pitch_mts_deg",
-            "deg",
+            "degree",
             "pitch angle theta, MTS solution (Eqs. 29, 59)",
             dims=time,
             allow_nonfinite=True,
         ),
         _v(
             "roll_amplitude_mts_deg",
-            "deg",
+            "degree",
             "MTS roll amplitude A1(t) (Eq. 69)",
             dims=time,
             allow_nonfinite=True,
@@ -79,7 +83,8 @@ def _response_outputs(fixed: Any, axes: Any, solver: Any) -> list[Variable]:
 
 
 def _response_coordinates(fixed: Any, axes: Any, solver: ResponseOptions) -> list[Coordinate]:
-    return [Coordinate("time", _response_time(solver), "s", "time")]
+    return [Coordinate(TIME, _response_time(solver), "s",
+                       "time elapsed since the initial condition")]
 
 
 def evaluate_response(points: dict[str, Any], solver: ResponseOptions) -> dict[str, np.ndarray]:

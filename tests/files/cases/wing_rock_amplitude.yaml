@@ -1,4 +1,4 @@
-# Small wing-rock amplitude map for the regression suite: below onset, above onset
+# Small wing-rock amplitude map (from the regression case, with continuation): below onset, above onset
 # and a divergent point (uniform beta-dot reading, paper IC).
 name: wing_rock_amplitude
 model: wing-rock
@@ -10,6 +10,6 @@ sweep:
 solver:
   simulate: true
   simulation: {max_duration: 100.0, segment: 10.0, rtol: 1.0e-8}
-  continuation: {enabled: false}
+  continuation: {}  # the branch tables are part of the file
 output:
   file: results/wing_rock_amplitude.h5
