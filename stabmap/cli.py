@@ -170,7 +170,10 @@ class _Progress:
             self.bar.stop()
 
     def _line(self, text: str) -> None:
-        typer.echo(f"{self.label}: {text}", err=True)
+        try:
+            typer.echo(f"{self.label}: {text}", err=True)
+        except OSError:  # stderr closed (`2>&1 | head`): progress is not worth the run
+            self.mode = "off"
 
     def _switch(self, name: str, total: float | None) -> None:
         """Start showing stage ``name`` (once per stage)."""

@@ -485,3 +485,22 @@ def test_compare_points_at_a_nan_difference(work: Path) -> None:
     text = invoke("compare", str(original), str(changed)).stdout
     assert ("growth_rate: 1 of 30 values differ; non-finite values differ (A=9, B=nan) at "
             "a=5, count=3; NaN pattern differs at 1 values") in text
+
+
+def test_progress_lines_into_a_closed_stderr_do_not_stop_the_run(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    from stabmap.cli import _Progress
+
+    class Closed:
+        def write(self, text: str) -> int:
+            raise BrokenPipeError(32, "Broken pipe")
+
+        def flush(self) -> None:
+            raise BrokenPipeError(32, "Broken pipe")
+
+    monkeypatch.setattr("sys.stderr", Closed())
+    progress = _Progress("lines", "case")
+    progress.update(0, 10)  # the first line meets the closed pipe
+    progress.update(5, 10)
+    progress.stage("writing out.h5")
+    assert progress.mode == "off"
