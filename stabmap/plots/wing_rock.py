@@ -80,11 +80,14 @@ def _draw_branches(ax: Axes, result: Result) -> list[Any]:
     amplitude = np.asarray(result["branch_amplitude_deg"])
     stable = np.asarray(result["branch_stable"]).astype(bool)
     branch = np.asarray(result["branch_id"])
-    origins = dict(
-        item.split(": ", 1)
-        for item in str(result.attrs.get("branch_origins", "")).split("; ")
-        if ": " in item
-    )
+    if "branch" in result.data:  # the string coordinate of CF-1.10 files
+        origins = {str(number): str(origin) for number, origin in enumerate(result["branch"])}
+    else:  # before: a "; "-joined root attribute
+        origins = dict(
+            item.split(": ", 1)
+            for item in str(result.attrs.get("branch_origins", "")).split("; ")
+            if ": " in item
+        )
     handles = []
     for number in np.unique(branch):
         colour = _BRANCH_COLOURS[int(number) % len(_BRANCH_COLOURS)]

@@ -34,7 +34,13 @@ POINT_VARIABLES: tuple[tuple[str, str, str, str, str], ...] = (
         "stable",
         "int8",
     ),
-    ("branch_id", "1", "index of the continued branch (0: from the Hopf point)", "branch", "int8"),
+    (
+        "branch_id",
+        "1",
+        "position along branch of the continued branch (0: from the Hopf point)",
+        "branch",
+        "int8",
+    ),
     (
         "branch_max_multiplier",
         "1",
@@ -81,12 +87,18 @@ def store_branches(finalized: Finalized, found: dict[str, Any]) -> None:
     """
     hopf = found["hopf"]
     branches = found["branches"]
-    finalized.attributes.update(_branch_attributes(hopf, found.get("origins", [])))
+    finalized.attributes.update(_branch_attributes(hopf))
     points = _branch_points(branches)
     events = _cycle_bifurcations(hopf, branches)
     if points["alpha"]:  # no continued orbit: the point table is left out
         _add_table(finalized, POINT_VARIABLES, points, POINT_DIMENSION)
     _add_table(finalized, EVENT_VARIABLES, events, EVENT_DIMENSION)
+    origins = list(found.get("origins", []))
+    if points["alpha"] and origins:  # how each branch was started: the labels of `branch`
+        finalized.coordinates.append(
+            Coordinate("branch", np.asarray(origins, dtype=str), "1",
+                       "how each continued branch was started")
+        )
     for dimension, size in (
         (POINT_DIMENSION, len(points["alpha"])),
         (EVENT_DIMENSION, len(events["alpha"])),
@@ -102,12 +114,11 @@ def store_branches(finalized: Finalized, found: dict[str, Any]) -> None:
             )
 
 
-def _branch_attributes(hopf: Any, origins: Sequence[str]) -> dict[str, Any]:
-    """Root attributes: the exactly located onset, p1 from the normal form, legends."""
+def _branch_attributes(hopf: Any) -> dict[str, Any]:
+    """Root attributes: the exactly located onset and p1 from the normal form."""
     return {
         "onset_alpha0_deg_hopf": float(hopf.parameter),
         "p1_exact_at_onset": p1_from_normal_form(hopf) if hopf.status == 0 else float("nan"),
-        "branch_origins": "; ".join(f"{number}: {origin}" for number, origin in enumerate(origins)),
     }
 
 
