@@ -1,0 +1,505 @@
+"""A real, non-uniform vehicle: the ``structure`` parameter and its reductions.
+
+Shared by ``beam-thrust`` and ``spinning-rocket``.  The user describes the body
+in SI units — bending stiffness EI(x), mass per length m(x) and optionally axial
+stiffness EA(x), linear between stations, plus point masses with rotary inertia
+— and this module turns it into
+
+- finite-element matrices (Hermite beam, quadratic bar; see
+  :mod:`stabmap.numerics.beam_elements`);
+- its free-free modes, centre of mass and radius of gyration;
+- the nondimensional Galerkin arrays of Beal's thrusted free-free beam
+  projected on the structure's own modes (:func:`thrust_projection`), in the
+  same form and coordinate order as the uniform model, so that a uniform
+  structure reproduces it.
+
+Reference quantities (``docs/models/structure.md``): length l, EI_ref = the
+length-mean of EI, m_ref = total mass / l (point masses included); thrust
+T̄ = T l²/EI_ref; frequencies ω̄ = ω/ω_ref with ω_ref = λ1² √(EI_ref/(m_ref l⁴))
+(λ1 = 4.7300, the first free-free root): for a uniform beam ω_ref = ω1.
+
+Pure: no file I/O, no case loader.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+from typing import Any
+
+import numpy as np
+import pydantic
+from pydantic_core import InitErrorDetails, PydanticCustomError, ValidationError
+
+from stabmap.numerics.beam_elements import (
+    BarMatrices,
+    BeamMatrices,
+    PiecewiseLinear,
+    PointMasses,
+    assemble_bar,
+    assemble_beam,
+    bar_axial_force,
+    bar_free_free_frequencies,
+    beam_free_free_modes,
+    load_fraction_ahead,
+    refined_mesh,
+)
+from stabmap.numerics.beam_modes import free_free_eigenvalues
+
+LAMBDA1 = float(free_free_eigenvalues(1)[0])
+LAMBDA1_4 = LAMBDA1**4
+
+#: Default element count of the finite-element mesh (plus a node at every
+#: station and point mass).  Measured in docs/models/structure.md: the
+#: critical thrust and the lowest frequencies change < 1e-7 from 240 to 480.
+DEFAULT_ELEMENTS = 240
+
+#: Default number of the structure's own free-free modes in the Galerkin basis
+#: (with the end-shear attachment function): converged to < 1e-5 (docs table).
+DEFAULT_MODES = 24
+
+
+# --------------------------------------------------------------------------
+# Schema
+# --------------------------------------------------------------------------
+
+
+class PointMass(pydantic.BaseModel):
+    """A concentrated mass on the axis: engine, payload, tank, ballast."""
+
+    model_config = pydantic.ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+
+    station: float
+    mass: float = pydantic.Field(ge=0.0)
+    rotary_inertia: float = pydantic.Field(0.0, ge=0.0)
+
+
+def _fail(location: tuple[Any, ...], expected: str, got: Any) -> ValidationError:
+    """A ValidationError at ``location`` whose message reads ``expected ...; got ...``."""
+    error = PydanticCustomError("structure", "{expected}", {"expected": expected})
+    return ValidationError.from_exception_data(
+        "Structure", [InitErrorDetails(type=error, loc=location, input=got)])
+
+
+class Structure(pydantic.BaseModel):
+    """The ``structure`` parameter: a non-uniform free-free body in SI units.
+
+    Attributes
+    ----------
+    length
+        l, from the nose (x = 0) to the engine gimbal (x = l) [m].
+    stations
+        Ascending stations x_i, first 0, last l [m].
+    bending_stiffness
+        EI at the stations, > 0, linear between them [N m²].
+    mass_per_length
+        m at the stations, > 0, linear between them [kg/m].
+    axial_stiffness
+        EA at the stations, > 0 [N]; optional (longitudinal dynamics).
+    point_masses
+        Concentrated masses on [0, l].
+    """
+
+    model_config = pydantic.ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+
+    length: float = pydantic.Field(gt=0.0)
+    stations: list[float] = pydantic.Field(min_length=2)
+    bending_stiffness: list[pydantic.PositiveFloat]
+    mass_per_length: list[pydantic.PositiveFloat]
+    axial_stiffness: list[pydantic.PositiveFloat] | None = None
+    point_masses: list[PointMass] = pydantic.Field(default_factory=list)
+
+    @pydantic.model_validator(mode="after")
+    def _consistent(self) -> Structure:
+        stations, length = self.stations, self.length
+        if stations[0] != 0.0:
+            raise _fail(("stations", 0), "the first station at the nose, 0.0", stations[0])
+        for i in range(1, len(stations)):
+            if not stations[i] > stations[i - 1]:
+                raise _fail(("stations", i), f"ascending stations, > {stations[i - 1]!r}",
+                            stations[i])
+        last = len(stations) - 1
+        # the last station is the gimbal: equal to length up to rounding of a typed value
+        if abs(stations[last] - length) > 1e-9 * length:
+            raise _fail(("stations", last), f"the last station at the gimbal, length = "
+                        f"{length!r}", stations[last])
+        for name in ("bending_stiffness", "mass_per_length", "axial_stiffness"):
+            values = getattr(self, name)
+            if values is not None and len(values) != len(stations):
+                raise _fail((name,), f"{len(stations)} values, one per station",
+                            f"{len(values)} values")
+        for i, point in enumerate(self.point_masses):
+            if not 0.0 <= point.station <= length:
+                raise _fail(("point_masses", i, "station"),
+                            f"a station on the body, 0 .. {length!r}", point.station)
+        return self
+
+
+# --------------------------------------------------------------------------
+# Finite-element model of a structure
+# --------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class StructureModel:
+    """Finite-element model and mass properties of a :class:`Structure`.
+
+    Attributes
+    ----------
+    structure
+        The validated description.
+    beam
+        Hermite beam matrices on the refined mesh.
+    bar
+        Quadratic bar matrices, or None without ``axial_stiffness``.
+    total_mass
+        M [kg], distributed plus point masses.
+    centre_of_mass
+        x_cg from the nose [m].
+    pitch_inertia
+        I_cg = ∫ m (x − x_cg)² + Σ m_k (x_k − x_cg)² + Σ J_k [kg m²].
+    reference_stiffness, reference_mass, length
+        EI_ref = (1/l) ∫ EI dx [N m²], m_ref = M/l [kg/m], l [m].
+    """
+
+    structure: Structure
+    beam: BeamMatrices
+    bar: BarMatrices | None
+    total_mass: float
+    centre_of_mass: float
+    pitch_inertia: float
+    reference_stiffness: float
+    reference_mass: float
+    length: float
+
+    @property
+    def reference_frequency(self) -> float:
+        """ω_ref = λ1² √(EI_ref/(m_ref l⁴)) [rad/s]: ω1 of the uniform reference beam."""
+        return LAMBDA1**2 * float(np.sqrt(self.reference_stiffness
+                                          / (self.reference_mass * self.length**4)))
+
+    @property
+    def reference_thrust(self) -> float:
+        """EI_ref/l² [N]: the thrust unit of T̄ = T l²/EI_ref."""
+        return self.reference_stiffness / self.length**2
+
+    @property
+    def gyration_radius(self) -> float:
+        """k = √(I_cg/M) [m]."""
+        return float(np.sqrt(self.pitch_inertia / self.total_mass))
+
+    def rigid_modes(self) -> np.ndarray:
+        """Translation (w = 1) and rotation about the C.G. (w = x − x_cg), DOF vectors (d, 2).
+
+        They are M-orthogonal (the C.G. definition), and K annihilates both.
+        """
+        nodes = self.beam.nodes
+        out = np.zeros((self.beam.size, 2))
+        out[0::2, 0] = 1.0
+        out[0::2, 1] = nodes - self.centre_of_mass
+        out[1::2, 1] = 1.0
+        return out
+
+    def load_fraction(self, x: np.ndarray) -> np.ndarray:
+        """p(x) = mass ahead of x / M (rigid-body axial force per unit thrust) [-]."""
+        return load_fraction_ahead(x, _coefficient(self.structure, "mass_per_length"),
+                                   _point_masses(self.structure))
+
+    def free_free_modes(self, count: int) -> tuple[np.ndarray, np.ndarray]:
+        """Lowest ``count`` elastic modes: ω² [rad²/s²] (count,), shapes (d, count), φᵀMφ = I."""
+        return beam_free_free_modes(self.beam, count, self.rigid_modes())
+
+    def axial_frequencies(self, count: int) -> np.ndarray:
+        """Lowest ``count`` free-free longitudinal frequencies ω_L [rad/s] (needs EA)."""
+        if self.bar is None:
+            raise ValueError("structure.axial_stiffness: needed for longitudinal frequencies")
+        return bar_free_free_frequencies(self.bar, count)
+
+
+def _coefficient(structure: Structure, name: str) -> PiecewiseLinear:
+    return PiecewiseLinear(np.asarray(structure.stations, dtype=float),
+                           np.asarray(getattr(structure, name), dtype=float))
+
+
+def _point_masses(structure: Structure) -> PointMasses:
+    points = structure.point_masses
+    return PointMasses(np.array([p.station for p in points], dtype=float),
+                       np.array([p.mass for p in points], dtype=float),
+                       np.array([p.rotary_inertia for p in points], dtype=float))
+
+
+def breakpoints(structure: Structure) -> np.ndarray:
+    """Stations and point-mass stations: every place a coefficient or P(x) has a kink or jump."""
+    return np.unique(np.r_[np.asarray(structure.stations, dtype=float),
+                           [p.station for p in structure.point_masses]])
+
+
+def build(structure: Structure, elements: int = DEFAULT_ELEMENTS) -> StructureModel:
+    """Assemble the finite-element model and mass properties of ``structure``.
+
+    Parameters
+    ----------
+    structure
+        Validated description.
+    elements
+        Target element count (a node at every station and point mass besides).
+
+    Returns
+    -------
+    StructureModel
+    """
+    return _build(structure.model_dump_json(), int(elements))
+
+
+@lru_cache(maxsize=16)
+def _build(text: str, elements: int) -> StructureModel:
+    # cached by the JSON text: a Structure holds lists and is not hashable
+    structure = Structure.model_validate_json(text)
+    length = float(structure.length)
+    nodes = refined_mesh(length, breakpoints(structure), elements)
+    stiffness = _coefficient(structure, "bending_stiffness")
+    mass = _coefficient(structure, "mass_per_length")
+    points = _point_masses(structure)
+    beam = assemble_beam(nodes, stiffness, mass, points)
+    bar = (assemble_bar(nodes, _coefficient(structure, "axial_stiffness"), mass, points)
+           if structure.axial_stiffness is not None else None)
+    distributed = float(mass.integral(np.asarray(length)))
+    first_moment = _moment(mass, length, 1)
+    total = distributed + float(points.mass.sum())
+    centre = (first_moment + float(points.mass @ points.position)) / total
+    inertia = (_moment(mass, length, 2) - 2 * centre * first_moment + centre**2 * distributed
+               + float(points.mass @ (points.position - centre) ** 2)
+               + float(points.rotary_inertia.sum()))
+    reference_stiffness = float(stiffness.integral(np.asarray(length))) / length
+    return StructureModel(structure=structure, beam=beam, bar=bar, total_mass=total,
+                          centre_of_mass=centre, pitch_inertia=inertia,
+                          reference_stiffness=reference_stiffness,
+                          reference_mass=total / length, length=length)
+
+
+def _moment(function: PiecewiseLinear, length: float, power: int) -> float:
+    """∫₀ˡ xᵖ f(x) dx, exact (Gauss on each linear piece, degree <= 3)."""
+    t, w = np.polynomial.legendre.leggauss(3)
+    s = function.stations
+    a, b = s[:-1, None], s[1:, None]
+    x = 0.5 * (a + b) + 0.5 * (b - a) * t[None, :]
+    return float(np.sum(0.5 * (b - a) * w[None, :] * x**power * function(x)))
+
+
+# --------------------------------------------------------------------------
+# Beal's thrusted beam projected on the structure's own modes
+# --------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class ThrustProjection:
+    """Nondimensional Galerkin arrays of the thrusted structure (read-only).
+
+    Coordinates in matrix order (q1..qN[, qS], qB): the structure's elastic
+    free-free modes, the end-shear attachment function (``enriched``), the
+    rigid rotation about the C.G. last; the rigid translation is eliminated
+    (its column is identically zero).  With τ = ω_ref t and T̄ = T l²/EI_ref:
+
+        q'' + [E + T̄ (A + Kθ C(ξ_G))] q = 0.
+
+    Attributes
+    ----------
+    elastic, axial
+        E and A, shape (m, m).
+    end
+        M⁻¹ b(l) · (unit scaling), shape (m+1,) before reduction (internal).
+    model
+        The finite-element model the projection came from.
+    basis
+        DOF vectors of (translation, rotation, modes[, attachment]), (d, m+1).
+    """
+
+    elastic: np.ndarray
+    axial: np.ndarray
+    model: StructureModel
+    basis: np.ndarray
+    inverse_mass: np.ndarray
+    modes: int
+    enriched: bool
+
+    @property
+    def size(self) -> int:
+        """Number m of coordinates after the translation is eliminated."""
+        return int(self.elastic.shape[0])
+
+    def _scale(self) -> float:
+        # one unit of T̄ is EI_ref/l² newtons; F is divided by ω_ref²
+        return self.model.reference_thrust / self.model.reference_frequency**2
+
+    def control(self, sensor_station: np.ndarray) -> np.ndarray:
+        """C(ξ_G) per unit T̄ and Kθ: M⁻¹ b(l) b'(x_G)ᵀ, shape (n, m, m)."""
+        station = np.atleast_1d(np.asarray(sensor_station, dtype=float)) * self.model.length
+        left = self.inverse_mass @ (self.model.beam.rows(np.array([self.model.length]))[0]
+                                    @ self.basis)
+        right = self.model.beam.rows(station, 1) @ self.basis
+        full = left[None, :, None] * right[:, None, :] * self._scale()
+        return _reduce(full)
+
+    def pulsating_axial(self, axial_force_shape: np.ndarray) -> np.ndarray:
+        """B per unit T̄ for an axial force T̄ Φ(x): M⁻¹[b(l) b'(l)ᵀ − ∫ Φ b' b'ᵀ], (n, m, m).
+
+        Parameters
+        ----------
+        axial_force_shape
+            Φ at the beam's Gauss points, shape (n, e, q) (Φ(l) = 1).
+        """
+        beam = self.model.beam
+        end_value = beam.rows(np.array([self.model.length]))[0] @ self.basis
+        end_slope = beam.rows(np.array([self.model.length]), 1)[0] @ self.basis
+        geometric = np.einsum("di,nde,ej->nij", self.basis,
+                              beam.geometric(axial_force_shape), self.basis)
+        with np.errstate(invalid="ignore", over="ignore"):
+            full = self.inverse_mass @ (np.outer(end_value, end_slope)[None] - geometric)
+        return _reduce(full * self._scale())
+
+    def axial_force_shape(self, forcing_frequency: np.ndarray) -> np.ndarray:
+        """Φ at the Gauss points for circular forcing frequencies Ω [rad/s], (n, e, q).
+
+        Rigid-body distribution p(x) without ``axial_stiffness``, otherwise the
+        forced longitudinal response of the non-uniform bar (inf at an axial
+        resonance).
+        """
+        forcing_frequency = np.atleast_1d(np.asarray(forcing_frequency, dtype=float))
+        points = self.model.beam.gauss_points
+        if self.model.bar is None:
+            rigid = self.model.load_fraction(points)
+            return np.broadcast_to(rigid, forcing_frequency.shape + rigid.shape).copy()
+        return bar_axial_force(self.model.bar, forcing_frequency, points)
+
+
+def _reduce(full: np.ndarray) -> np.ndarray:
+    """Drop the translation and move the rotation last: (t, r, q...) -> (q..., r)."""
+    m = full.shape[-1]
+    order = np.r_[2:m, 1]
+    return full[..., order[:, None], order[None, :]]
+
+
+def attachment_function(model: StructureModel, basis: np.ndarray, at: float) -> np.ndarray:
+    """Static deflection under a unit lateral force at ``at`` with inertia relief.
+
+    Returned M-orthogonal to ``basis`` and M-normalised, shape (d,).
+
+    Notes
+    -----
+    The force is balanced by the rigid-body inertia load (free body), the
+    singular K is solved on the complement of the rigid modes, and the result
+    is Gram-Schmidt orthogonalised (twice, in the M inner product) against the
+    rigid and elastic modes already in the basis, then M-normalised.  It
+    carries the end shear no free-free mode can, like the uniform model's
+    ``shear-enriched`` ψ.
+    """
+    beam = model.beam
+    rigid = model.rigid_modes()
+    force = beam.rows(np.array([at]))[0]
+    relief = beam.mass @ rigid @ np.linalg.solve(rigid.T @ beam.mass @ rigid, rigid.T @ force)
+    q, _ = np.linalg.qr(beam.mass @ rigid, mode="complete")
+    complement = q[:, 2:]
+    k = complement.T @ beam.stiffness @ complement
+    u = complement @ np.linalg.solve(0.5 * (k + k.T), complement.T @ (force - relief))
+    for _ in range(2):
+        u = u - basis @ np.linalg.solve(basis.T @ beam.mass @ basis, basis.T @ beam.mass @ u)
+    return u / np.sqrt(u @ beam.mass @ u)
+
+
+def thrust_projection(structure: Structure, modes: int = DEFAULT_MODES,
+                      elements: int = DEFAULT_ELEMENTS, enriched: bool = True
+                      ) -> ThrustProjection:
+    """Galerkin arrays of Beal's equation for ``structure`` on its own free-free modes.
+
+    Parameters
+    ----------
+    structure
+        Validated description.
+    modes
+        Number N of elastic free-free modes of the structure in the basis.
+    elements
+        Finite-element mesh size the modes are computed on.
+    enriched
+        Add the end-shear attachment function (coordinate q_S).
+
+    Returns
+    -------
+    ThrustProjection
+
+    Notes
+    -----
+    Weak form (docs/models/structure.md) of
+
+        (EI w'')'' + (P w')' + m ẅ = 0,  P(x) = T p(x),
+
+    with follower thrust T and gimbal angle θ = Kθ w'(x_G) at x = l, point
+    masses (mass and rotary inertia) and free ends:
+
+        ∫ EI v''w'' − T ∫ p v'w' + T v(l) w'(l) + T Kθ v(l) w'(x_G)
+          + ∫ m v ẅ + Σ (m_k v_k ẅ_k + J_k v'_k ẅ'_k) = 0.
+
+    For a uniform beam (p = ξ) this is Beal's Eqs. (9), (15) and the uniform
+    model's ``constant_thrust_matrix``; the jumps of p at the point masses
+    need no special treatment in this form.
+    """
+    return _thrust_projection(structure.model_dump_json(), int(modes), int(elements),
+                              bool(enriched))
+
+
+@lru_cache(maxsize=16)
+def _thrust_projection(text: str, modes: int, elements: int,
+                       enriched: bool) -> ThrustProjection:
+    structure = Structure.model_validate_json(text)
+    model = build(structure, elements)
+    beam = model.beam
+    _, shapes = model.free_free_modes(modes)
+    basis = np.concatenate([model.rigid_modes(), shapes], axis=1)
+    if enriched:
+        basis = np.concatenate(
+            [basis, attachment_function(model, basis, model.length)[:, None]], axis=1)
+    mass = basis.T @ beam.mass @ basis
+    inverse_mass = np.linalg.inv(0.5 * (mass + mass.T))
+    omega_ref_sq = model.reference_frequency**2
+    elastic = inverse_mass @ (basis.T @ beam.stiffness @ basis) / omega_ref_sq
+    end = np.array([model.length])
+    end_value = beam.rows(end)[0] @ basis
+    end_slope = beam.rows(end, 1)[0] @ basis
+    geometric = basis.T @ beam.geometric(model.load_fraction(beam.gauss_points)) @ basis
+    axial = inverse_mass @ (np.outer(end_value, end_slope) - geometric)
+    axial *= model.reference_thrust / omega_ref_sq
+    arrays = [elastic, axial, basis, inverse_mass]
+    for array in arrays:
+        array.flags.writeable = False
+    return ThrustProjection(elastic=_reduce(elastic), axial=_reduce(axial), model=model,
+                            basis=basis, inverse_mass=inverse_mass, modes=modes,
+                            enriched=enriched)
+
+
+def constant_thrust_matrix(projection: ThrustProjection, thrust: np.ndarray,
+                           control_gain: np.ndarray, sensor_station: np.ndarray) -> np.ndarray:
+    """F = E + T̄ (A + Kθ C(ξ_G)) for a batch of points, shape (n, m, m).
+
+    Parameters
+    ----------
+    projection
+        From :func:`thrust_projection`.
+    thrust
+        T̄ = T l²/EI_ref [-], shape (n,).
+    control_gain
+        Kθ [rad/rad], shape (n,).
+    sensor_station
+        ξ_G = x_G/l [-], shape (n,).
+
+    Returns
+    -------
+    numpy.ndarray
+        F with eigenvalues ω̄² = (ω/ω_ref)², coordinates (q1..qN[, qS], qB).
+    """
+    thrust, control_gain, sensor_station = np.broadcast_arrays(
+        np.atleast_1d(np.asarray(thrust, dtype=float)),
+        np.atleast_1d(np.asarray(control_gain, dtype=float)),
+        np.atleast_1d(np.asarray(sensor_station, dtype=float)),
+    )
+    control = projection.control(sensor_station)
+    return projection.elastic[None] + thrust[:, None, None] * (
+        projection.axial[None] + control_gain[:, None, None] * control)

@@ -1,0 +1,162 @@
+"""The ``structure`` schema, its finite-element model and mass properties."""
+
+from __future__ import annotations
+
+import numpy as np
+import pydantic
+import pytest
+
+from stabmap.models import structure as st
+from stabmap.numerics import beam_elements as fe
+from stabmap.numerics.beam_modes import free_free_eigenvalues, free_free_modes
+
+ISSUE_EXAMPLE = {
+    "length": 12.0,
+    "stations": [0.0, 2.0, 6.0, 10.0, 12.0],
+    "bending_stiffness": [2.0e6, 6.0e6, 8.0e6, 8.0e6, 5.0e6],
+    "mass_per_length": [40.0, 90.0, 110.0, 100.0, 70.0],
+    "axial_stiffness": [1.0e9, 1.0e9, 1.0e9, 1.0e9, 1.0e9],
+    "point_masses": [{"station": 12.0, "mass": 180.0, "rotary_inertia": 20.0},
+                     {"station": 1.0, "mass": 60.0}],
+}
+
+UNIFORM = st.Structure(length=1.0, stations=[0.0, 1.0], bending_stiffness=[1.0, 1.0],
+                       mass_per_length=[1.0, 1.0])
+
+
+def _error(change: dict) -> dict:
+    data = {**ISSUE_EXAMPLE, **change}
+    with pytest.raises(pydantic.ValidationError) as caught:
+        st.Structure.model_validate(data)
+    return dict(caught.value.errors()[0])
+
+
+def test_issue_example_is_valid_with_defaults() -> None:
+    structure = st.Structure.model_validate(ISSUE_EXAMPLE)
+    assert structure.point_masses[1].rotary_inertia == 0.0
+    minimal = st.Structure.model_validate({k: ISSUE_EXAMPLE[k] for k in (
+        "length", "stations", "bending_stiffness", "mass_per_length")})
+    assert minimal.axial_stiffness is None and minimal.point_masses == []
+
+
+@pytest.mark.parametrize(("change", "location"), [
+    ({"stations": [0.0, 2.0, 2.0, 10.0, 12.0]}, ("stations", 2)),
+    ({"stations": [0.0, 2.0, 6.0, 5.0, 12.0]}, ("stations", 3)),
+    ({"stations": [1.0, 2.0, 6.0, 10.0, 12.0]}, ("stations", 0)),
+    ({"stations": [0.0, 2.0, 6.0, 10.0, 11.0]}, ("stations", 4)),
+    ({"bending_stiffness": [2.0e6, 6.0e6, 8.0e6, 8.0e6]}, ("bending_stiffness",)),
+    ({"mass_per_length": [40.0, 90.0, 110.0, 100.0, 70.0, 1.0]}, ("mass_per_length",)),
+    ({"axial_stiffness": [1.0e9, 1.0e9]}, ("axial_stiffness",)),
+    ({"bending_stiffness": [2.0e6, 6.0e6, 0.0, 8.0e6, 5.0e6]}, ("bending_stiffness", 2)),
+    ({"mass_per_length": [40.0, -90.0, 110.0, 100.0, 70.0]}, ("mass_per_length", 1)),
+    ({"axial_stiffness": [1.0e9, 1.0e9, 1.0e9, 1.0e9, -1.0]}, ("axial_stiffness", 4)),
+    ({"point_masses": [{"station": 1.0, "mass": -5.0}]}, ("point_masses", 0, "mass")),
+    ({"point_masses": [{"station": 1.0, "mass": 5.0, "rotary_inertia": -1.0}]},
+     ("point_masses", 0, "rotary_inertia")),
+    ({"point_masses": [{"station": 1.0, "mass": 5.0}, {"station": 12.5, "mass": 1.0}]},
+     ("point_masses", 1, "station")),
+    ({"length": -1.0}, ("length",)),
+    ({"stations": [0.0]}, ("stations",)),
+    ({"point_masses": [{"station": 1.0, "mass": 5.0, "inertia": 1.0}]},
+     ("point_masses", 0, "inertia")),
+    ({"stiffness": 1.0}, ("stiffness",)),
+    ({"bending_stiffness": [2.0e6, 6.0e6, float("nan"), 8.0e6, 5.0e6]},
+     ("bending_stiffness", 2)),
+])
+def test_bad_structures_name_the_field(change: dict, location: tuple) -> None:
+    error = _error(change)
+    assert tuple(error["loc"]) == location
+    assert error["msg"]
+
+
+def test_messages_say_what_was_expected() -> None:
+    assert "ascending" in _error({"stations": [0.0, 2.0, 2.0, 10.0, 12.0]})["msg"]
+    assert "5 values" in _error({"bending_stiffness": [1.0, 2.0]})["msg"]
+    assert "on the body" in _error({"point_masses": [{"station": -1.0, "mass": 1.0}]})["msg"]
+
+
+def test_mass_properties_by_hand() -> None:
+    # m = 2 kg/m on [0, 4] plus 8 kg at x = 4 with J = 3 kg m²: M = 16 kg,
+    # x_cg = (2*4*2 + 8*4)/16 = 3 m, I = ∫2(x-3)² + 8*1 + 3 = 2*(1 + 27)/3 + 11
+    structure = st.Structure(length=4.0, stations=[0.0, 4.0], bending_stiffness=[1.0, 1.0],
+                             mass_per_length=[2.0, 2.0],
+                             point_masses=[{"station": 4.0, "mass": 8.0, "rotary_inertia": 3.0}])
+    model = st.build(structure, 40)
+    assert model.total_mass == pytest.approx(16.0, rel=1e-14)
+    assert model.centre_of_mass == pytest.approx(3.0, rel=1e-14)
+    assert model.pitch_inertia == pytest.approx(2 * 28 / 3 + 11, rel=1e-14)
+    # the consistent mass matrix carries the same totals (rigid modes)
+    rigid = model.rigid_modes()
+    assert rigid[:, 0] @ model.beam.mass @ rigid[:, 0] == pytest.approx(16.0, rel=1e-12)
+    assert rigid[:, 0] @ model.beam.mass @ rigid[:, 1] == pytest.approx(0.0, abs=1e-12)
+    assert rigid[:, 1] @ model.beam.mass @ rigid[:, 1] == pytest.approx(model.pitch_inertia,
+                                                                       rel=1e-12)
+    # the axial load jumps by the point mass share just ahead of the engine
+    assert model.load_fraction(np.array(4.0 - 1e-12)) == pytest.approx(0.5, rel=1e-9)
+
+
+def test_load_fraction_jumps_at_an_interior_point_mass() -> None:
+    mass = fe.PiecewiseLinear(np.array([0.0, 2.0]), np.array([1.0, 3.0]))  # 4 kg
+    points = fe.PointMasses(np.array([1.0]), np.array([4.0]), np.array([0.0]))
+    p = fe.load_fraction_ahead(np.array([1.0 - 1e-12, 1.0 + 1e-12, 2.0]), mass, points)
+    # ∫0^1 (1 + x) = 1.5 kg ahead of x = 1: 1.5/8 then (1.5 + 4)/8, total 1
+    assert p == pytest.approx([1.5 / 8, 5.5 / 8, 1.0], abs=1e-11)
+
+
+def test_uniform_free_free_mode_matches_closed_form() -> None:
+    model = st.build(UNIFORM)
+    omega_sq, shapes = model.free_free_modes(3)
+    # λn⁴ = ω² m l⁴/EI; the FE error at 240 elements is ~1e-9 (h⁴)
+    assert omega_sq**0.25 == pytest.approx(free_free_eigenvalues(3), rel=1e-7)
+    assert omega_sq[0] ** 0.25 == pytest.approx(4.7300407, abs=1e-6)
+    stations = np.array([0.0, 0.2, 0.5, 0.77, 1.0])
+    values = model.beam.rows(stations) @ shapes
+    exact = free_free_modes(3, stations)
+    sign = np.sign(values[0] / exact[0])
+    # 1e-6: the issue's tolerance; both are normalised to ∫ m φ² = 1 (m = l = 1)
+    np.testing.assert_allclose(values * sign, exact, atol=1e-6)
+
+
+def test_uniform_bar_axial_force_is_beal_eq8() -> None:
+    one = fe.PiecewiseLinear(np.array([0.0, 1.0]), np.ones(2))
+    bar = fe.assemble_bar(fe.refined_mesh(1.0, [], 60), one, one)
+    assert fe.bar_free_free_frequencies(bar, 3) / np.pi == pytest.approx([1, 2, 3], rel=1e-6)
+    x = np.linspace(0.05, 1.0, 7)
+    k = np.array([0.0, 1.3, 4.0])
+    phi = fe.bar_axial_force(bar, k, x)
+    np.testing.assert_allclose(phi[0], x, rtol=1e-14)
+    np.testing.assert_allclose(phi[1:], np.sin(np.outer(k[1:], x)) / np.sin(k[1:, None]),
+                               rtol=1e-6)
+    assert np.all(np.isinf(fe.bar_axial_force(bar, fe.bar_free_free_frequencies(bar, 1), x)))
+
+
+def test_bar_force_tends_to_rigid_distribution_with_point_masses() -> None:
+    stiffness = fe.PiecewiseLinear(np.array([0.0, 3.0]), np.array([2e8, 1e8]))
+    mass = fe.PiecewiseLinear(np.array([0.0, 3.0]), np.array([50.0, 20.0]))
+    points = fe.PointMasses(np.array([1.0, 3.0]), np.array([30.0, 40.0]), np.zeros(2))
+    bar = fe.assemble_bar(fe.refined_mesh(3.0, [1.0], 60), stiffness, mass, points)
+    x = np.array([0.5, 0.99, 1.01, 2.9])
+    slow = fe.bar_axial_force(bar, np.array([1e-3]), x)[0]
+    np.testing.assert_allclose(slow, fe.load_fraction_ahead(x, mass, points), rtol=1e-9)
+
+
+def test_refine_until_converged_stops_at_the_first_small_change() -> None:
+    result = fe.refine_until_converged(lambda n: np.array([1.0 + 1.0 / n**4]),
+                                       [2, 4, 8, 16, 32, 64], rtol=1e-5)
+    # changes: 16 -> 32 is 1.4e-5, 32 -> 64 is 8.9e-7
+    assert result.converged and result.level == 64
+    assert not fe.refine_until_converged(lambda n: np.array([1.0 / n]), [1, 2, 4]).converged
+
+
+def test_uniform_structure_reproduces_uniform_galerkin_matrices() -> None:
+    from stabmap.models import beam_thrust
+
+    thrust = np.array([0.0, 30.0, 109.0])
+    gain = np.array([0.0, 1.0, 0.3])
+    station = np.array([0.5, 0.5, 0.2])
+    projection = st.thrust_projection(UNIFORM, modes=5, enriched=False)
+    mine = np.linalg.eigvals(st.constant_thrust_matrix(projection, thrust, gain, station))
+    theirs = np.linalg.eigvals(beam_thrust.constant_thrust_matrix(5, thrust, gain, station))
+    # same Galerkin space (rigid + 5 free-free modes): FE modes vs closed form, 1e-7
+    np.testing.assert_allclose(np.sort_complex(mine), np.sort_complex(theirs), rtol=1e-7,
+                               atol=1e-7)
