@@ -503,3 +503,113 @@ def constant_thrust_matrix(projection: ThrustProjection, thrust: np.ndarray,
     control = projection.control(sensor_station)
     return projection.elastic[None] + thrust[:, None, None] * (
         projection.axial[None] + control_gain[:, None, None] * control)
+
+
+# --------------------------------------------------------------------------
+# Tomita's spinning elastic rocket: first bending mode and station sums
+# --------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class BendingMode:
+    """The first free-free bending mode in Tomita's normalisation.
+
+    Attributes
+    ----------
+    angular_frequency
+        ω_B [rad/s].
+    generalised_mass
+        ∫ m f² dx + Σ (m_k f_k² + J_k (df/dx)_k²) [kg]; equal to the total mass
+        M by Tomita's normalisation (Eq. 14).
+    centre_of_mass
+        x_cg from the nose [m].
+    gyration_sq
+        k² = I_cg/(M l²) [-].
+    length
+        l [m].
+    """
+
+    angular_frequency: float
+    generalised_mass: float
+    centre_of_mass: float
+    gyration_sq: float
+    length: float
+    _model: StructureModel
+    _shape: np.ndarray
+
+    def values(self, position: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """f and f' = df/d(x_T/l) at stations ``position`` [m from the nose].
+
+        Tomita's axis x_T points forward (nose positive arm d ahead of the
+        C.G.), the structure's x aft, so f' = −l dw/dx.  Sign: f(nose) > 0.
+        """
+        position = np.asarray(position, dtype=float)
+        beam = self._model.beam
+        value = beam.rows(position) @ self._shape
+        slope = beam.rows(position, 1) @ self._shape
+        return value, -self.length * slope
+
+
+def first_bending_mode(structure: Structure, elements: int = DEFAULT_ELEMENTS) -> BendingMode:
+    """ω_B, f, f', generalised mass, C.G. and k² of ``structure`` (Tomita's Eqs. 14-15).
+
+    Notes
+    -----
+    Tomita normalises the mode by ``∫ m f² dx = M`` (Eq. 14; point masses and
+    their rotary inertia enter the generalised mass as in the finite-element
+    mass matrix), so that ``ω_B² = ∫ EI f''² / ∫ m f²`` (Eq. 15).  The sign is
+    fixed by f > 0 at the nose.
+    """
+    model = build(structure, elements)
+    omega_sq, shapes = model.free_free_modes(1)
+    shape = shapes[:, 0] * np.sqrt(model.total_mass)  # φᵀMφ = 1 -> fᵀMf = M
+    if shape[0] < 0.0:
+        shape = -shape
+    shape.flags.writeable = False
+    return BendingMode(angular_frequency=float(np.sqrt(omega_sq[0])),
+                       generalised_mass=float(shape @ model.beam.mass @ shape),
+                       centre_of_mass=model.centre_of_mass,
+                       gyration_sq=model.pitch_inertia / (model.total_mass * model.length**2),
+                       length=model.length, _model=model, _shape=shape)
+
+
+def tomita_station_sums(mode: BendingMode, position: np.ndarray, lift: np.ndarray,
+                        moment: np.ndarray | None = None) -> dict[str, float]:
+    """Tomita's nine station sums from aerodynamic stations on a structure.
+
+    Parameters
+    ----------
+    mode
+        From :func:`first_bending_mode`.
+    position
+        Stations x_i from the nose [m], shape (s,).
+    lift
+        C_Li [-], shape (s,).
+    moment
+        C_mi [-] about the C.G.; default C_Li d_i with the arm
+        d_i = (x_cg − x_i)/l ahead of the C.G.
+
+    Returns
+    -------
+    dict
+        ``CL_sum``, ``Cm_sum``, ``Cm_d_sum``, ``CL_f_sum``, ``CL_fp_sum``,
+        ``CL_ffp_sum``, ``CL_f2_sum``, ``Cm_f_sum``, ``Cm_fp_sum`` (the
+        spinning-rocket parameters, Tomita's Eqs. 23).
+    """
+    position = np.asarray(position, dtype=float)
+    lift = np.asarray(lift, dtype=float)
+    arm = (mode.centre_of_mass - position) / mode.length
+    moment = lift * arm if moment is None else np.asarray(moment, dtype=float)
+    f, fp = mode.values(position)
+    return {
+        "CL_sum": float(lift.sum()), "Cm_sum": float(moment.sum()),
+        "Cm_d_sum": float(moment @ arm), "CL_f_sum": float(lift @ f),
+        "CL_fp_sum": float(lift @ fp), "CL_ffp_sum": float(lift @ (f * fp)),
+        "CL_f2_sum": float(lift @ f**2), "Cm_f_sum": float(moment @ f),
+        "Cm_fp_sum": float(moment @ fp),
+    }
+
+
+def density_ratio(mode: BendingMode, density: float, area: float) -> float:
+    """μ = ρ S l / (2 M) [-] from air density ρ [kg/m³] and reference area S [m²]."""
+    return float(density * area * mode.length / (2.0 * mode.generalised_mass))

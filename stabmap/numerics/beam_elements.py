@@ -353,7 +353,7 @@ def beam_free_free_modes(beam: BeamMatrices, count: int,
     -------
     omega_sq, shapes
         ω² ascending, shape (count,) [rad²/s²]; shapes (d, count) with
-        shapesᵀ M shapes = I [kg^-1/2 units].
+        shapesᵀ M shapes = I [kg^-1/2 units], w > 0 at the first node.
 
     Notes
     -----
@@ -371,7 +371,10 @@ def beam_free_free_modes(beam: BeamMatrices, count: int,
     count = min(count, complement.shape[1])
     _, vectors = scipy.linalg.eigh(0.5 * (k + k.T), 0.5 * (m + m.T),
                                    subset_by_index=[0, count - 1])
-    return _rayleigh_ritz(beam.stiffness, beam.mass, complement @ vectors)
+    values, shapes = _rayleigh_ritz(beam.stiffness, beam.mass, complement @ vectors)
+    # a deterministic sign (LAPACK's is not): deflection at the first node > 0; a
+    # free end is never a node of a free-free mode
+    return values, shapes * np.where(shapes[0] < 0.0, -1.0, 1.0)
 
 
 def _rayleigh_ritz(stiffness: np.ndarray, mass: np.ndarray,

@@ -160,3 +160,53 @@ def test_uniform_structure_reproduces_uniform_galerkin_matrices() -> None:
     # same Galerkin space (rigid + 5 free-free modes): FE modes vs closed form, 1e-7
     np.testing.assert_allclose(np.sort_complex(mine), np.sort_complex(theirs), rtol=1e-7,
                                atol=1e-7)
+
+
+def test_uniform_first_bending_mode_in_tomita_normalisation() -> None:
+    # 3 m, 40 kg/m uniform: f must be the closed-form mode with ∫ φ² dξ = 1
+    structure = st.Structure(length=3.0, stations=[0.0, 3.0], bending_stiffness=[2e5, 2e5],
+                             mass_per_length=[40.0, 40.0])
+    mode = st.first_bending_mode(structure)
+    lam = (mode.angular_frequency**2 * 40.0 * 3.0**4 / 2e5) ** 0.25
+    assert lam == pytest.approx(4.7300407, abs=1e-6)
+    assert mode.generalised_mass == pytest.approx(120.0, rel=1e-12)
+    assert mode.centre_of_mass == pytest.approx(1.5, rel=1e-14)
+    assert mode.gyration_sq == pytest.approx(1.0 / 12.0, rel=1e-12)
+    xi = np.array([0.0, 0.1, 0.35, 0.5, 0.95, 1.0])
+    f, fp = mode.values(3.0 * xi)
+    # 1e-6: the issue's tolerance; x_T points forward, so f' = -dφ/dξ
+    np.testing.assert_allclose(f, free_free_modes(1, xi)[:, 0], atol=1e-6)
+    np.testing.assert_allclose(fp, -free_free_modes(1, xi, 1)[:, 0], atol=1e-6)
+
+
+def test_tomita_station_sums_by_hand() -> None:
+    structure = st.Structure(length=2.0, stations=[0.0, 2.0], bending_stiffness=[1e5, 1e5],
+                             mass_per_length=[10.0, 10.0])
+    mode = st.first_bending_mode(structure)
+    position = np.array([0.2, 1.9])
+    sums = st.tomita_station_sums(mode, position, np.array([2.0, 8.0]))
+    f, fp = mode.values(position)
+    arm = np.array([0.4, -0.45])  # (x_cg - x)/l with x_cg = 1 m
+    moment = np.array([2.0, 8.0]) * arm
+    assert sums["Cm_sum"] == pytest.approx(moment.sum(), rel=1e-14)
+    assert sums["Cm_d_sum"] == pytest.approx(moment @ arm, rel=1e-14)
+    assert sums["CL_ffp_sum"] == pytest.approx(2 * f[0] * fp[0] + 8 * f[1] * fp[1], rel=1e-14)
+    assert st.density_ratio(mode, 1.2, 0.5) == pytest.approx(1.2 * 0.5 * 2.0 / 40.0)
+
+
+def test_uniform_structure_reproduces_uniform_pulsating_matrix() -> None:
+    from stabmap.models import beam_thrust
+
+    # EA/m = 1e4 (l = 1): ω_L = 100 π; σ̄ = Ω/ω_L = 0.37 and the rigid limit
+    structure = UNIFORM.model_copy(update={"axial_stiffness": [1e4, 1e4]})
+    projection = st.thrust_projection(structure, modes=5, enriched=False)
+    omega_l = float(st.build(structure).axial_frequencies(1)[0])
+    assert omega_l == pytest.approx(100 * np.pi, rel=1e-7)
+    ratio = np.array([0.0, 0.37])
+    shape = projection.axial_force_shape(ratio * omega_l)
+    thrust, gain, station = np.array([20.0, 20.0]), np.array([0.5, 0.5]), np.array([0.3, 0.3])
+    mine = thrust[:, None, None] * (projection.pulsating_axial(shape)
+                                    + gain[:, None, None] * projection.control(station))
+    theirs = beam_thrust.pulsating_thrust_matrix(5, thrust, gain, station, ratio)
+    # same Galerkin space; FE modes and the quadratic-element bar force, 1e-6
+    np.testing.assert_allclose(mine, theirs, rtol=1e-6, atol=1e-6 * np.abs(theirs).max())
