@@ -140,7 +140,7 @@ class Structure(pydantic.BaseModel):
 # --------------------------------------------------------------------------
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class StructureModel:
     """Finite-element model and mass properties of a :class:`Structure`.
 
@@ -291,7 +291,7 @@ def _moment(function: PiecewiseLinear, length: float, power: int) -> float:
 # --------------------------------------------------------------------------
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class ThrustProjection:
     """Nondimensional Galerkin arrays of the thrusted structure (read-only).
 
@@ -510,7 +510,7 @@ def constant_thrust_matrix(projection: ThrustProjection, thrust: np.ndarray,
 # --------------------------------------------------------------------------
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class BendingMode:
     """The first free-free bending mode in Tomita's normalisation.
 
@@ -613,3 +613,78 @@ def tomita_station_sums(mode: BendingMode, position: np.ndarray, lift: np.ndarra
 def density_ratio(mode: BendingMode, density: float, area: float) -> float:
     """μ = ρ S l / (2 M) [-] from air density ρ [kg/m³] and reference area S [m²]."""
     return float(density * area * mode.length / (2.0 * mode.generalised_mass))
+
+
+# --------------------------------------------------------------------------
+# Units of a structure case (used by the beam-thrust analyses)
+# --------------------------------------------------------------------------
+
+
+def pulsating_thrust_matrix(projection: ThrustProjection, thrust: np.ndarray,
+                            control_gain: np.ndarray, sensor_station: np.ndarray,
+                            forcing_frequency: np.ndarray) -> np.ndarray:
+    """G of ``q'' + (F + γ cos(Ω̄τ) G) q = 0`` for a structure, shape (n, m, m).
+
+    Parameters
+    ----------
+    projection
+        From :func:`thrust_projection`.
+    thrust, control_gain, sensor_station
+        T̄0, Kθ, ξ_G as :func:`constant_thrust_matrix`, shape (n,).
+    forcing_frequency
+        Ω̄ = Ω/ω_ref [-], shape (n,).
+
+    Returns
+    -------
+    numpy.ndarray
+        G = T̄0 [B(Ω) + Kθ C(ξ_G)], B from the axial-force shape Φ of
+        :meth:`ThrustProjection.axial_force_shape` (rigid-body distribution
+        without ``axial_stiffness``, forced longitudinal response with it);
+        inf/nan at an axial resonance (the caller records it as singular).
+    """
+    thrust, control_gain, sensor_station, forcing_frequency = np.broadcast_arrays(
+        *(np.atleast_1d(np.asarray(a, dtype=float))
+          for a in (thrust, control_gain, sensor_station, forcing_frequency)))
+    omega = forcing_frequency * projection.model.reference_frequency
+    shape = projection.axial_force_shape(omega)
+    with np.errstate(invalid="ignore", over="ignore"):
+        loads = projection.pulsating_axial(shape) + control_gain[:, None, None] * (
+            projection.control(sensor_station))
+        return thrust[:, None, None] * loads
+
+
+def axial_resonance(projection: ThrustProjection, forcing_frequency: np.ndarray,
+                    tolerance: float) -> np.ndarray:
+    """True where Ω̄ is within ``tolerance`` (relative) of an axial natural frequency.
+
+    Always False without ``axial_stiffness`` (a longitudinally rigid body).
+    """
+    forcing_frequency = np.atleast_1d(np.asarray(forcing_frequency, dtype=float))
+    if projection.model.bar is None:
+        return np.zeros(forcing_frequency.shape, dtype=bool)
+    natural = projection.model.axial_frequencies(
+        min(64, projection.model.bar.mass.shape[0] - 1)) / projection.model.reference_frequency
+    distance = np.abs(forcing_frequency[:, None] - natural[None, :])
+    return np.any(distance <= tolerance * natural[None, :], axis=1)
+
+
+def reference_attributes(projection: ThrustProjection) -> dict[str, float]:
+    """Root attributes naming the references of the nondimensional outputs."""
+    model = projection.model
+    return {
+        "reference_bending_stiffness": model.reference_stiffness,  # N m^2
+        "reference_mass_per_length": model.reference_mass,  # kg/m
+        "reference_length": model.length,  # m
+        "reference_thrust": model.reference_thrust,  # N, EI_ref / l^2
+        "reference_frequency": model.reference_frequency,  # rad/s
+        "total_mass": model.total_mass,  # kg
+        "centre_of_mass": model.centre_of_mass,  # m from the nose
+        "structure_modes": float(projection.modes),
+    }
+
+
+def frequency_hz(projection: ThrustProjection, omega_sq: np.ndarray) -> np.ndarray:
+    """ω_ref Re√(ω̄²)/2π [Hz]: the oscillation frequency of each root (0 if divergent)."""
+    with np.errstate(invalid="ignore"):
+        root = np.sqrt(np.asarray(omega_sq, dtype=complex))
+    return projection.model.reference_frequency * np.abs(root.real) / (2.0 * np.pi)

@@ -207,6 +207,14 @@ def test_uniform_structure_reproduces_uniform_pulsating_matrix() -> None:
     thrust, gain, station = np.array([20.0, 20.0]), np.array([0.5, 0.5]), np.array([0.3, 0.3])
     mine = thrust[:, None, None] * (projection.pulsating_axial(shape)
                                     + gain[:, None, None] * projection.control(station))
+    forcing = ratio * omega_l / st.build(structure).reference_frequency
+    # Ω̄ ω_ref recovers Ω to rounding: 1e-12
+    np.testing.assert_allclose(
+        st.pulsating_thrust_matrix(projection, thrust, gain, station, forcing), mine,
+        rtol=1e-12, atol=1e-12 * np.abs(mine).max())
+    assert st.axial_resonance(projection, forcing, 1e-9).tolist() == [False, False]
+    assert st.axial_resonance(projection, [omega_l / st.build(structure).reference_frequency],
+                              1e-9).tolist() == [True]
     theirs = beam_thrust.pulsating_thrust_matrix(5, thrust, gain, station, ratio)
     # same Galerkin space; FE modes and the quadratic-element bar force, 1e-6
     np.testing.assert_allclose(mine, theirs, rtol=1e-6, atol=1e-6 * np.abs(theirs).max())
