@@ -1,0 +1,265 @@
+"""``beam-thrust`` under pulsating thrust: Floquet charts (Beal 1965, Part II).
+
+The Galerkin equations of the beam under the end thrust ``T0 (1 + γ cos Ω̄τ)``
+are (Beal 1965, Eq. 19)
+
+    q'' + [F + γ cos(Ω̄ τ) G(σ̄)] q = 0,   σ̄ = Ω̄ / ω̄L,
+
+with ``F`` and ``G`` from :mod:`stabmap.models.beam_thrust` (coordinates
+``(q1..qN, qB)``, time ``τ = ω1 t``).  The coefficient is even and periodic
+with period ``T = 2π/Ω̄``, so the stability follows from the monodromy over
+half a period (:mod:`stabmap.numerics.floquet`) or from Hill's infinite
+determinant (:mod:`stabmap.numerics.hill`), selected by ``solver.method``.
+
+Per grid point the analysis returns ``growth_rate`` (max ln|ρ| / T per unit
+τ), ``stable``, ``region_type`` (Mettler: 1 a real ``Z = cos 2πα`` beyond
+±1, 2 a complex ``Z``), ``stability_margin`` and ``z_error``.  ``finalize``
+locates the edges of every unstable interval along ``forcing_frequency`` for
+each value of the other (slow) axis, searches the Mettler loci
+``Ω̄ = 2ω̄(i)/k``, ``|ω̄(i) ± ω̄(j)|/k`` and the longitudinal resonances
+``Ω̄ = k ω̄L`` for regions narrower than the grid step, and reports which
+loci carry instability and how wide it is.
+
+See ``docs/models/beam_thrust_pulsating.md``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from stabmap.models.base import (
+    STATUS_OK,
+    Analysis,
+    Coordinate,
+    Finalized,
+    Variable,
+)
+from stabmap.models.beam_thrust.basis import basis_of
+from stabmap.models.beam_thrust.edges import DIRECT_EVALUATION_POINTS, Probe, locate_intervals
+from stabmap.models.beam_thrust.loci import (
+    Loci,
+    assign_loci,
+    constant_thrust_frequencies,
+    critical_thrust,
+    frequency_names,
+    mettler_loci,
+)
+from stabmap.models.beam_thrust.parameters import MODEL, PARAMETERS
+from stabmap.models.beam_thrust.point_stability import _outputs, evaluate_points
+from stabmap.models.beam_thrust.pulsating_options import STATUS_CODES, PulsatingOptions
+
+Evaluator = Callable[[Mapping[str, np.ndarray]], dict[str, np.ndarray]]
+
+
+@dataclass(frozen=True)
+class _Chart:
+    """The grid as rows along ``forcing_frequency`` (ascending), one row per slow value."""
+
+    slow_name: str
+    slow: np.ndarray  # (rows,) values of the other axis
+    frequency: np.ndarray  # (columns,) forcing_frequency, ascending
+    unstable: np.ndarray  # (rows, columns) bool; failed points (resonance) count as unstable
+    edge_values: np.ndarray  # (rows, columns) edge indicator, NaN at failed points
+
+
+@dataclass(frozen=True)
+class _IntervalTable:
+    """Located unstable intervals per row, padded to ``max_intervals``, and their loci."""
+
+    lower: np.ndarray  # (rows, max_intervals)
+    upper: np.ndarray
+    locus: np.ndarray  # (rows, max_intervals) int16, -1 none
+    locus_width: np.ndarray  # (rows, loci) total unstable width on each locus
+    truncated: int  # largest number of intervals of a row beyond max_intervals
+
+
+def _finalize(axes: Mapping[str, np.ndarray], fixed: Mapping[str, Any],
+              solver: PulsatingOptions, grid: Mapping[str, np.ndarray],
+              evaluate: Evaluator) -> Finalized:
+    """Critical thrust and, on a (slow axis, forcing_frequency) chart, the located intervals.
+
+    Steps: the critical thrust of the constant-thrust system (root attribute);
+    the grid's rows along forcing_frequency; a probe that evaluates extra points
+    of a row; the Mettler loci of each row; the located edges of every unstable
+    interval (grid brackets and loci); the intervals assigned to loci; the
+    output variables.
+    """
+    attributes = _critical_thrust_attribute(fixed)
+    names = list(axes)
+    if "forcing_frequency" not in names or len(names) != 2 or "modes" in names:
+        return Finalized(attributes=attributes)
+    chart = _chart_rows(axes, grid)
+    probe = _row_probe(chart, fixed, solver, evaluate)
+    frequencies, loci = _row_loci(chart, fixed, solver)
+    # resonance loci are searched too: their centre sample is singular and
+    # counts as unstable, so the edges of the region around it get located
+    lower, upper = locate_intervals(chart.frequency, chart.unstable, chart.edge_values, probe,
+                                    loci.frequency, solver)
+    table = _interval_table(lower, upper, loci, solver.max_intervals)
+    attributes.update({
+        "locus_labels": ";".join(loci.labels),
+        "locus_kinds": ";".join(str(int(k)) for k in loci.kind),
+        "edge_tolerance": solver.edge_tolerance,
+        "intervals_truncated": int(table.truncated),
+    })
+    return _chart_outputs(chart.slow_name, table, loci, frequencies, attributes)
+
+
+def _critical_thrust_attribute(fixed: Mapping[str, Any]) -> dict[str, Any]:
+    """``critical_thrust`` of the constant system when modes, gain and station are fixed."""
+    constant = {name: fixed[name] for name in ("modes", "control_gain", "sensor_station")
+                if name in fixed}
+    if len(constant) != 3:
+        return {}
+    return {"critical_thrust": critical_thrust(
+        int(constant["modes"]), float(constant["control_gain"]),
+        float(constant["sensor_station"]), basis=basis_of(fixed))}
+
+
+def _chart_rows(axes: Mapping[str, np.ndarray], grid: Mapping[str, np.ndarray]) -> _Chart:
+    """Rows along forcing_frequency, sorted ascending, failed points marked unstable."""
+    names = list(axes)
+    fast = names.index("forcing_frequency")
+    slow_name = names[1 - fast]
+    x = np.asarray(axes["forcing_frequency"], dtype=float)
+    stable = np.asarray(grid["stable"])
+    status = np.asarray(grid["status"])
+    edge_values = np.asarray(grid["edge_indicator"], dtype=float)
+    if fast == 0:
+        stable, status, edge_values = stable.T, status.T, edge_values.T
+    order = np.argsort(x)
+    x, stable, status = x[order], stable[:, order], status[:, order]
+    edge_values = np.where(status == STATUS_OK, edge_values[:, order], np.nan)
+    # failed points (resonance) count as unstable: no stable operation there
+    unstable = (stable == 0) | (status != STATUS_OK)
+    return _Chart(slow_name, np.asarray(axes[slow_name], dtype=float), x, unstable, edge_values)
+
+
+def _row_probe(chart: _Chart, fixed: Mapping[str, Any], solver: PulsatingOptions,
+               evaluate: Evaluator) -> Probe:
+    """``probe(row, frequency)``: instability, margin and edge indicator at extra points."""
+    if chart.unstable.size < DIRECT_EVALUATION_POINTS:
+        # small grids: the engine's callback would cut each probe into the
+        # grid's tiny chunks (size/16 points), whose per-call overhead then
+        # dominates; evaluate_points is pure and batch-independent, so the
+        # values are identical (tests/validation/test_beal1965_part2.py)
+        def evaluate(points: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
+            n = len(next(iter(points.values())))
+            full = {name: np.full(n, value) for name, value in fixed.items()
+                    if np.ndim(value) == 0}
+            full.update({name: np.asarray(value) for name, value in points.items()})
+            return evaluate_points(full, solver)
+
+    def probe(row: np.ndarray, frequency: np.ndarray
+              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        if row.size == 0:
+            return np.zeros(0, bool), np.zeros(0), np.zeros(0)
+        out = evaluate({chart.slow_name: chart.slow[row], "forcing_frequency": frequency})
+        ok = out["status"] == STATUS_OK
+        return ((out["stable"] == 0) | ~ok, np.where(ok, out["stability_margin"], np.nan),
+                np.where(ok, out["edge_indicator"], np.nan))
+
+    return probe
+
+
+def _row_loci(chart: _Chart, fixed: Mapping[str, Any], solver: PulsatingOptions
+              ) -> tuple[np.ndarray, Loci]:
+    """Constant-thrust frequencies (rows, m) and the Mettler loci of every row."""
+    modes = int(fixed["modes"])
+    basis = basis_of(fixed)
+    values = {name: np.full(chart.slow.shape, float(fixed[name])) for name in
+              ("thrust", "control_gain", "sensor_station", "longitudinal_frequency")
+              if name != chart.slow_name}
+    values[chart.slow_name] = chart.slow
+    frequencies = constant_thrust_frequencies(modes, values["thrust"], values["control_gain"],
+                                              values["sensor_station"], basis=basis)
+    longitudinal = values["longitudinal_frequency"]
+    if not np.all(longitudinal == longitudinal[0]):
+        raise ValueError("sweep: the pulsating boundaries need a fixed longitudinal_frequency")
+    loci = mettler_loci(frequencies, solver.loci_order, float(longitudinal[0]),
+                        float(chart.frequency[-1]), frequency_names(modes, basis))
+    return frequencies, loci
+
+
+def _interval_table(lower: list[np.ndarray], upper: list[np.ndarray], loci: Loci,
+                    count: int) -> _IntervalTable:
+    """Pad each row's intervals to ``count`` and sum their widths on the loci."""
+    rows = len(lower)
+    lo = np.full((rows, count), np.nan)
+    hi = np.full((rows, count), np.nan)
+    locus_of = np.full((rows, count), -1, dtype=np.int16)
+    width = np.where(np.isfinite(loci.frequency), 0.0, np.nan)
+    truncated = 0
+    for r in range(rows):
+        k = min(lower[r].size, count)
+        truncated = max(truncated, lower[r].size - count)
+        lo[r, :k], hi[r, :k] = lower[r][:k], upper[r][:k]
+        assigned = assign_loci(lower[r], upper[r], loci.frequency[r])
+        locus_of[r, :k] = assigned[:k]
+        for index, w in zip(assigned, upper[r] - lower[r], strict=True):
+            if index >= 0:
+                width[r, index] += w
+    return _IntervalTable(lo, hi, locus_of, width, truncated)
+
+
+def _chart_outputs(slow_name: str, table: _IntervalTable, loci: Loci, frequencies: np.ndarray,
+                   attributes: dict[str, Any]) -> Finalized:
+    """The grid=False variables of the chart: intervals, loci, constant-thrust frequencies."""
+    count = table.lower.shape[1]
+    interval_dims = (slow_name, "interval")
+    locus_dims = (slow_name, "locus")
+    descriptions = [
+        Variable("unstable_lo", "1", "lower edge Omega/omega_1 of each unstable interval",
+                 dims=interval_dims, grid=False, allow_nonfinite=True),
+        Variable("unstable_hi", "1", "upper edge Omega/omega_1 of each unstable interval",
+                 dims=interval_dims, grid=False, allow_nonfinite=True),
+        Variable("interval_locus", "1",
+                 "index of the locus (locus_labels) each interval belongs to, -1 none",
+                 dims=interval_dims, dtype="int16", grid=False, fill=-1),
+        Variable("locus_frequency", "1", "Omega/omega_1 of each Mettler/resonance locus",
+                 dims=locus_dims, grid=False, allow_nonfinite=True),
+        Variable("locus_width", "1",
+                 "total width in Omega/omega_1 of the unstable intervals of each locus "
+                 "(0: no instability found, the paper's dashed lines)",
+                 dims=locus_dims, grid=False, allow_nonfinite=True),
+        Variable("constant_frequency", "1",
+                 "constant-thrust frequencies omega_(i)/omega_1, ascending (B, 1, ..., N)",
+                 dims=(slow_name, "frequency"), grid=False, allow_nonfinite=True),
+    ]
+    coordinates = [
+        Coordinate("interval", np.arange(1, count + 1, dtype=np.int64), "1",
+                   "unstable interval number along forcing_frequency, ascending"),
+        Coordinate("locus", np.arange(len(loci.labels), dtype=np.int64), "1",
+                   "locus number (labels in the root attribute locus_labels)"),
+        Coordinate("frequency", np.arange(frequencies.shape[1], dtype=np.int64), "1",
+                   "constant-thrust frequency number (0 = B, then 1..N)"),
+    ]
+    return Finalized(
+        variables={"unstable_lo": table.lower, "unstable_hi": table.upper,
+                   "interval_locus": table.locus, "locus_frequency": loci.frequency,
+                   "locus_width": table.locus_width, "constant_frequency": frequencies},
+        descriptions=descriptions,
+        coordinates=coordinates,
+        attributes=attributes,
+    )
+
+
+PULSATING = Analysis(
+    model=MODEL,
+    name="pulsating",
+    parameters=PARAMETERS,
+    outputs=_outputs,
+    evaluate=evaluate_points,
+    solver_options=PulsatingOptions,
+    finalize=_finalize,
+    status_codes=STATUS_CODES,
+    description=(
+        "Floquet stability chart of q'' + (F + gamma cos(Omega tau) G) q = 0 (Beal 1965, "
+        "Part II): growth rate, Mettler region type, located edges of every unstable "
+        "interval along forcing_frequency and the Mettler loci they belong to."
+    ),
+)
