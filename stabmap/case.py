@@ -525,6 +525,10 @@ def _validate_parameters(analysis: Analysis, spec: CaseSpec, source: _Source,
             continue
         location = ("parameters", name)
         value = spec.parameters.get(name, parameter.default)
+        if value is None and name not in spec.parameters:
+            # a scalar without a fixed default: the model's prepare hook sets it
+            fixed[name] = None
+            continue
         if parameter.kind in (int, float):
             fixed[name] = _check_scalar(parameter, value, source, location)
         else:

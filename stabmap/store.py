@@ -93,8 +93,13 @@ def _fill(handle: h5py.File, result: SweepResult) -> None:
     case = result.case
     for parameter in case.analysis.parameters:
         if parameter.name in case.axes:
-            _write_coordinate(handle, parameter.name, case.axes[parameter.name],
-                              parameter.units, parameter.long_name)
+            # an analysis may restate an axis in the case's units (a structure's
+            # thrust in N): same values, its units and long name
+            restated = result.coordinates.get(parameter.name)
+            units, long_name = ((restated.units, restated.long_name) if restated is not None
+                                else (parameter.units, parameter.long_name))
+            _write_coordinate(handle, parameter.name, case.axes[parameter.name], units,
+                              long_name)
     for coordinate in result.coordinates.values():
         if coordinate.name not in handle:
             _write_coordinate(handle, coordinate.name, coordinate.values, coordinate.units,

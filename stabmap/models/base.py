@@ -45,7 +45,9 @@ class Parameter:
 
     Scalar parameters (``kind`` float or int) may be fixed or a sweep axis.
     Structured parameters (``kind`` object, e.g. an aerodynamic table) are
-    fixed only; ``schema`` (a pydantic-compatible type) validates them.
+    fixed only; ``schema`` (a pydantic-compatible type) validates them.  A
+    scalar whose ``default`` is None has a default that depends on other
+    parameters: the analysis's ``prepare`` hook sets it when the case omits it.
     """
 
     name: str

@@ -668,23 +668,37 @@ def axial_resonance(projection: ThrustProjection, forcing_frequency: np.ndarray,
     return np.any(distance <= tolerance * natural[None, :], axis=1)
 
 
-def reference_attributes(projection: ThrustProjection) -> dict[str, float]:
-    """Root attributes naming the references of the nondimensional outputs."""
-    model = projection.model
-    return {
-        "reference_bending_stiffness": model.reference_stiffness,  # N m^2
-        "reference_mass_per_length": model.reference_mass,  # kg/m
-        "reference_length": model.length,  # m
-        "reference_thrust": model.reference_thrust,  # N, EI_ref / l^2
-        "reference_frequency": model.reference_frequency,  # rad/s
-        "total_mass": model.total_mass,  # kg
-        "centre_of_mass": model.centre_of_mass,  # m from the nose
-        "structure_modes": float(projection.modes),
-    }
+@dataclass(frozen=True)
+class StructureBasis:
+    """The Galerkin basis of a structure case, as the beam-thrust routines take ``basis``.
 
+    Hashable (the structure as JSON text), so it stands where the uniform model
+    passes a basis name; :meth:`projection` gives the arrays for N modes.
 
-def frequency_hz(projection: ThrustProjection, omega_sq: np.ndarray) -> np.ndarray:
-    """ω_ref Re√(ω̄²)/2π [Hz]: the oscillation frequency of each root (0 if divergent)."""
-    with np.errstate(invalid="ignore"):
-        root = np.sqrt(np.asarray(omega_sq, dtype=complex))
-    return projection.model.reference_frequency * np.abs(root.real) / (2.0 * np.pi)
+    Attributes
+    ----------
+    text
+        ``Structure.model_dump_json()``.
+    enriched
+        Include the end-shear attachment function (coordinate q_S).
+    elements
+        Finite-element mesh size.
+    """
+
+    text: str
+    enriched: bool = True
+    elements: int = DEFAULT_ELEMENTS
+
+    @classmethod
+    def of(cls, structure: Structure) -> StructureBasis:
+        """The default (converged) basis of ``structure``."""
+        return cls(structure.model_dump_json())
+
+    @property
+    def extra_functions(self) -> int:
+        """Trial functions beyond rigid + modes (the attachment function)."""
+        return int(self.enriched)
+
+    def projection(self, modes: int) -> ThrustProjection:
+        """The Galerkin arrays with ``modes`` of the structure's own free-free modes."""
+        return _thrust_projection(self.text, int(modes), self.elements, self.enriched)

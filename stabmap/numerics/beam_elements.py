@@ -21,9 +21,9 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
-import scipy.linalg
 
 __all__ = [
     "BarMatrices",
@@ -39,6 +39,14 @@ __all__ = [
     "refined_mesh",
     "refine_until_converged",
 ]
+
+def _linalg() -> Any:
+    """scipy.linalg, imported on first use: case validation imports this module
+    (through the parameter schema) and should not pay scipy's start-up."""
+    import scipy.linalg
+
+    return scipy.linalg
+
 
 #: Gauss-Legendre points per element: exact to polynomial degree 7 (see module notes).
 GAUSS_ORDER = 4
@@ -369,7 +377,7 @@ def beam_free_free_modes(beam: BeamMatrices, count: int,
     k = complement.T @ beam.stiffness @ complement
     m = complement.T @ beam.mass @ complement
     count = min(count, complement.shape[1])
-    _, vectors = scipy.linalg.eigh(0.5 * (k + k.T), 0.5 * (m + m.T),
+    _, vectors = _linalg().eigh(0.5 * (k + k.T), 0.5 * (m + m.T),
                                    subset_by_index=[0, count - 1])
     values, shapes = _rayleigh_ritz(beam.stiffness, beam.mass, complement @ vectors)
     # a deterministic sign (LAPACK's is not): deflection at the first node > 0; a
@@ -388,7 +396,7 @@ def _rayleigh_ritz(stiffness: np.ndarray, mass: np.ndarray,
     """
     k = vectors.T @ stiffness @ vectors
     m = vectors.T @ mass @ vectors
-    values, small = scipy.linalg.eigh(0.5 * (k + k.T), 0.5 * (m + m.T))
+    values, small = _linalg().eigh(0.5 * (k + k.T), 0.5 * (m + m.T))
     return values, vectors @ small
 
 
@@ -481,7 +489,7 @@ def assemble_bar(nodes: np.ndarray, axial_stiffness: PiecewiseLinear,
 
 def bar_free_free_frequencies(bar: BarMatrices, count: int) -> np.ndarray:
     """Lowest ``count`` elastic axial circular frequencies ω_L [rad/s] (rigid mode excluded)."""
-    _, vectors = scipy.linalg.eigh(bar.stiffness, bar.mass, subset_by_index=[1, count])
+    _, vectors = _linalg().eigh(bar.stiffness, bar.mass, subset_by_index=[1, count])
     values, _ = _rayleigh_ritz(bar.stiffness, bar.mass, vectors)
     return np.sqrt(np.maximum(values, 0.0))
 
@@ -553,7 +561,7 @@ def bar_axial_force(bar: BarMatrices, frequency: np.ndarray, x: np.ndarray) -> n
         if np.any(np.abs(natural - omega) <= 1e-12 * omega):
             out[i] = np.inf
             continue
-        u = complement @ scipy.linalg.solve(k_c - omega**2 * m_c, load, assume_a="sym")
+        u = complement @ _linalg().solve(k_c - omega**2 * m_c, load, assume_a="sym")
         whole = np.einsum("ek,ek->e", element_weights, u[element_dofs])
         before = np.r_[0.0, np.cumsum(whole)][element]
         partial = np.einsum("pq,pqk,pk->p", sub_m, sub_shape, u[columns])

@@ -26,6 +26,14 @@ _LABELS = {
 _IMAG_FRACTION = 1e-9
 
 
+def _structure_scales(result: Result) -> tuple[float, str, str] | None:
+    """(Hz per unit ω̄, thrust label, frequency label) of a structure case, else None."""
+    if "reference_frequency" not in result.attrs:
+        return None
+    return (float(result.attrs["reference_frequency"]) / (2.0 * np.pi), r"thrust $T_0$ [N]",
+            "frequency [Hz]")
+
+
 def _label(name: str, value: float) -> str:
     symbol = _LABELS.get(name, name)
     return f"{symbol} = {int(value)}" if name == "modes" else f"{symbol} = {value:g}"
@@ -66,6 +74,9 @@ def plot_constant(result: Result, path: str | Path) -> None:
         critical = np.transpose(critical, [result.dims["critical_thrust"].index(n)
                                            for n in others])
 
+    # a structure case: ω̄ in Hz, thrust already in N (docs/models/structure.md)
+    si = _structure_scales(result)
+    hertz = si[0] if si else 1.0
     panel_axis = others[0] if len(others) >= 2 else None
     panel_values = result.data[panel_axis] if panel_axis else [None]
     # a bare Figure (Agg canvas on save): no pyplot state, no global changes
@@ -82,6 +93,7 @@ def plot_constant(result: Result, path: str | Path) -> None:
             colour = colours[c % len(colours)]
             re, im = real[family], imag[family]
             frequency, coalesced, complex_ = _frequency_curves(re, im)
+            frequency, coalesced = frequency * hertz, coalesced * hertz
             label_parts = [_label(n, result.data[n][i]) for n, i in zip(others, family,
                                                                           strict=True)
                            if n != panel_axis]
@@ -101,7 +113,7 @@ def plot_constant(result: Result, path: str | Path) -> None:
                 # one label per cluster of nearly equal values (N = 3, 4, 5 ...)
                 if all(abs(value - other) > 0.01 * (thrust[-1] - thrust[0])
                        for other in labelled):
-                    ax.annotate(f"{value:.2f}", (value, 0.0), textcoords="offset points",
+                    ax.annotate(f"{value:.4g}" if si else f"{value:.2f}", (value, 0.0), textcoords="offset points",
                                 xytext=(2, 4), color=colour, fontsize=7, rotation=90)
                     labelled.append(value)
             # y range: up to the start of the highest curve that ever coalesces
@@ -112,18 +124,18 @@ def plot_constant(result: Result, path: str | Path) -> None:
             y_top = max(y_top, 1.15 * float(np.max(start[: highest + 1], initial=0.0)),
                         1.15 * float(np.nanmax(coalesced, initial=0.0)))
         euler = float(result.attrs.get("euler_load", np.pi**2))
-        if thrust[0] <= euler <= thrust[-1]:
+        if not si and thrust[0] <= euler <= thrust[-1]:
             ax.axvline(euler, color="0.5", ls="--", lw=0.8)
             ax.annotate(r"Euler $\pi^2$", (euler, 0.0), textcoords="offset points",
                         xytext=(-10, 4), color="0.4", fontsize=7, rotation=90)
-        ax.set_xlabel(_LABELS["thrust"])
+        ax.set_xlabel(si[1] if si else _LABELS["thrust"])
         ax.set_xlim(thrust[0], thrust[-1])
         ax.grid(alpha=0.3)
         if panel_axis:
             ax.set_title(_label(panel_axis, panel_value))
         if any(line.get_label()[:1] != "_" for line in ax.get_lines()):
             ax.legend(fontsize=8, loc="best")
-    axes[0, 0].set_ylabel(r"$\bar\omega = \omega/\omega_1$")
+    axes[0, 0].set_ylabel(si[2] if si else r"$\bar\omega = \omega/\omega_1$")
     axes[0, 0].set_ylim(0.0, y_top if y_top > 0 else None)
     fixed = ", ".join(_label(k, v) for k, v in result.parameters.items()
                       if k in ("modes", "control_gain", "sensor_station"))
@@ -177,7 +189,8 @@ def plot_critical(result: Result, path: str | Path) -> None:
                         (x[0], float(result.attrs[key])), textcoords="offset points",
                         xytext=(2, 3), color="0.4", fontsize=7)
     ax.set_xlabel(_LABELS.get(x_name, x_name))
-    ax.set_ylabel(r"critical thrust $\bar T_{cr}$")
+    ax.set_ylabel(r"critical thrust $T_{cr}$ [N]" if _structure_scales(result)
+                  else r"critical thrust $\bar T_{cr}$")
     ax.set_yscale("log" if np.nanmax(critical, initial=1.0) > 4 * np.nanmin(
         critical, initial=1.0) else "linear")
     ax.grid(alpha=0.3, which="both")

@@ -149,7 +149,7 @@ def test_refine_until_converged_stops_at_the_first_small_change() -> None:
 
 
 def test_uniform_structure_reproduces_uniform_galerkin_matrices() -> None:
-    from stabmap.models import beam_thrust
+    from stabmap.models.beam_thrust import matrices as beam_thrust
 
     thrust = np.array([0.0, 30.0, 109.0])
     gain = np.array([0.0, 1.0, 0.3])
@@ -195,7 +195,7 @@ def test_tomita_station_sums_by_hand() -> None:
 
 
 def test_uniform_structure_reproduces_uniform_pulsating_matrix() -> None:
-    from stabmap.models import beam_thrust
+    from stabmap.models.beam_thrust import matrices as beam_thrust
 
     # EA/m = 1e4 (l = 1): ω_L = 100 π; σ̄ = Ω/ω_L = 0.37 and the rigid limit
     structure = UNIFORM.model_copy(update={"axial_stiffness": [1e4, 1e4]})

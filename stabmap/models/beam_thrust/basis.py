@@ -10,11 +10,12 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from functools import lru_cache
-from typing import Any
+from typing import Any, TypeAlias
 
 import numpy as np
 
 from stabmap.models.beam_thrust.parameters import MAX_MODES
+from stabmap.models.structure import StructureBasis
 from stabmap.numerics.beam_modes import (
     free_free_eigenvalues,
     free_free_modes,
@@ -31,17 +32,30 @@ BASIS_SHEAR_ENRICHED = "shear-enriched"
 #: no free-free mode can (docs/models/beam_thrust.md, "Shear-enriched basis").
 BASES: dict[str, int] = {BASIS_FREE_FREE: 0, BASIS_SHEAR_ENRICHED: 1}
 
+#: A basis name of the uniform model, or a structure's own basis
+#: (:class:`stabmap.models.structure.StructureBasis`: its free-free modes plus
+#: the end-shear attachment function, coordinates in the same order).
+Basis: TypeAlias = str | StructureBasis
 
-def _extra_functions(basis: str) -> int:
+
+def _extra_functions(basis: Basis) -> int:
     """Number of trial functions ``basis`` adds to the free-free basis."""
+    if isinstance(basis, StructureBasis):
+        return basis.extra_functions
     try:
         return BASES[basis]
     except KeyError:
         raise ValueError(f"basis: expected one of {', '.join(BASES)}, got {basis!r}") from None
 
 
-def basis_of(points: Mapping[str, Any]) -> str:
-    """The ``basis`` of a batch of points (a string, or a broadcast array of one)."""
+def basis_of(points: Mapping[str, Any]) -> Basis:
+    """The ``basis`` of a batch of points (a string, or a broadcast array of one).
+
+    With a ``structure`` the structure's own basis (:class:`StructureBasis`).
+    """
+    structure = points.get("structure")
+    if structure is not None:
+        return StructureBasis.of(structure)
     value = points.get("basis", BASIS_FREE_FREE)
     if isinstance(value, str):
         return value
@@ -51,12 +65,12 @@ def basis_of(points: Mapping[str, Any]) -> str:
     return str(names[0])
 
 
-def coordinate_count(modes: int, basis: str = BASIS_FREE_FREE) -> int:
+def coordinate_count(modes: int, basis: Basis = BASIS_FREE_FREE) -> int:
     """Number m of generalised coordinates: N + 1, plus 1 with ``shear-enriched``."""
     return modes + 1 + _extra_functions(basis)
 
 
-def coordinate_names(modes: int, basis: str = BASIS_FREE_FREE) -> list[str]:
+def coordinate_names(modes: int, basis: Basis = BASIS_FREE_FREE) -> list[str]:
     """Names of the m generalised coordinates, in matrix order.
 
     ``["q1", ..., "qN", "qB"]``: bending coordinates first, the rigid-body
@@ -69,7 +83,7 @@ def coordinate_names(modes: int, basis: str = BASIS_FREE_FREE) -> list[str]:
     return [f"q{n}" for n in range(1, modes + 1)] + extra + ["qB"]
 
 
-def rigid_coordinate_index(modes: int, basis: str = BASIS_FREE_FREE) -> int:
+def rigid_coordinate_index(modes: int, basis: Basis = BASIS_FREE_FREE) -> int:
     """Index of the rigid-body rotation coordinate q_B in F and G (the last, m − 1)."""
     return coordinate_count(modes, basis) - 1
 

@@ -19,8 +19,16 @@ from stabmap.models.base import (
 from stabmap.models.beam_thrust.basis import _group_by_modes, basis_of, coordinate_count
 from stabmap.models.beam_thrust.events import MECHANISM_CODES
 from stabmap.models.beam_thrust.intervals import stability_intervals
-from stabmap.models.beam_thrust.parameters import CONSTANT_PARAMETERS, MAX_MODES, MODEL
+from stabmap.models.beam_thrust.parameters import CONSTANT_PARAMETERS, MAX_MODES, MODEL, prepare
 from stabmap.models.beam_thrust.spectrum import constant_thrust_spectrum
+from stabmap.models.beam_thrust.units import (
+    axis_coordinates,
+    nondimensional_points,
+    reference_attributes,
+    root_frequency,
+    structure_model,
+    thrust_to_newton,
+)
 from stabmap.numerics.eigen import track_modes
 
 
@@ -32,12 +40,14 @@ def _mode_count(fixed: Mapping[str, Any], axes: Mapping[str, np.ndarray]) -> int
 
 def _constant_outputs(fixed: Mapping[str, Any], axes: Mapping[str, np.ndarray],
                       solver: Any) -> list[Variable]:
+    # with a structure the unit is omega_ref (docs/models/structure.md)
+    unit = "omega_ref" if fixed.get("structure") is not None else "omega_1"
     return [
-        Variable("omega_sq_real", "1", "real part of squared frequency (omega/omega_1)^2",
+        Variable("omega_sq_real", "1", f"real part of squared frequency (omega/{unit})^2",
                  dims=("mode",), allow_nonfinite=True),
-        Variable("omega_sq_imag", "1", "imaginary part of squared frequency (omega/omega_1)^2",
+        Variable("omega_sq_imag", "1", f"imaginary part of squared frequency (omega/{unit})^2",
                  dims=("mode",), allow_nonfinite=True),
-        Variable("stable", "1", "1 if every vibratory (omega/omega_1)^2 is real and positive",
+        Variable("stable", "1", f"1 if every vibratory (omega/{unit})^2 is real and positive",
                  dtype="int8", fill=0),
     ]
 
@@ -52,10 +62,12 @@ def _constant_coordinates(fixed: Mapping[str, Any], axes: Mapping[str, np.ndarra
     # Chunks cannot know the grid's largest N, so evaluate pads every point to
     # MAX_MODES + 1 (+1 shear-enriched) slots and finalize trims to the grid's
     # largest m.
-    return [_mode_coordinate(coordinate_count(MAX_MODES, basis_of(fixed)))]
+    return [_mode_coordinate(coordinate_count(MAX_MODES, basis_of(fixed))),
+            *axis_coordinates(fixed, axes)]
 
 
 def _constant_evaluate(points: Mapping[str, np.ndarray], solver: Any) -> dict[str, np.ndarray]:
+    points = nondimensional_points(points)  # a structure's thrust in N -> T̄
     thrust = np.asarray(points["thrust"], dtype=float)
     n = thrust.shape[0]
     basis = basis_of(points)
@@ -91,7 +103,17 @@ def _constant_finalize(axes: Mapping[str, np.ndarray], fixed: Mapping[str, Any],
         "euler_load": float(np.pi**2),
         "mechanism_codes": json.dumps({str(k): v for k, v in MECHANISM_CODES.items()}),
     }
+    model = structure_model(fixed)
     thrust = np.asarray(axes.get("thrust", []), dtype=float)
+    if model is not None:
+        # SI outputs beside the nondimensional ones (docs/models/structure.md)
+        del attributes["euler_load"]  # the uniform beam's π² is no limit of a structure
+        attributes.update(reference_attributes(model))
+        variables["frequency"] = root_frequency(model, values)
+        descriptions.append(Variable(
+            "frequency", "Hz", "frequency of each root, omega_ref Re sqrt((omega/omega_ref)^2)"
+            "/(2 pi) (0: divergent)", dims=("mode",), allow_nonfinite=True))
+        thrust = thrust / model.reference_thrust
     if thrust.size > 1 and np.all(np.diff(thrust) > 0):
         others = [name for name in names if name != "thrust"]
         critical, mechanism = _critical_along_thrust(axes, fixed, others, thrust)
@@ -103,6 +125,15 @@ def _constant_finalize(axes: Mapping[str, np.ndarray], fixed: Mapping[str, Any],
             Variable("mechanism", "1", "mechanism at the critical thrust (see mechanism_codes)",
                      dims=tuple(others), dtype="int8", grid=False, fill=0),
         ]
+        if model is not None:
+            variables["critical_thrust_nondimensional"] = critical
+            variables["critical_thrust"] = thrust_to_newton(model, critical)
+            descriptions[-2] = Variable(
+                "critical_thrust", "N", "critical thrust T0 located within the thrust axis "
+                "(NaN: none)", dims=tuple(others), grid=False, allow_nonfinite=True)
+            descriptions.append(Variable(
+                "critical_thrust_nondimensional", "1", "critical thrust T0 l^2/EI_ref",
+                dims=tuple(others), grid=False, allow_nonfinite=True))
     return Finalized(variables=variables, descriptions=descriptions,
                      coordinates=[_mode_coordinate(count)], attributes=attributes)
 
@@ -137,6 +168,7 @@ CONSTANT = Analysis(
     model=MODEL,
     name="constant",
     parameters=CONSTANT_PARAMETERS,
+    prepare=prepare,
     outputs=_constant_outputs,
     coordinates=_constant_coordinates,
     evaluate=_constant_evaluate,

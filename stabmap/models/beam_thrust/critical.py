@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 from collections.abc import Mapping
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -18,7 +19,12 @@ from stabmap.models.base import (
 from stabmap.models.beam_thrust.basis import _group_by_modes, basis_of
 from stabmap.models.beam_thrust.events import EVENT_CODES, MECHANISM_CODES
 from stabmap.models.beam_thrust.intervals import STATUS_TRUNCATED, stability_intervals
-from stabmap.models.beam_thrust.parameters import CRITICAL_PARAMETERS, MODEL
+from stabmap.models.beam_thrust.parameters import CRITICAL_PARAMETERS, MODEL, prepare
+from stabmap.models.beam_thrust.units import (
+    reference_attributes,
+    structure_model,
+    thrust_to_newton,
+)
 
 CRITICAL_STATUS_CODES: dict[int, str] = {
     STATUS_TRUNCATED: "more unstable intervals or events below max_thrust than "
@@ -32,7 +38,8 @@ class CriticalOptions(pydantic.BaseModel):
     Attributes
     ----------
     max_thrust
-        Upper end of the thrust scan, T̄0 = T0 l²/EI.
+        Upper end of the thrust scan, T̄0 = T0 l²/EI (with a structure too:
+        T̄0 = T0 l²/EI_ref, so the defaults suit any vehicle).
     thrust_step
         Sampling step of the scan.  Every change of the spectrum's type between
         neighbouring samples is a bracket; regions that open and close within
@@ -73,6 +80,25 @@ def _critical_outputs(fixed: Mapping[str, Any], axes: Mapping[str, np.ndarray],
             "sweep.thrust: the critical analysis scans thrust itself up to solver.max_thrust; "
             "sweep modes, control_gain or sensor_station instead"
         )
+    if fixed.get("structure") is not None:
+        return _structure_outputs(_uniform_outputs())
+    return _uniform_outputs()
+
+
+#: outputs in thrust units: N with a structure (the nondimensional
+#: critical thrust is written too, as critical_thrust_nondimensional)
+_THRUST_OUTPUTS = ("critical_thrust", "unstable_lo", "unstable_hi", "event_thrust")
+
+
+def _structure_outputs(uniform: list[Variable]) -> list[Variable]:
+    out = [replace(v, units="N", long_name=v.long_name.replace(" T0 l^2/EI", " T0"))
+           if v.name in _THRUST_OUTPUTS else v for v in uniform]
+    return out + [Variable("critical_thrust_nondimensional", "1",
+                           "critical thrust T0 l^2/EI_ref (lowest onset of instability)",
+                           allow_nonfinite=True)]
+
+
+def _uniform_outputs() -> list[Variable]:
     return [
         Variable("critical_thrust", "1", "critical thrust T0 l^2/EI (lowest onset of instability)",
                  allow_nonfinite=True),
@@ -125,18 +151,29 @@ def _critical_evaluate(points: Mapping[str, np.ndarray],
         out[name] = np.empty((gain.shape[0], *first.shape[1:]), dtype=first.dtype)
         for index, piece in pieces:
             out[name][index] = piece[name]
+    model = structure_model(points)
+    if model is not None:
+        out["critical_thrust_nondimensional"] = out["critical_thrust"].copy()
+        for name in _THRUST_OUTPUTS:
+            out[name] = thrust_to_newton(model, out[name])
     return out
 
 
 def _critical_finalize(axes: Mapping[str, np.ndarray], fixed: Mapping[str, Any],
                        solver: CriticalOptions, grid: Mapping[str, np.ndarray],
                        evaluate: Any) -> Finalized:
-    return Finalized(attributes={
+    attributes: dict[str, Any] = {
         "mechanism_codes": json.dumps({str(k): v for k, v in MECHANISM_CODES.items()}),
         "event_codes": json.dumps({str(k): v for k, v in EVENT_CODES.items()}),
         "euler_load": float(np.pi**2),
         "silverberg_limit": silverberg_limit(),
-    })
+    }
+    model = structure_model(fixed)
+    if model is not None:
+        # the uniform beam's limits do not apply to a structure
+        del attributes["euler_load"], attributes["silverberg_limit"]
+        attributes.update(reference_attributes(model))
+    return Finalized(attributes=attributes)
 
 
 def silverberg_limit() -> float:
@@ -160,6 +197,7 @@ CRITICAL = Analysis(
     model=MODEL,
     name="critical",
     parameters=CRITICAL_PARAMETERS,
+    prepare=prepare,
     outputs=_critical_outputs,
     coordinates=_critical_coordinates,
     evaluate=_critical_evaluate,

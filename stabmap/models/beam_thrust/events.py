@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from stabmap.models.beam_thrust.basis import BASIS_FREE_FREE, coordinate_count
+from stabmap.models.beam_thrust.basis import BASIS_FREE_FREE, Basis, coordinate_count
 from stabmap.models.beam_thrust.spectrum import (
     _BLOCK_ENTRIES,
     IMAG_TOLERANCE,
@@ -36,7 +36,7 @@ EVENT_CODES: dict[int, str] = {
 
 
 def _signature(modes: int, rows: np.ndarray, thrust: np.ndarray, control_gain: np.ndarray,
-               sensor_station: np.ndarray, basis: str = BASIS_FREE_FREE
+               sensor_station: np.ndarray, basis: Basis = BASIS_FREE_FREE
                ) -> tuple[np.ndarray, np.ndarray, Spectrum]:
     """(complex pairs, negative roots) at points ``rows`` of a group and thrusts ``thrust``."""
     spectrum = constant_thrust_spectrum(modes, thrust, control_gain[rows], sensor_station[rows],
@@ -64,7 +64,7 @@ def _nearness(spectrum: Spectrum) -> np.ndarray:
 
 
 def _probe(modes: int, rows: np.ndarray, thrust: np.ndarray, control_gain: np.ndarray,
-           sensor_station: np.ndarray, basis: str = BASIS_FREE_FREE
+           sensor_station: np.ndarray, basis: Basis = BASIS_FREE_FREE
            ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Signature, nearness and its thrust derivative (forward difference)."""
     here = constant_thrust_spectrum(modes, thrust, control_gain[rows], sensor_station[rows],
@@ -84,7 +84,7 @@ def _probe(modes: int, rows: np.ndarray, thrust: np.ndarray, control_gain: np.nd
 
 
 def _scan(modes: int, control_gain: np.ndarray, sensor_station: np.ndarray,
-          samples: np.ndarray, basis: str = BASIS_FREE_FREE) -> tuple[np.ndarray, ...]:
+          samples: np.ndarray, basis: Basis = BASIS_FREE_FREE) -> tuple[np.ndarray, ...]:
     """Signature, nearness and its slope at every sample, in blocks of rows.
 
     Returns pairs (k, s), negative (k, s), near (k, s, m), slope (k, s, m).
@@ -133,7 +133,7 @@ def _hidden_changes(modes: int, control_gain: np.ndarray, sensor_station: np.nda
                     row: np.ndarray, a: np.ndarray, b: np.ndarray, base: np.ndarray,
                     near_a: np.ndarray, slope_a: np.ndarray, near_b: np.ndarray,
                     slope_b: np.ndarray, rtol: float, spacing: float,
-                    basis: str = BASIS_FREE_FREE
+                    basis: Basis = BASIS_FREE_FREE
                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Points inside regions that open and close within an interval.
 
@@ -202,7 +202,7 @@ def locate_events(
     sensor_station: np.ndarray,
     samples: np.ndarray,
     rtol: float,
-    basis: str = BASIS_FREE_FREE,
+    basis: Basis = BASIS_FREE_FREE,
 ) -> tuple[Brackets, np.ndarray, np.ndarray]:
     """Every change of the spectrum's type along thrust, located to ``rtol``.
 
@@ -321,7 +321,7 @@ def locate_events(
 
 def _bisect_to_target(modes: int, control_gain: np.ndarray, sensor_station: np.ndarray,
                       row: np.ndarray, lower: np.ndarray, upper: np.ndarray,
-                      target: np.ndarray, xtol: float, basis: str = BASIS_FREE_FREE) -> Brackets:
+                      target: np.ndarray, xtol: float, basis: Basis = BASIS_FREE_FREE) -> Brackets:
     """Shrink each [lower, upper] onto the change to the ``target`` signature."""
     # bisect_flag hands its predicate the bracket's ``row``: give it the bracket
     # number so the predicate knows each bracket's point and target signature

@@ -7,7 +7,7 @@ import numpy as np
 from stabmap.models.base import (
     STATUS_OK,
 )
-from stabmap.models.beam_thrust.basis import BASIS_FREE_FREE
+from stabmap.models.beam_thrust.basis import BASIS_FREE_FREE, Basis
 from stabmap.models.beam_thrust.events import (
     MECHANISM_COALESCENCE,
     MECHANISM_DIVERGENCE,
@@ -37,7 +37,7 @@ def stability_intervals(
     rtol: float = 1e-8,
     max_intervals: int = 8,
     max_events: int = 16,
-    basis: str = BASIS_FREE_FREE,
+    basis: Basis = BASIS_FREE_FREE,
 ) -> dict[str, np.ndarray]:
     """Critical thrust, unstable thrust intervals and spectrum events, batched.
 

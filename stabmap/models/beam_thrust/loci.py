@@ -6,14 +6,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from stabmap.models.beam_thrust.basis import BASIS_FREE_FREE, coordinate_names
+from stabmap.models.beam_thrust.basis import BASIS_FREE_FREE, Basis, coordinate_names
 from stabmap.models.beam_thrust.spectrum import constant_thrust_spectrum
 from stabmap.numerics.brackets import Brackets, bisect_flag, find_brackets
 
 
 def constant_thrust_frequencies(modes: int, thrust: np.ndarray, control_gain: np.ndarray,
                                 sensor_station: np.ndarray, *,
-                                basis: str = BASIS_FREE_FREE) -> np.ndarray:
+                                basis: Basis = BASIS_FREE_FREE) -> np.ndarray:
     """ω̄(i) = sqrt of the eigenvalues of F, ascending, shape (n, m).
 
     NaN where an ω̄² is complex or negative (beyond the critical thrust).
@@ -29,7 +29,7 @@ def constant_thrust_frequencies(modes: int, thrust: np.ndarray, control_gain: np
         return np.where(real & (values.real >= 0.0), np.sqrt(np.abs(values.real)), np.nan)
 
 
-def frequency_names(modes: int, basis: str = BASIS_FREE_FREE) -> list[str]:
+def frequency_names(modes: int, basis: Basis = BASIS_FREE_FREE) -> list[str]:
     """Names of the ascending frequencies: ``["B", "1", ..., "N"]`` (``"N+1"`` added
     with ``basis="shear-enriched"``: its extra root lies above the N-th)."""
     count = len(coordinate_names(modes, basis)) - 1
@@ -112,7 +112,7 @@ def mettler_loci(frequencies: np.ndarray, order: int, longitudinal_frequency: fl
 
 def critical_thrust(modes: int, control_gain: float, sensor_station: float,
                     thrust_max: float = 200.0, step: float = 0.25,
-                    tolerance: float = 1e-10, basis: str = BASIS_FREE_FREE) -> float:
+                    tolerance: float = 1e-10, basis: Basis = BASIS_FREE_FREE) -> float:
     """Lowest thrust at which the constant-thrust system loses stability (Part I).
 
     Scans ``stable`` of :func:`stabmap.models.beam_thrust.constant_thrust_spectrum`

@@ -11,8 +11,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from stabmap.models import structure
 from stabmap.models.beam_thrust.basis import (
     BASIS_FREE_FREE,
+    Basis,
     _basis,
     _check_modes,
     _projection,
@@ -44,7 +46,7 @@ def constant_thrust_matrix(
     control_gain: np.ndarray,
     sensor_station: np.ndarray,
     *,
-    basis: str = BASIS_FREE_FREE,
+    basis: Basis = BASIS_FREE_FREE,
 ) -> np.ndarray:
     """F of ``q'' + F q = 0`` under constant thrust, for a batch of points.
 
@@ -89,8 +91,16 @@ def constant_thrust_matrix(
     misprints listed in ``docs/models/beam_thrust.md`` are corrected, e.g.
     ``F_jk = ω̄j² δjk + T̄0/λ1⁴ [φj(1) φk'(1) − ∫ ξ φj' φk' + Kθ φj(1) φk'(ξG)]``
     and ``F_{N+1,N+1} = 6 T̄0 Kθ/λ1⁴``.
+
+    With a structure's basis (:class:`~stabmap.models.structure.StructureBasis`)
+    the same weak form on the structure's own modes,
+    :func:`stabmap.models.structure.constant_thrust_matrix` (T̄0 = T0 l²/EI_ref,
+    τ = ω_ref t).
     """
     modes = _check_modes(modes)
+    if isinstance(basis, structure.StructureBasis):
+        return structure.constant_thrust_matrix(basis.projection(modes), thrust, control_gain,
+                                                sensor_station)
     thrust, control_gain, sensor_station = np.broadcast_arrays(
         np.atleast_1d(np.asarray(thrust, dtype=float)),
         np.atleast_1d(np.asarray(control_gain, dtype=float)),
@@ -146,7 +156,7 @@ def pulsating_thrust_matrix(
     sensor_station: np.ndarray,
     frequency_ratio: np.ndarray,
     *,
-    basis: str = BASIS_FREE_FREE,
+    basis: Basis = BASIS_FREE_FREE,
 ) -> np.ndarray:
     """G of ``q'' + (F + γ cos(Ω̄τ) G) q = 0``, for a batch of points.
 
@@ -184,8 +194,15 @@ def pulsating_thrust_matrix(
     For σ̄ = 0, Φ = ξ and G = F − diag(ω̄n², 0) exactly.  Compared with the
     printed Eq. (20) the entry ``G_{j,N+1}`` reads
     ``T̄0/λ1⁴ [∫ φj Φ' dξ + Kθ φj(1)]`` (the print has φj' for φj).
+
+    With a structure's basis ``frequency_ratio`` is the forcing Ω̄ = Ω/ω_ref
+    itself: Φ comes from the structure's bar
+    (:func:`stabmap.models.structure.pulsating_thrust_matrix`).
     """
     modes = _check_modes(modes)
+    if isinstance(basis, structure.StructureBasis):
+        return structure.pulsating_thrust_matrix(basis.projection(modes), thrust, control_gain,
+                                                 sensor_station, frequency_ratio)
     thrust, control_gain, sensor_station, frequency_ratio = np.broadcast_arrays(
         np.atleast_1d(np.asarray(thrust, dtype=float)),
         np.atleast_1d(np.asarray(control_gain, dtype=float)),

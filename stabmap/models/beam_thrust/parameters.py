@@ -3,13 +3,14 @@
 from __future__ import annotations
 
 from dataclasses import replace
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 
 from stabmap.models.base import (
     Parameter,
 )
+from stabmap.models.structure import DEFAULT_MODES, Structure
 from stabmap.numerics.beam_modes import (
     free_free_eigenvalues,
 )
@@ -24,7 +25,8 @@ LAMBDA1 = float(free_free_eigenvalues(1)[0])  # 4.730040744862704
 LAMBDA1_4 = LAMBDA1**4  # 500.5639..., Beal 1965 Eq. (25) prints 500.6
 
 PARAMETERS: tuple[Parameter, ...] = (
-    Parameter("modes", 5, "1", "number N of free-free bending modes in the Galerkin basis",
+    Parameter("modes", None, "1", "number N of free-free bending modes in the Galerkin basis "
+              "(default 5; with a structure 24, converged)",
               kind=int, minimum=1, maximum=MAX_MODES),
     Parameter("thrust", 0.0, "1", "constant thrust T0 l^2/EI", minimum=0.0),
     Parameter("control_gain", 0.0, "1",
@@ -41,13 +43,18 @@ PARAMETERS: tuple[Parameter, ...] = (
               "Galerkin trial functions: free-free (the paper's rigid + free-free modes) or "
               "shear-enriched (plus one function carrying end shear, fast with control)",
               kind=object, sweepable=False, schema=Literal["free-free", "shear-enriched"]),
+    Parameter("structure", None, "1",
+              "non-uniform vehicle in SI units (EI, m, EA between stations, point masses); "
+              "thrust in N and forcing_frequency in Hz with it",
+              kind=object, sweepable=False, schema=Structure | None),
 )
 """Parameters shared by every analysis of ``beam-thrust``.
 
 Defaults: N = 5 (the paper's converged count for the critical thrust,
-Part I), no thrust, no control system (Kθ = 0, Part I's first case), sensor
-at mid-length, γ = 0.1 (the paper's value in Part II), Ω̄ = 1, longitudinally
-rigid beam, the paper's free-free basis (``basis``, see :data:`BASES`).
+Part I; with a ``structure`` N = 24, set by :func:`prepare`), no thrust,
+no control system (Kθ = 0, Part I's first case), sensor at mid-length,
+γ = 0.1 (the paper's value in Part II), Ω̄ = 1, longitudinally rigid beam,
+the paper's free-free basis (``basis``, see :data:`BASES`).
 ``thrust_ratio``, ``forcing_frequency`` and ``longitudinal_frequency`` only
 matter to the ``pulsating`` analysis.
 """
@@ -66,3 +73,31 @@ def _not_sweepable(names: tuple[str, ...]) -> tuple[Parameter, ...]:
 # loader (a typo must not look like a result).
 CONSTANT_PARAMETERS = _not_sweepable(PULSATING_ONLY)
 CRITICAL_PARAMETERS = _not_sweepable(("thrust",) + PULSATING_ONLY)
+
+
+#: N when the case omits ``modes``: the paper's 5 for the uniform beam, the
+#: converged count of docs/models/structure.md with a structure.
+UNIFORM_DEFAULT_MODES = 5
+
+
+def prepare(fixed: dict[str, Any]) -> dict[str, Any]:
+    """Fill the structure-dependent defaults and refuse what a structure replaces.
+
+    ``modes`` omitted: 5 (uniform) or :data:`DEFAULT_MODES` (structure).  With a
+    structure the axial dynamics come from ``structure.axial_stiffness``, so
+    ``longitudinal_frequency`` must stay at its default, and the basis is the
+    structure's own (modes plus the end-shear attachment function), so
+    ``basis`` must stay at its default.
+    """
+    structure = fixed.get("structure")
+    if "modes" in fixed and fixed["modes"] is None:
+        fixed["modes"] = DEFAULT_MODES if structure is not None else UNIFORM_DEFAULT_MODES
+    if structure is None:
+        return fixed
+    if "longitudinal_frequency" not in fixed or np.isfinite(fixed["longitudinal_frequency"]):
+        raise ValueError("parameters.longitudinal_frequency: not used with a structure; "
+                         "expected structure.axial_stiffness for longitudinal dynamics")
+    if fixed.get("basis", "free-free") != "free-free":
+        raise ValueError("parameters.basis: a structure has its own basis (its free-free "
+                         "modes and an end-shear function); expected no basis")
+    return fixed

@@ -48,7 +48,7 @@ from stabmap.models.beam_thrust.loci import (
     frequency_names,
     mettler_loci,
 )
-from stabmap.models.beam_thrust.parameters import MODEL, PARAMETERS
+from stabmap.models.beam_thrust.parameters import MODEL, PARAMETERS, prepare
 from stabmap.models.beam_thrust.point_stability import _outputs, evaluate_points
 from stabmap.models.beam_thrust.pulsating_options import STATUS_CODES, PulsatingOptions
 
@@ -252,6 +252,7 @@ PULSATING = Analysis(
     model=MODEL,
     name="pulsating",
     parameters=PARAMETERS,
+    prepare=prepare,
     outputs=_outputs,
     evaluate=evaluate_points,
     solver_options=PulsatingOptions,

@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from stabmap.models.beam_thrust.basis import BASIS_FREE_FREE, _check_modes, coordinate_count
+from stabmap.models.beam_thrust.basis import BASIS_FREE_FREE, Basis, _check_modes, coordinate_count
 from stabmap.models.beam_thrust.matrices import constant_thrust_matrix
 from stabmap.numerics.eigen import eigenvalues_batched
 
@@ -53,7 +53,7 @@ def constant_thrust_spectrum(
     thrust: np.ndarray,
     control_gain: np.ndarray,
     sensor_station: np.ndarray,
-    basis: str = BASIS_FREE_FREE,
+    basis: Basis = BASIS_FREE_FREE,
 ) -> Spectrum:
     """Eigenvalues ω̄² of F and their stability classification, batched.
 
