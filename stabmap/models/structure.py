@@ -24,7 +24,7 @@ Pure: no file I/O, no case loader.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cached_property, lru_cache
 from typing import Any
 
 import numpy as np
@@ -351,11 +351,23 @@ class ThrustProjection:
         beam = self.model.beam
         end_value = beam.rows(np.array([self.model.length]))[0] @ self.basis
         end_slope = beam.rows(np.array([self.model.length]), 1)[0] @ self.basis
-        geometric = np.einsum("di,nde,ej->nij", self.basis,
-                              beam.geometric(axial_force_shape), self.basis)
+        shape = np.asarray(axial_force_shape, dtype=float)
+        count = self.basis.shape[1]
         with np.errstate(invalid="ignore", over="ignore"):
+            # ∫ Φ b_i' b_j' = Σ_points Φ w b_i' b_j' (exact for the element slopes)
+            geometric = (shape.reshape(shape.shape[0], -1) @ self._slope_products).reshape(
+                shape.shape[0], count, count)
             full = self.inverse_mass @ (np.outer(end_value, end_slope)[None] - geometric)
         return _reduce(full * self._scale())
+
+    @cached_property
+    def _slope_products(self) -> np.ndarray:
+        """w_p b_i'(x_p) b_j'(x_p) at every Gauss point p, shape (points, m+1 squared)."""
+        beam = self.model.beam
+        slope = beam.rows(beam.gauss_points.ravel(), 1) @ self.basis  # (points, m+1)
+        weights = beam.gauss_weights.ravel()
+        return (weights[:, None, None] * slope[:, :, None] * slope[:, None, :]).reshape(
+            weights.size, -1)
 
     def axial_force_shape(self, forcing_frequency: np.ndarray) -> np.ndarray:
         """Φ at the Gauss points for circular forcing frequencies Ω [rad/s], (n, e, q).

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Any
 
 import numpy as np
@@ -447,6 +448,28 @@ class BarMatrices:
     mass_per_length: PiecewiseLinear
     point_masses: PointMasses
 
+    @cached_property
+    def modal(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Elastic modes of the bar for an end force with inertia relief (computed once).
+
+        Returns ω_n² (d−1,), mass-normalised shapes (d, d−1) M-orthogonal to the
+        rigid translation, and the modal loads φ_nᵀ (e_end − M 1/M_total): the
+        end force minus the rigid-body inertia it drives (whose share of the
+        axial force is exactly the rigid fraction p(x)).
+        """
+        size = self.mass.shape[0]
+        translation = np.ones(size)
+        total = float(translation @ self.mass @ translation)
+        q, _ = np.linalg.qr((self.mass @ translation)[:, None], mode="complete")
+        complement = q[:, 1:]
+        k = complement.T @ self.stiffness @ complement
+        m = complement.T @ self.mass @ complement
+        values, vectors = _linalg().eigh(0.5 * (k + k.T), 0.5 * (m + m.T))
+        shapes = complement @ vectors
+        end = np.zeros(size)
+        end[-1] = 1.0
+        return values, shapes, shapes.T @ (end - self.mass @ translation / total)
+
     def values(self, u: np.ndarray, x: np.ndarray) -> np.ndarray:
         """Displacement field u(x) from DOFs u (..., d) at stations x, shape (..., x.size)."""
         element, s = _locate(self.nodes, np.asarray(x, float).ravel())
@@ -489,9 +512,7 @@ def assemble_bar(nodes: np.ndarray, axial_stiffness: PiecewiseLinear,
 
 def bar_free_free_frequencies(bar: BarMatrices, count: int) -> np.ndarray:
     """Lowest ``count`` elastic axial circular frequencies ω_L [rad/s] (rigid mode excluded)."""
-    _, vectors = _linalg().eigh(bar.stiffness, bar.mass, subset_by_index=[1, count])
-    values, _ = _rayleigh_ritz(bar.stiffness, bar.mass, vectors)
-    return np.sqrt(np.maximum(values, 0.0))
+    return np.sqrt(np.maximum(bar.modal[0][:count], 0.0))
 
 
 def bar_axial_force(bar: BarMatrices, frequency: np.ndarray, x: np.ndarray) -> np.ndarray:
@@ -521,53 +542,58 @@ def bar_axial_force(bar: BarMatrices, frequency: np.ndarray, x: np.ndarray) -> n
     the inertia of everything ahead of it, ``Φ(x) = −Ω² (∫₀ˣ m û dξ +
     Σ_{x_k<x} m_k û_k)`` (no derivative of û is taken, so Φ converges like û).
     û is split into the rigid translation −e/(M Ω²), whose share is exactly
-    p(x), and an elastic part M-orthogonal to it, solved on that complement.
+    p(x), and an elastic part M-orthogonal to it, expanded in all the discrete
+    elastic modes of :attr:`BarMatrices.modal` (exact, and one eigensolution
+    serves every frequency).
     As Ω → 0, Φ → the rigid-body fraction of :func:`load_fraction_ahead`; for a
     uniform bar Φ = sin(kx)/sin(kl) with k = Ω √(m/EA) (Beal 1965, Eq. 8).
     """
     frequency = np.atleast_1d(np.asarray(frequency, dtype=float))
     x = np.asarray(x, dtype=float)
     flat = x.ravel()
-    out = np.empty((frequency.size, flat.size))
     rigid = load_fraction_ahead(flat, bar.mass_per_length, bar.point_masses)
-    natural = bar_free_free_frequencies(bar, min(bar.mass.shape[0] - 1, 64))
-    end = np.zeros(bar.mass.shape[0])
-    end[-1] = 1.0
-    element, s = _locate(bar.nodes, flat)
+    values, shapes, load = bar.modal
+    # Φ = p − Ω² R u_e with u_e = Σ_n φ_n (φ_nᵀ f)/(ω_n² − Ω²): the exact
+    # solution of the discrete elastic system, in its own modes
+    ahead = _inertia_ahead_operator(bar, flat) @ shapes  # (p, modes)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        response = load[None, :] / (values[None, :] - frequency[:, None] ** 2)
+        out = rigid[None, :] - frequency[:, None] ** 2 * (response @ ahead.T)
+    natural = np.sqrt(np.maximum(values, 0.0))
+    resonant = np.any(np.abs(natural[None, :] - frequency[:, None])
+                      <= 1e-12 * natural[None, :], axis=1)
+    out[resonant] = np.inf
+    return out.reshape(frequency.shape + x.shape)
+
+
+def _inertia_ahead_operator(bar: BarMatrices, x: np.ndarray) -> np.ndarray:
+    """R with R û = ∫₀ˣ m û dξ + Σ_{x_k<x} m_k û_k at stations x, shape (p, d).
+
+    Whole elements before x from the element integrals ∫ m N_k (exact), the
+    element containing x by a 4-point rule on [x_a, x] (degree 3: exact).
+    """
+    size = bar.mass.shape[0]
+    element, s = _locate(bar.nodes, x)
     h = np.diff(bar.nodes)
-    # ∫ from the element start to x of m û: 4-point rule on [x_a, x] (degree 3, exact)
+    element_dofs = 2 * np.arange(len(h))[:, None] + np.arange(3)[None, :]
+    per_element = np.zeros((len(h), size))
+    np.put_along_axis(per_element, element_dofs, _element_mass_weights(bar), axis=1)
+    before = np.vstack([np.zeros(size), np.cumsum(per_element, axis=0)])[element]
     t, w = np.polynomial.legendre.leggauss(GAUSS_ORDER)
     sub_s = 0.5 * (t[None, :] + 1.0) * s[:, None]  # (p, q) local coordinates
     sub_x = bar.nodes[element][:, None] + sub_s * h[element][:, None]
     sub_w = 0.5 * w[None, :] * s[:, None] * h[element][:, None]
     sub_shape = _lagrange2(sub_s, h[element][:, None], 0)  # (p, q, 3)
-    sub_m = bar.mass_per_length(sub_x) * sub_w
-    columns = 2 * element[:, None] + np.arange(3)[None, :]
-    element_dofs = 2 * np.arange(len(h))[:, None] + np.arange(3)[None, :]
-    element_weights = _element_mass_weights(bar)  # ∫_element m N_k, (e, 3)
-    mass_index = 2 * _node_index(bar.nodes, bar.point_masses.position)
-    mass_ahead = bar.point_masses.mass * (bar.point_masses.position < flat[:, None])
-    # split û = rigid translation + elastic part M-orthogonal to it: the rigid part
-    # gives exactly the rigid-body fraction p(x), and the elastic system is
-    # well conditioned down to Ω = 0 (the full K − Ω²M is singular there)
-    translation = np.ones(bar.mass.shape[0])
-    total = float(translation @ bar.mass @ translation)
-    q, _ = np.linalg.qr((bar.mass @ translation)[:, None], mode="complete")
-    complement = q[:, 1:]
-    load = complement.T @ (end - bar.mass @ translation / total)
-    k_c = complement.T @ bar.stiffness @ complement
-    m_c = complement.T @ bar.mass @ complement
-    for i, omega in enumerate(frequency):
-        if np.any(np.abs(natural - omega) <= 1e-12 * omega):
-            out[i] = np.inf
-            continue
-        u = complement @ _linalg().solve(k_c - omega**2 * m_c, load, assume_a="sym")
-        whole = np.einsum("ek,ek->e", element_weights, u[element_dofs])
-        before = np.r_[0.0, np.cumsum(whole)][element]
-        partial = np.einsum("pq,pqk,pk->p", sub_m, sub_shape, u[columns])
-        concentrated = mass_ahead @ u[mass_index] if mass_index.size else 0.0
-        out[i] = rigid - omega**2 * (before + partial + concentrated)
-    return out.reshape(frequency.shape + x.shape)
+    partial = np.einsum("pq,pqk->pk", bar.mass_per_length(sub_x) * sub_w, sub_shape)
+    operator = before
+    np.add.at(operator, (np.arange(x.size)[:, None], 2 * element[:, None]
+                         + np.arange(3)[None, :]), partial)
+    points = bar.point_masses
+    if points.position.size:
+        index = 2 * _node_index(bar.nodes, points.position)
+        ahead = points.mass * (points.position < x[:, None])  # (p, k)
+        np.add.at(operator, (slice(None), index), ahead)
+    return operator
 
 
 def _element_mass_weights(bar: BarMatrices) -> np.ndarray:

@@ -113,7 +113,8 @@ def plot_constant(result: Result, path: str | Path) -> None:
                 # one label per cluster of nearly equal values (N = 3, 4, 5 ...)
                 if all(abs(value - other) > 0.01 * (thrust[-1] - thrust[0])
                        for other in labelled):
-                    ax.annotate(f"{value:.4g}" if si else f"{value:.2f}", (value, 0.0), textcoords="offset points",
+                    text = f"{value:.4g}" if si else f"{value:.2f}"
+                    ax.annotate(text, (value, 0.0), textcoords="offset points",
                                 xytext=(2, 4), color=colour, fontsize=7, rotation=90)
                     labelled.append(value)
             # y range: up to the start of the highest curve that ever coalesces

@@ -54,6 +54,8 @@ def basis_of(points: Mapping[str, Any]) -> Basis:
     With a ``structure`` the structure's own basis (:class:`StructureBasis`).
     """
     structure = points.get("structure")
+    if isinstance(structure, np.ndarray):  # broadcast by a caller: one per batch
+        structure = structure.flat[0] if structure.size else None
     if structure is not None:
         return StructureBasis.of(structure)
     value = points.get("basis", BASIS_FREE_FREE)

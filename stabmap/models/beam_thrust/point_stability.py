@@ -21,6 +21,8 @@ from stabmap.models.base import (
 from stabmap.models.beam_thrust.basis import basis_of
 from stabmap.models.beam_thrust.matrices import constant_thrust_matrix, pulsating_thrust_matrix
 from stabmap.models.beam_thrust.pulsating_options import PulsatingOptions
+from stabmap.models.beam_thrust.units import nondimensional_points
+from stabmap.models.structure import StructureBasis, axial_resonance
 from stabmap.numerics.floquet import (
     cosine_stiffness,
     edge_indicator,
@@ -146,6 +148,7 @@ def evaluate_points(points: Mapping[str, np.ndarray], solver: PulsatingOptions
     :func:`stabmap.numerics.floquet.z_tolerance` of the method's own error
     estimate.
     """
+    points = nondimensional_points(points)  # a structure's N and Hz -> T̄ and Ω̄
     thrust = np.asarray(points["thrust"], dtype=float)
     n = thrust.shape[0]
     growth = np.full(n, np.nan)
@@ -160,8 +163,14 @@ def evaluate_points(points: Mapping[str, np.ndarray], solver: PulsatingOptions
     basis = basis_of(points)
     for modes, group in _group_by_modes(points["modes"]):
         omega = np.asarray(points["forcing_frequency"], dtype=float)[group]
-        ratio = frequency_ratio(omega, np.asarray(points["longitudinal_frequency"])[group])
-        singular = at_resonance(ratio, solver.resonance_tolerance)
+        if isinstance(basis, StructureBasis):
+            # the structure's bar gives Φ from Ω̄ itself; resonances are its own
+            ratio = omega
+            singular = axial_resonance(basis.projection(modes), omega,
+                                       solver.resonance_tolerance)
+        else:
+            ratio = frequency_ratio(omega, np.asarray(points["longitudinal_frequency"])[group])
+            singular = at_resonance(ratio, solver.resonance_tolerance)
         status[group[singular]] = STATUS_SINGULAR
         index = group[~singular]
         if index.size == 0:

@@ -51,6 +51,13 @@ from stabmap.models.beam_thrust.loci import (
 from stabmap.models.beam_thrust.parameters import MODEL, PARAMETERS, prepare
 from stabmap.models.beam_thrust.point_stability import _outputs, evaluate_points
 from stabmap.models.beam_thrust.pulsating_options import STATUS_CODES, PulsatingOptions
+from stabmap.models.beam_thrust.units import (
+    axis_coordinates,
+    frequency_to_hertz,
+    reference_attributes,
+    structure_model,
+    thrust_to_newton,
+)
 
 Evaluator = Callable[[Mapping[str, np.ndarray]], dict[str, np.ndarray]]
 
@@ -89,9 +96,12 @@ def _finalize(axes: Mapping[str, np.ndarray], fixed: Mapping[str, Any],
     output variables.
     """
     attributes = _critical_thrust_attribute(fixed)
+    model = structure_model(fixed)
+    if model is not None:
+        attributes.update(reference_attributes(model))
     names = list(axes)
     if "forcing_frequency" not in names or len(names) != 2 or "modes" in names:
-        return Finalized(attributes=attributes)
+        return Finalized(attributes=attributes, coordinates=axis_coordinates(fixed, axes))
     chart = _chart_rows(axes, grid)
     probe = _row_probe(chart, fixed, solver, evaluate)
     frequencies, loci = _row_loci(chart, fixed, solver)
@@ -106,7 +116,10 @@ def _finalize(axes: Mapping[str, np.ndarray], fixed: Mapping[str, Any],
         "edge_tolerance": solver.edge_tolerance,
         "intervals_truncated": int(table.truncated),
     })
-    return _chart_outputs(chart.slow_name, table, loci, frequencies, attributes)
+    finalized = _chart_outputs(chart.slow_name, table, loci, frequencies, attributes,
+                               "Hz" if model is not None else "1")
+    finalized.coordinates += axis_coordinates(fixed, axes)
+    return finalized
 
 
 def _critical_thrust_attribute(fixed: Mapping[str, Any]) -> dict[str, Any]:
@@ -115,9 +128,14 @@ def _critical_thrust_attribute(fixed: Mapping[str, Any]) -> dict[str, Any]:
                 if name in fixed}
     if len(constant) != 3:
         return {}
-    return {"critical_thrust": critical_thrust(
-        int(constant["modes"]), float(constant["control_gain"]),
-        float(constant["sensor_station"]), basis=basis_of(fixed))}
+    critical = critical_thrust(int(constant["modes"]), float(constant["control_gain"]),
+                               float(constant["sensor_station"]), basis=basis_of(fixed))
+    model = structure_model(fixed)
+    if model is None:
+        return {"critical_thrust": critical}
+    # a structure: N, with the nondimensional T l^2/EI_ref beside it
+    return {"critical_thrust": float(thrust_to_newton(model, np.asarray(critical))),
+            "critical_thrust_nondimensional": critical}
 
 
 def _chart_rows(axes: Mapping[str, np.ndarray], grid: Mapping[str, np.ndarray]) -> _Chart:
@@ -175,8 +193,13 @@ def _row_loci(chart: _Chart, fixed: Mapping[str, Any], solver: PulsatingOptions
               ("thrust", "control_gain", "sensor_station", "longitudinal_frequency")
               if name != chart.slow_name}
     values[chart.slow_name] = chart.slow
-    frequencies = constant_thrust_frequencies(modes, values["thrust"], values["control_gain"],
+    model = structure_model(fixed)
+    thrust = values["thrust"] / model.reference_thrust if model else values["thrust"]
+    frequencies = constant_thrust_frequencies(modes, thrust, values["control_gain"],
                                               values["sensor_station"], basis=basis)
+    if model is not None:
+        # the chart's axis is in Hz: the loci are linear in the frequencies
+        frequencies = frequency_to_hertz(model, frequencies)
     longitudinal = values["longitudinal_frequency"]
     if not np.all(longitudinal == longitudinal[0]):
         raise ValueError("sweep: the pulsating boundaries need a fixed longitudinal_frequency")
@@ -207,26 +230,29 @@ def _interval_table(lower: list[np.ndarray], upper: list[np.ndarray], loci: Loci
 
 
 def _chart_outputs(slow_name: str, table: _IntervalTable, loci: Loci, frequencies: np.ndarray,
-                   attributes: dict[str, Any]) -> Finalized:
-    """The grid=False variables of the chart: intervals, loci, constant-thrust frequencies."""
+                   attributes: dict[str, Any], units: str = "1") -> Finalized:
+    """The grid=False variables of the chart: intervals, loci, constant-thrust frequencies.
+
+    ``units`` of the frequency-valued outputs: "1" (Ω/ω1), "Hz" with a structure.
+    """
     count = table.lower.shape[1]
     interval_dims = (slow_name, "interval")
     locus_dims = (slow_name, "locus")
     descriptions = [
-        Variable("unstable_lo", "1", "lower edge Omega/omega_1 of each unstable interval",
+        Variable("unstable_lo", units, "lower edge Omega/omega_1 of each unstable interval",
                  dims=interval_dims, grid=False, allow_nonfinite=True),
-        Variable("unstable_hi", "1", "upper edge Omega/omega_1 of each unstable interval",
+        Variable("unstable_hi", units, "upper edge Omega/omega_1 of each unstable interval",
                  dims=interval_dims, grid=False, allow_nonfinite=True),
         Variable("interval_locus", "1",
                  "index of the locus (locus_labels) each interval belongs to, -1 none",
                  dims=interval_dims, dtype="int16", grid=False, fill=-1),
-        Variable("locus_frequency", "1", "Omega/omega_1 of each Mettler/resonance locus",
+        Variable("locus_frequency", units, "Omega/omega_1 of each Mettler/resonance locus",
                  dims=locus_dims, grid=False, allow_nonfinite=True),
-        Variable("locus_width", "1",
+        Variable("locus_width", units,
                  "total width in Omega/omega_1 of the unstable intervals of each locus "
                  "(0: no instability found, the paper's dashed lines)",
                  dims=locus_dims, grid=False, allow_nonfinite=True),
-        Variable("constant_frequency", "1",
+        Variable("constant_frequency", units,
                  "constant-thrust frequencies omega_(i)/omega_1, ascending (B, 1, ..., N)",
                  dims=(slow_name, "frequency"), grid=False, allow_nonfinite=True),
     ]

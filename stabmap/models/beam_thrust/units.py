@@ -18,10 +18,18 @@ from stabmap.models.base import Coordinate
 from stabmap.models.structure import Structure, StructureModel, build
 
 
+def structure_of(values: Mapping[str, Any]) -> Structure | None:
+    """The case's structure (or None), also from a broadcast object array of it."""
+    structure = values.get("structure")
+    if isinstance(structure, np.ndarray):  # a batch filled by broadcasting the fixed value
+        structure = structure.flat[0] if structure.size else None
+    return structure if isinstance(structure, Structure) else None
+
+
 def structure_model(values: Mapping[str, Any]) -> StructureModel | None:
     """The finite-element model of the case's structure, or None (uniform beam)."""
-    structure = values.get("structure")
-    return build(structure) if isinstance(structure, Structure) else None
+    structure = structure_of(values)
+    return build(structure) if structure is not None else None
 
 
 def nondimensional_points(points: Mapping[str, Any]) -> Mapping[str, Any]:
