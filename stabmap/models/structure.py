@@ -127,7 +127,7 @@ class Structure(pydantic.BaseModel):
             values = getattr(self, name)
             if values is not None and len(values) != len(stations):
                 raise _fail((name,), f"{len(stations)} values, one per station",
-                            f"{len(values)} values")
+                            len(values))
         for i, point in enumerate(self.point_masses):
             if not 0.0 <= point.station <= length:
                 raise _fail(("point_masses", i, "station"),
