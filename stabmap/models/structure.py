@@ -572,7 +572,12 @@ def first_bending_mode(structure: Structure, elements: int = DEFAULT_ELEMENTS) -
     mass matrix), so that ``ω_B² = ∫ EI f''² / ∫ m f²`` (Eq. 15).  The sign is
     fixed by f > 0 at the nose.
     """
-    model = build(structure, elements)
+    return _first_bending_mode(structure.model_dump_json(), int(elements))
+
+
+@lru_cache(maxsize=16)
+def _first_bending_mode(text: str, elements: int) -> BendingMode:
+    model = build(Structure.model_validate_json(text), elements)
     omega_sq, shapes = model.free_free_modes(1)
     shape = shapes[:, 0] * np.sqrt(model.total_mass)  # φᵀMφ = 1 -> fᵀMf = M
     if shape[0] < 0.0:

@@ -592,7 +592,8 @@ def _inertia_ahead_operator(bar: BarMatrices, x: np.ndarray) -> np.ndarray:
     if points.position.size:
         index = 2 * _node_index(bar.nodes, points.position)
         ahead = points.mass * (points.position < x[:, None])  # (p, k)
-        np.add.at(operator, (slice(None), index), ahead)
+        for column, values in zip(index, ahead.T, strict=True):
+            operator[:, column] += values
     return operator
 
 

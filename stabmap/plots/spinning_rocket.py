@@ -88,12 +88,17 @@ def plot_boundary(result: Result, path: str | Path) -> None:
         return
     speed_scale = float(result.attrs.get("speed_scale_UcrP0", np.nan))
     spin_scale = float(result.attrs.get("spin_scale_PcrU0", 1.0))
+    # a structure case: axes in m/s and rad/s, the scales are ω_B l and ω_B times them
+    si = "bending_frequency" in result.attrs
+    if si:
+        speed_scale *= float(result.attrs["speed_scale"])
+        spin_scale *= float(result.attrs["spin_scale"])
     panels = 2 if np.isfinite(speed_scale) and speed_scale > 0 else 1
     figure = Figure(figsize=(6.0 * panels, 5.0))
     axes = figure.subplots(1, panels, squeeze=False)
     _panel(axes[0, 0], result, 1.0, 1.0, "raw")
-    axes[0, 0].set_xlabel("speed U/(ω_B l)")
-    axes[0, 0].set_ylabel("spin P/ω_B")
+    axes[0, 0].set_xlabel("speed U [m/s]" if si else "speed U/(ω_B l)")
+    axes[0, 0].set_ylabel("spin P [rad/s]" if si else "spin P/ω_B")
     if panels == 2:
         _panel(axes[0, 1], result, speed_scale, spin_scale,
                f"normalised: U0 = {speed_scale:.4g} (exact P = 0), P0 = ω_B (Eq. 47)")

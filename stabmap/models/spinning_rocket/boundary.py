@@ -41,6 +41,13 @@ from stabmap.models.spinning_rocket.parameters import (
     prepare,
 )
 from stabmap.models.spinning_rocket.roots import ROOT_METHODS, rigid_block_roots
+from stabmap.models.spinning_rocket.vehicle import (
+    axis_coordinates,
+    bending_mode,
+    nondimensional_points,
+    speed_scale,
+    vehicle_attributes,
+)
 from stabmap.numerics.brackets import bisect_flag, find_brackets, pad_rows, row_intervals
 
 
@@ -62,6 +69,7 @@ def evaluate(points: Mapping[str, Any], solver: BoundarySolver) -> dict[str, np.
         ``frequency_inertial`` in inertial axes [rad per omega_B-time],
         ``instability_type`` (contract codes), ``instability_mechanism``, ``status``.
     """
+    points = nondimensional_points(points)  # a structure's m/s and rad/s -> s and p
     spin = np.asarray(points["spin"], dtype=float)
     speed = np.asarray(points["speed"], dtype=float)
     n = spin.shape[0]
@@ -191,6 +199,20 @@ def finalize(axes: Mapping[str, np.ndarray], fixed: Mapping[str, Any], solver: B
         out.attributes["overlays"] = ("not computed: a vehicle parameter is swept ("
                                       + ", ".join(n for n in vehicle if n not in params) + ")")
 
+    # a structure case: the axes (and every edge) are in m/s and rad/s
+    mode = bending_mode(params)
+    speed_unit, spin_unit = ("m/s", "rad/s") if mode is not None else ("1", "1")
+    speed_text, spin_text = (("U [m/s]", "P [rad/s]") if mode is not None
+                             else ("U/(omega_B l)", "P/omega_B"))
+    if mode is not None:
+        out.attributes.update(vehicle_attributes(mode))
+        out.coordinates.extend(axis_coordinates(params, axes))
+        for name, scale in (("speed", speed_scale(mode)), ("spin", mode.angular_frequency)):
+            if name in axes:
+                out.variables[f"{name}_nondimensional"] = np.asarray(axes[name]) / scale
+                add(Variable(f"{name}_nondimensional", "1",
+                             "speed U/(omega_B l)" if name == "speed" else "spin P/omega_B",
+                             dims=(name,), grid=False))
     if "speed" in axes:
         others, rows = _other_rows(axes, "speed")
         lo, hi = _edges(params, axes, "speed", unstable_grid, solver, evaluate)
@@ -201,14 +223,14 @@ def finalize(axes: Mapping[str, np.ndarray], fixed: Mapping[str, Any], solver: B
         out.coordinates.append(Coordinate("interval", np.arange(count), "1",
                                           "index of an unstable interval along speed"))
         dims = tuple(others) + ("interval",)
-        add(Variable("unstable_lo", "1", "lower edge U/(omega_B l) of an unstable interval",
-                     dims=dims, grid=False))
-        add(Variable("unstable_hi", "1", "upper edge U/(omega_B l) of an unstable interval",
-                     dims=dims, grid=False))
+        add(Variable("unstable_lo", speed_unit,
+                     f"lower edge {speed_text} of an unstable interval", dims=dims, grid=False))
+        add(Variable("unstable_hi", speed_unit,
+                     f"upper edge {speed_text} of an unstable interval", dims=dims, grid=False))
         critical_speed = lo[:, 0].reshape(shape) if shape else lo[0, 0]
         out.variables["critical_speed"] = np.asarray(critical_speed)
-        add(Variable("critical_speed", "1",
-                     "lowest speed U/(omega_B l) at which the rocket is unstable",
+        add(Variable("critical_speed", speed_unit,
+                     f"lowest speed {speed_text} at which the rocket is unstable",
                      dims=tuple(others), grid=False))
     if "spin" in axes:
         others, _ = _other_rows(axes, "spin")
@@ -217,12 +239,42 @@ def finalize(axes: Mapping[str, np.ndarray], fixed: Mapping[str, Any], solver: B
         critical_spin = lo_spin[:, 0]
         shape = tuple(axes[name].size for name in others)
         out.variables["critical_spin"] = critical_spin.reshape(shape)
-        add(Variable("critical_spin", "1",
-                     "lowest spin P/omega_B (in the swept range) at which the rocket is unstable",
-                     dims=tuple(others), grid=False))
+        add(Variable("critical_spin", spin_unit,
+                     f"lowest spin {spin_text} (in the swept range) at which the rocket is "
+                     "unstable", dims=tuple(others), grid=False))
     if closed_forms and ("spin" in axes or "speed" in axes):
-        _overlays(params, axes, solver, out)
+        if mode is None:
+            _overlays(params, axes, solver, out)
+        else:
+            _overlays_si(params, axes, solver, out, speed_scale(mode), mode.angular_frequency)
     return out
+
+
+def _overlays_si(params: Mapping[str, Any], axes: Mapping[str, np.ndarray],
+                 solver: BoundarySolver, out: Finalized, speed_unit: float,
+                 spin_unit: float) -> None:
+    """The closed-form overlays of a structure case, computed nondimensional, stored in SI."""
+    scaled = {name: np.asarray(values) / (speed_unit if name == "speed" else spin_unit)
+              for name, values in axes.items() if name in ("speed", "spin")}
+    first = len(out.descriptions)
+    _overlays(params, scaled, solver, out)
+    for coordinate in list(out.coordinates):
+        if coordinate.name in ("overlay_spin", "overlay_speed"):
+            spin_axis = coordinate.name == "overlay_spin"
+            out.coordinates[out.coordinates.index(coordinate)] = Coordinate(
+                coordinate.name, coordinate.values * (spin_unit if spin_axis else speed_unit),
+                "rad/s" if spin_axis else "m/s",
+                "spin P of overlays" if spin_axis else "speed U of overlays")
+    for index in range(first, len(out.descriptions)):
+        description = out.descriptions[index]
+        speed_valued = description.dims == ("overlay_spin",)
+        out.variables[description.name] = out.variables[description.name] * (
+            speed_unit if speed_valued else spin_unit)
+        out.descriptions[index] = Variable(
+            description.name, "m/s" if speed_valued else "rad/s",
+            description.long_name.replace("[speed U/(omega_B l)]", "[speed U, m/s]")
+            .replace("[spin P/omega_B]", "[spin P, rad/s]"),
+            dims=description.dims, grid=False)
 
 
 def _closed_form_attributes(params: Mapping[str, Any], out: Finalized) -> None:

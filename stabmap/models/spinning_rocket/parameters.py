@@ -19,6 +19,8 @@ import pydantic
 from stabmap.models.base import (
     Parameter,
 )
+from stabmap.models.spinning_rocket.vehicle import Aerodynamics, prepare_vehicle
+from stabmap.models.structure import Structure
 
 #: ``equations`` parameter values: Eqs. (23) as printed, or with the whirl
 #: velocity j P zeta restored in the aerodynamic terms (see the module notes)
@@ -27,7 +29,7 @@ EQUATIONS_WHIRL_CORRECTED = "whirl-corrected"
 Equations = Literal["tomita-printed", "whirl-corrected"]
 
 #: structured (non-scalar, never swept) parameters
-STRUCTURED_NAMES: tuple[str, ...] = ("stations", "equations")
+STRUCTURED_NAMES: tuple[str, ...] = ("stations", "equations", "structure", "aerodynamics")
 
 SUM_NAMES: tuple[str, ...] = (
     "CL_sum", "Cm_sum", "Cm_d_sum", "CL_f_sum", "CL_fp_sum", "CL_ffp_sum",
@@ -88,6 +90,14 @@ def _parameters() -> tuple[Parameter, ...]:
                   "form of Eqs. (23): tomita-printed, or whirl-corrected (the aerodynamic "
                   "bending terms act on (d/dT + j P) zeta, Eqs. 17-18 restored)",
                   kind=object, sweepable=False, schema=Equations),
+        Parameter("structure", None, "1",
+                  "non-uniform vehicle in SI units: gives omega_B, f, f', C.G. and k^2; "
+                  "speed in m/s and spin in rad/s with it",
+                  kind=object, sweepable=False, schema=Structure | None),
+        Parameter("aerodynamics", None, "1",
+                  "air density, reference area and lifting stations (position in m, CL, Cm) "
+                  "of a structure case: give mu and the sums",
+                  kind=object, sweepable=False, schema=Aerodynamics | None),
     )
 
 
@@ -172,11 +182,17 @@ def station_sums(stations: list[Station]) -> dict[str, float]:
 def prepare(fixed: dict[str, Any]) -> dict[str, Any]:
     """Form the sums from ``stations`` when given (the engine's prepare hook).
 
+    With ``structure`` and ``aerodynamics`` the mode, μ, k² and the sums come
+    from the vehicle instead (:func:`~stabmap.models.spinning_rocket.vehicle.
+    prepare_vehicle`).
+
     Rule: with ``stations`` the nine sums come from the stations.  A sum also
     written in the case must equal the station value (relative 1e-9) unless
     it is at its default, and no sum may be a sweep axis.  Errors name the
     station or parameter path.
     """
+    if fixed.get("structure") is not None or fixed.get("aerodynamics") is not None:
+        return prepare_vehicle(fixed, _DEFAULTS)
     stations = fixed.get("stations")
     if not stations:
         return fixed
