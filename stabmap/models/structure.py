@@ -472,12 +472,22 @@ def _thrust_projection(text: str, modes: int, elements: int,
     mass = basis.T @ beam.mass @ basis
     inverse_mass = np.linalg.inv(0.5 * (mass + mass.T))
     omega_ref_sq = model.reference_frequency**2
-    elastic = inverse_mass @ (basis.T @ beam.stiffness @ basis) / omega_ref_sq
+    stiffness = basis.T @ beam.stiffness @ basis
+    # K annihilates the rigid modes exactly; rounding leaves ~1e-9 of ω² there,
+    # which would give the rigid rotation a spurious ω² at T -> 0
+    stiffness[:2, :] = 0.0
+    stiffness[:, :2] = 0.0
+    elastic = inverse_mass @ stiffness / omega_ref_sq
     end = np.array([model.length])
     end_value = beam.rows(end)[0] @ basis
     end_slope = beam.rows(end, 1)[0] @ basis
     geometric = basis.T @ beam.geometric(model.load_fraction(beam.gauss_points)) @ basis
-    axial = inverse_mass @ (np.outer(end_value, end_slope) - geometric)
+    loads = np.outer(end_value, end_slope) - geometric
+    # the thrust load of the rigid rotation is the rigid-body inertia
+    # (1/M) M·1: zero in every row but the translation's (the C.G. and the
+    # M-orthogonality of the modes), up to rounding, which is removed
+    loads[1:, 1] = 0.0
+    axial = inverse_mass @ loads
     axial *= model.reference_thrust / omega_ref_sq
     arrays = [elastic, axial, basis, inverse_mass]
     for array in arrays:

@@ -218,3 +218,21 @@ def test_uniform_structure_reproduces_uniform_pulsating_matrix() -> None:
     theirs = beam_thrust.pulsating_thrust_matrix(5, thrust, gain, station, ratio)
     # same Galerkin space; FE modes and the quadratic-element bar force, 1e-6
     np.testing.assert_allclose(mine, theirs, rtol=1e-6, atol=1e-6 * np.abs(theirs).max())
+
+
+SOUNDING_ROCKET = st.Structure(
+    length=8.0, stations=[0.0, 1.5, 6.5, 8.0], bending_stiffness=[3.0e5, 2.5e6, 2.5e6, 1.5e6],
+    mass_per_length=[12.0, 35.0, 35.0, 25.0],
+    point_masses=[{"station": 0.8, "mass": 45.0, "rotary_inertia": 1.5},
+                  {"station": 2.0, "mass": 15.0},
+                  {"station": 8.0, "mass": 120.0, "rotary_inertia": 6.0}])
+
+
+@pytest.mark.parametrize("thrust", [1e-9, 1e-6, 1e-3])
+def test_controlled_rotation_is_stable_at_vanishing_thrust(thrust: float) -> None:
+    # the rigid rotation's ω² is T̄ Kθ (l − x_cg) w'(x_G)/I_cg to first order: > 0;
+    # rounding in the projected stiffness once made it negative at T̄ ~ 1e-9
+    projection = st.thrust_projection(SOUNDING_ROCKET)
+    values = np.linalg.eigvals(st.constant_thrust_matrix(projection, thrust, 1.5, 0.3)[0])
+    assert np.all(np.abs(values.imag) <= 1e-9 * np.maximum(1.0, np.abs(values)))
+    assert np.all(values.real > 0.0)
