@@ -19,6 +19,12 @@ _AXIS_LABELS = {
     "thrust_ratio": r"thrust ratio $\gamma = T_1/T_0$",
     "forcing_frequency": r"forcing frequency $\bar\Omega = \Omega/\omega_1$",
 }
+# a structure case (docs/models/structure.md): the axes are in N and Hz
+_SI_LABELS = {
+    "thrust": r"thrust $T_0$ [N]",
+    "thrust_ratio": r"thrust ratio $\gamma = T_1/T_0$",
+    "forcing_frequency": r"forcing frequency $f = \Omega/2\pi$ [Hz]",
+}
 
 
 def locus_mathtext(label: str) -> str:
@@ -43,6 +49,8 @@ def plot_pulsating(result: Result, path: str | Path) -> None:
     the Part-I critical thrust marked.
     """
     data = result.data
+    si = "reference_frequency" in result.attrs
+    axis_labels = _SI_LABELS if si else _AXIS_LABELS
     x = np.asarray(data["forcing_frequency"], dtype=float)
     # the grid variables' own dims give the axis order
     grid_dims = tuple(result.dims.get("growth_rate", result.axes))
@@ -53,7 +61,7 @@ def plot_pulsating(result: Result, path: str | Path) -> None:
     axes = figure.add_subplot()
     if slow_name == "forcing_frequency" or slow_name not in data:
         axes.plot(x, np.asarray(data["growth_rate"], dtype=float).ravel())
-        axes.set_xlabel(_AXIS_LABELS["forcing_frequency"])
+        axes.set_xlabel(axis_labels["forcing_frequency"])
         axes.set_ylabel("growth rate per unit tau")
         figure.savefig(path, dpi=130)
         return
@@ -103,7 +111,9 @@ def plot_pulsating(result: Result, path: str | Path) -> None:
     critical = result.attrs.get("critical_thrust")
     if slow_name == "thrust" and critical is not None and np.isfinite(float(critical)):
         axes.axhline(float(critical), color="tab:red", linewidth=1.0)
-        axes.annotate(rf"critical thrust (Part I) $\bar T_0 = {float(critical):.2f}$",
+        text = (rf"critical thrust (Part I) $T_0 = {float(critical):.4g}$ N" if si
+                else rf"critical thrust (Part I) $\bar T_0 = {float(critical):.2f}$")
+        axes.annotate(text,
                       (x[-1], float(critical)), xytext=(-3, 3), textcoords="offset points",
                       ha="right", va="bottom", fontsize=8, color="tab:red",
                       bbox={"facecolor": "white", "edgecolor": "none", "pad": 1.0})
@@ -114,13 +124,14 @@ def plot_pulsating(result: Result, path: str | Path) -> None:
     if slow_name == "thrust" and critical is not None and np.isfinite(float(critical)):
         high = max(high, float(critical) * 1.05)  # room for the label
     axes.set_ylim(low, high)
-    axes.set_xlabel(_AXIS_LABELS["forcing_frequency"])
-    axes.set_ylabel(_AXIS_LABELS.get(slow_name, slow_name))
+    axes.set_xlabel(axis_labels["forcing_frequency"])
+    axes.set_ylabel(axis_labels.get(slow_name, slow_name))
     parameters = result.parameters
     title = "Stability under pulsating thrust"
     details = [f"{name}={parameters[name]}" for name in
                ("modes", "thrust_ratio", "control_gain", "sensor_station",
-                "longitudinal_frequency") if name in parameters]
+                "longitudinal_frequency") if name in parameters
+               and not (si and name == "longitudinal_frequency")]
     if parameters.get("basis", "free-free") != "free-free":
         details.append(f"basis={parameters['basis']}")
     axes.set_title(title + ("\n" + ", ".join(details) if details else ""), fontsize=9)
