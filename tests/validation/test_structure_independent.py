@@ -62,7 +62,8 @@ def _critical(projection: st.ThrustProjection, gain: float, station: float,
 def test_uniform_structure_reproduces_converged_beal_critical_thrusts() -> None:
     projection = st.thrust_projection(UNIFORM)
     # converged values of docs/validation.md (collocation, Bessel root); 1e-6: the
-    # issue's tolerance, the default basis is within ~2e-9 / 2e-6 of them
+    # issue's tolerance; the default basis is within 6.9e-7 / 7e-10 of them (measured,
+    # docs/models/structure.md: the bare beam without control converges slowest in N)
     assert _critical(projection, 0.0, 0.5, 100.0, 115.0) == pytest.approx(109.6891920,
                                                                            rel=1e-6)
     assert _critical(projection, 1.0, 0.5, 20.0, 30.0) == pytest.approx(25.6381814, rel=1e-6)
