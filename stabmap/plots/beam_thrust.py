@@ -47,6 +47,16 @@ _FIXED = {"constant": ("modes", "thrust", "control_gain", "sensor_station"),
           "critical": ("modes", "control_gain", "sensor_station")}
 
 
+def _hertz(result: Result) -> float:
+    """Hz per unit ω̄ for a structure case (ω_ref/2π), 1 for the uniform beam."""
+    reference = result.attrs.get("reference_frequency")
+    return float(reference) / (2.0 * np.pi) if reference is not None else 1.0
+
+
+def _frequency_label(result: Result) -> str:
+    return "frequency [Hz]" if "reference_frequency" in result.attrs else _FREQUENCY_LABEL
+
+
 def _frequency_curves(real: np.ndarray, imag: np.ndarray
                       ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """ω̄ where ω̄² is real positive, Re √ω̄² where complex; coalescence markers."""
@@ -93,9 +103,11 @@ def _draw_thrust_panel(ax: Axes, result: Result, families: list[tuple[int, ...]]
     marks: dict[str, list[int]] = {}
     drawn: set[str] = set()
     ends: list[tuple[float, float, str]] = []  # curve names of a single family
+    hertz = _hertz(result)  # a structure case draws Hz (ω̄ ω_ref/2π)
     for family, style in zip(families, styles, strict=True):
         re, im = real[family], imag[family]
         frequency, coalesced, complex_ = _frequency_curves(re, im)
+        frequency, coalesced = frequency * hertz, coalesced * hertz
         for mode in range(re.shape[-1]):
             if np.all(np.nan_to_num(re[:, mode], nan=0.0) == 0.0):
                 continue  # rigid-body curve (or padding)
@@ -115,8 +127,8 @@ def _draw_thrust_panel(ax: Axes, result: Result, families: list[tuple[int, ...]]
                 # (1), (2) ... the elastic ones in order of their start
                 start = float(frequency[finite[0], mode])
                 # elastic roots start at ω̄ >= 1 (ω̄ = ω/ω1), the control root near 0
-                rank = sum(1 for _, s0, _ in ends if s0 >= 0.5) + 1
-                name = "B" if start < 0.5 else str(rank)
+                rank = sum(1 for _, s0, _ in ends if s0 >= 0.5 * hertz) + 1
+                name = "B" if start < 0.5 * hertz else str(rank)
                 ends.append((float(thrust[finite[0]]), start,
                              rf"$\bar\omega_{{({name})}}$"))
         # marker glyphs along the lowest curve only: tell families apart in greyscale
@@ -129,7 +141,8 @@ def _draw_thrust_panel(ax: Axes, result: Result, families: list[tuple[int, ...]]
             value = float(critical[family])
             ax.axvline(value, color=style["color"], ls="-.", lw=0.6)
             drawn.add("critical")
-            marks.setdefault(f"{value:.2f}", []).append(families.index(family))
+            text = f"{value:.4g}" if hertz != 1.0 else f"{value:.2f}"
+            marks.setdefault(text, []).append(families.index(family))
         # y range: up to the start of the highest curve that ever coalesces
         # (slots ascend at the first thrust), at least the two lowest curves
         initial = np.where(np.isfinite(frequency[0]), frequency[0], 0.0)
@@ -144,7 +157,8 @@ def _draw_thrust_panel(ax: Axes, result: Result, families: list[tuple[int, ...]]
             ax.annotate(text, (x_start, y_start), textcoords="offset points",
                         xytext=(3, 1.5), va="bottom", ha="left",
                         fontsize=options.style.small, color=styles[0]["color"])
-    euler = float(result.attrs.get("euler_load", np.pi**2))
+    # the uniform beam's Euler load; a structure case has none (thrust in N)
+    euler = float(result.attrs.get("euler_load", np.pi**2)) if hertz == 1.0 else np.nan
     ax.set_xlim(thrust[0], thrust[-1])
     if thrust[0] <= euler <= thrust[-1]:
         ax.axvline(euler, color="0.5", ls="--", lw=0.6)
@@ -200,7 +214,7 @@ def _draw_against_thrust(result: Result, options: FigureOptions) -> Figure:
             ax.set_title(parameter_text(panel_axis, panel_values[p], result), pad=
                          3.2 * options.style.small)
         if p % columns == 0:
-            ax.set_ylabel(_FREQUENCY_LABEL)
+            ax.set_ylabel(_frequency_label(result))
         if p < count - columns:
             ax.set_xlabel("")
     axes[0, 0].set_ylim(0.0, y_top if y_top > 0 else None)
@@ -243,6 +257,7 @@ def _draw_without_thrust(result: Result, options: FigureOptions) -> Figure:
     styles = line_styles(max(modes, len(families)))
     for f, family in enumerate(families):
         frequency, coalesced, _ = _frequency_curves(real[family], imag[family])
+        frequency, coalesced = frequency * _hertz(result), coalesced * _hertz(result)
         prefix = ", ".join(parameter_text(n, np.asarray(result.data[n])[i], result)
                            for n, i in zip(others, family, strict=True))
         labelled = False
@@ -259,7 +274,7 @@ def _draw_without_thrust(result: Result, options: FigureOptions) -> Figure:
                     label=label)
             ax.plot(x, coalesced[:, mode], color=style["color"], ls=":", lw=0.8)
     ax.set_xlabel(axis_label(result, x_axis))
-    ax.set_ylabel(_FREQUENCY_LABEL)
+    ax.set_ylabel(_frequency_label(result))
     set_scale(ax, options, x=x_axis)
     ax.set_ylim(bottom=0.0)
     ax.grid(alpha=0.3)
@@ -339,7 +354,8 @@ def draw_critical(result: Result, options: FigureOptions) -> Figure:
     ax.set_xlabel(axis_label(result, x_name))
     if x_name == "modes":
         ax.xaxis.set_major_locator(MaxNLocator(integer=True))
-    ax.set_ylabel(r"critical thrust $\bar T_{cr}$")
+    ax.set_ylabel(r"critical thrust $T_{cr}$ [N]" if "reference_thrust" in result.attrs
+                  else r"critical thrust $\bar T_{cr}$")
     finite = critical[np.isfinite(critical)]
     if x_name in options.log_axes:
         ax.set_xscale("log")

@@ -122,7 +122,11 @@ def _draw_chart(ax: Axes, result: Result, options: FigureOptions, slow_name: str
     if slow_name == "thrust" and critical is not None and np.isfinite(float(critical)) \
             and y[0] <= float(critical) <= y[-1] + 0.1 * (y[-1] - y[0]):
         ax.axhline(float(critical), color="#D55E00", linewidth=0.9)
-        ax.annotate(rf"critical thrust (Part I) $\bar T_0 = {float(critical):.2f}$",
+        # a structure case states it in N (docs/models/structure.md)
+        text = (rf"critical thrust (Part I) $T_0 = {float(critical):.4g}$ N"
+                if "reference_thrust" in result.attrs
+                else rf"critical thrust (Part I) $\bar T_0 = {float(critical):.2f}$")
+        ax.annotate(text,
                     (x[-1], float(critical)), xytext=(-3, -3), textcoords="offset points",
                     ha="right", va="top", fontsize=options.style.small, color="#D55E00",
                     bbox={"facecolor": "white", "edgecolor": "none", "pad": 0.8},
@@ -221,7 +225,10 @@ def _locus_key(figure: Figure, result: Result, columns: int, unsampled: bool) ->
 
 
 def _title(result: Result) -> str:
-    details = fixed_text(result, _FIXED)
+    # with a structure the axial dynamics are its bar's: no ω̄L to state
+    fixed = tuple(n for n in _FIXED if not (n == "longitudinal_frequency"
+                                            and "reference_thrust" in result.attrs))
+    details = fixed_text(result, fixed)
     if result.parameters.get("basis", "free-free") != "free-free":
         details += f", {result.parameters['basis']} basis"
     extra = slice_title(result)

@@ -188,7 +188,8 @@ SYMBOLS: dict[str, tuple[str, str]] = {
     "speed": ("flight speed", r"$U/(\omega_B l)$"),
 }
 # dimensional (SI) forms of nondimensional symbols, for a ``structure`` case
-SI_SYMBOLS = {"thrust": r"$T_0$", "forcing_frequency": r"$\Omega$"}
+SI_SYMBOLS = {"thrust": r"$T_0$", "forcing_frequency": r"$f$", "speed": r"$U$",
+              "spin": r"$P$"}
 
 
 def units_text(units: object) -> str:

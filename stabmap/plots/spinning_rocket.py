@@ -138,6 +138,11 @@ def _title(result: Result, what: str) -> str:
 def _chart(result: Result, options: FigureOptions) -> Figure:
     speed_scale = float(result.attrs.get("speed_scale_UcrP0", np.nan))
     spin_scale = float(result.attrs.get("spin_scale_PcrU0", 1.0))
+    # a structure case: axes in m/s and rad/s; the scales are ω_B l and ω_B times them
+    si = "bending_frequency" in result.attrs
+    if si:
+        speed_scale *= float(result.attrs["speed_scale"])
+        spin_scale *= float(result.attrs["spin_scale"])
     panels = 2 if np.isfinite(speed_scale) and speed_scale > 0 else 1
     width = options.style.page_width if panels == 2 else options.style.column_width
     figure = Figure(figsize=(width, 0.62 * width if panels == 2 else 1.05 * width),
@@ -145,12 +150,13 @@ def _chart(result: Result, options: FigureOptions) -> Figure:
     axes = figure.subplots(1, panels, squeeze=False)
     styles = _overlay_styles(result)
     _panel(axes[0, 0], result, 1.0, 1.0, styles)
-    axes[0, 0].set_xlabel(_SPEED)
-    axes[0, 0].set_ylabel(_SPIN)
+    axes[0, 0].set_xlabel(axis_label(result, "speed") if si else _SPEED)
+    axes[0, 0].set_ylabel(axis_label(result, "spin") if si else _SPIN)
     if panels == 2:
         axes[0, 0].set_title("as computed")
         _panel(axes[0, 1], result, speed_scale, spin_scale, styles)
-        axes[0, 1].set_title(rf"normalised: $U_0 = {speed_scale:.4g}$ (exact, $P = 0$), "
+        axes[0, 1].set_title(rf"normalised: $U_0 = {speed_scale:.4g}$"
+                             + (" m/s" if si else "") + r" (exact, $P = 0$), "
                              r"$P_0 = \omega_B$ (Eq. 47)")
         axes[0, 1].set_xlabel(r"$U/U_{cr,P=0}$")
         axes[0, 1].set_ylabel(r"$P/P_{cr,U=0}$")
