@@ -315,7 +315,7 @@ class _Intervals:
 
 
 def _split_at_hidden(model: tuple[int, np.ndarray, np.ndarray], work: _Intervals,
-                     clean: np.ndarray, rtol: float, spacing: float, basis: str
+                     clean: np.ndarray, rtol: float, spacing: float, basis: Basis
                      ) -> list[tuple[np.ndarray, ...]]:
     """Intervals with equal end signatures split at a hidden change, if one is found."""
     modes, control_gain, sensor_station = model
@@ -336,7 +336,7 @@ def _split_at_hidden(model: tuple[int, np.ndarray, np.ndarray], work: _Intervals
 
 
 def _locate_changes(model: tuple[int, np.ndarray, np.ndarray], work: _Intervals,
-                    ch: np.ndarray, xtol: float, basis: str
+                    ch: np.ndarray, xtol: float, basis: Basis
                     ) -> tuple[tuple[np.ndarray, ...], list[tuple[np.ndarray, ...]]]:
     """Bisect the intervals whose ends differ; the event, and what is left on either side."""
     modes, control_gain, sensor_station = model

@@ -156,7 +156,7 @@ def _store_intervals(out: dict[str, np.ndarray], f_row: np.ndarray, f_where: np.
 
 def _critical_omega_sq(modes: int, points: np.ndarray, thrust: np.ndarray,
                        mechanism: np.ndarray, control_gain: np.ndarray,
-                       sensor_station: np.ndarray, basis: str) -> np.ndarray:
+                       sensor_station: np.ndarray, basis: Basis) -> np.ndarray:
     """ω̄² of the root that destabilises each point just above its critical thrust:
     the real part of the pair that has just coalesced, 0 for a divergence."""
     spectrum = _signature(modes, points, thrust, control_gain, sensor_station, basis=basis)[2]
