@@ -113,3 +113,53 @@ def test_default_discretisation_is_converged() -> None:
 
     result = refine_until_converged(evaluate, [8, 12, 16, 24], rtol=1e-5)
     assert result.converged and result.level <= st.DEFAULT_MODES
+
+
+def _shooting_axial_force(structure: st.Structure, omega: float, x: np.ndarray) -> np.ndarray:
+    """Φ(x) of the bar by shooting: u' = N/EA, N' = −Ω² m u from the free nose (N = 0),
+    N jumping by −Ω² m_k u_k at point masses; Φ = N / (total inertia force)."""
+    from scipy.integrate import solve_ivp
+
+    stations = np.asarray(structure.stations)
+    ea = np.asarray(structure.axial_stiffness)
+    mass = np.asarray(structure.mass_per_length)
+
+    def rhs(position: float, z: np.ndarray) -> np.ndarray:
+        return np.array([z[1] / np.interp(position, stations, ea),
+                         -omega**2 * np.interp(position, stations, mass) * z[0]])
+
+    points = sorted(structure.point_masses, key=lambda p: p.station)
+    breaks = np.unique(np.r_[0.0, [p.station for p in points], structure.length])
+    state = np.array([1.0, 0.0])
+    samples: list[tuple[np.ndarray, np.ndarray]] = []
+    for a, b in zip(breaks[:-1], breaks[1:], strict=True):
+        for p in points:
+            if p.station == a:
+                state = state + np.array([0.0, -omega**2 * p.mass * state[0]])
+        inside = x[(x > a) & (x < b)]
+        solution = solve_ivp(rhs, (a, b), state, method="DOP853", rtol=1e-12, atol=1e-14,
+                             t_eval=np.r_[inside, b])
+        samples.append((inside, solution.y[1, :-1]))
+        state = solution.y[:, -1]
+    for p in points:
+        if p.station == structure.length:
+            state = state + np.array([0.0, -omega**2 * p.mass * state[0]])
+    force = np.concatenate([n for _, n in samples])
+    where = np.concatenate([s for s, _ in samples])
+    return force[np.argsort(where)] / state[1]
+
+
+def test_non_uniform_bar_force_agrees_with_shooting() -> None:
+    structure = TAPERED.model_copy(update={
+        "axial_stiffness": [4e6, 1e6],
+        "point_masses": [*TAPERED.point_masses, st.PointMass(station=3.0, mass=25.0)]})
+    model = st.build(structure)
+    first = float(model.axial_frequencies(1)[0])
+    x = np.array([0.5, 2.0, 2.99, 3.01, 6.0, 7.9])
+    from stabmap.numerics.beam_elements import bar_axial_force
+
+    for omega in (0.3 * first, 1.7 * first):
+        mine = bar_axial_force(model.bar, np.array([omega]), x)[0]
+        # 1e-6: quadratic elements at 240 elements against an adaptive integrator
+        np.testing.assert_allclose(mine, _shooting_axial_force(structure, omega, x),
+                                   rtol=1e-6, atol=1e-9)
