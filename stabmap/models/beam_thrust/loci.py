@@ -58,7 +58,8 @@ class Loci:
 
 
 def mettler_loci(frequencies: np.ndarray, order: int, longitudinal_frequency: float,
-                 frequency_max: float, names: list[str]) -> Loci:
+                 frequency_max: float, names: list[str],
+                 resonances: np.ndarray | None = None) -> Loci:
     """Mettler loci Ω̄ = 2ω̄(i)/k, |ω̄(i) ± ω̄(j)|/k and resonances k ω̄L.
 
     Parameters
@@ -73,6 +74,10 @@ def mettler_loci(frequencies: np.ndarray, order: int, longitudinal_frequency: fl
         Resonance loci up to this Ω̄.
     names
         Names of the m frequencies.
+    resonances
+        Axial natural frequencies of a structure's bar (same unit as
+        ``frequencies``), drawn as resonance loci ``omega_L(n)`` up to
+        ``frequency_max`` instead of the multiples of ``longitudinal_frequency``.
 
     Notes
     -----
@@ -102,7 +107,11 @@ def mettler_loci(frequencies: np.ndarray, order: int, longitudinal_frequency: fl
                     (frequencies[:, j] + frequencies[:, i]) / k, 2)
                 add(wrap(f"omega({names[j]})-omega({names[i]})"),
                     np.abs(frequencies[:, j] - frequencies[:, i]) / k, 2)
-    if np.isfinite(longitudinal_frequency):
+    if resonances is not None:
+        for n, value in enumerate(np.asarray(resonances, dtype=float), start=1):
+            if value <= frequency_max:
+                add(f"omega_L({n})", np.full(rows, value), 0)
+    elif np.isfinite(longitudinal_frequency):
         for k in range(1, int(np.floor(frequency_max / longitudinal_frequency)) + 1):
             add("omega_L" if k == 1 else f"{k}*omega_L",
                 np.full(rows, k * longitudinal_frequency), 0)

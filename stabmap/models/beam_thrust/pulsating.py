@@ -203,8 +203,13 @@ def _row_loci(chart: _Chart, fixed: Mapping[str, Any], solver: PulsatingOptions
     longitudinal = values["longitudinal_frequency"]
     if not np.all(longitudinal == longitudinal[0]):
         raise ValueError("sweep: the pulsating boundaries need a fixed longitudinal_frequency")
+    resonances = None
+    if model is not None and model.bar is not None:
+        # the structure's own axial resonances, in Hz like the chart's axis
+        resonances = frequency_to_hertz(model, model.axial_frequencies(16)
+                                        / model.reference_frequency)
     loci = mettler_loci(frequencies, solver.loci_order, float(longitudinal[0]),
-                        float(chart.frequency[-1]), frequency_names(modes, basis))
+                        float(chart.frequency[-1]), frequency_names(modes, basis), resonances)
     return frequencies, loci
 
 
