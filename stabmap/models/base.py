@@ -147,12 +147,21 @@ class Analysis:
         points: ``evaluate(points)`` where ``points`` holds 1-D arrays for
         the parameters that vary (the rest are filled from the fixed values);
         the engine may spread a large batch over its workers.  Finalize
-        variables replace grid variables of the same name.
+        variables replace grid variables of the same name.  ``axes`` and
+        ``grid`` always come with every axis ascending (the engine sorts a
+        descending axis and puts the finalize variables that carry an axis
+        back into the case's order), so finalize may assume increasing
+        abscissae.
     prepare
         Optional ``prepare(fixed) -> fixed``: derive or cross-check fixed
         parameters (raise ``ValueError("field: message")`` on bad input).
     status_codes
         Model-specific status codes (>= 10) and their meanings.
+    check_sweep
+        Optional ``check_sweep(fixed, axes, solver)``: refuse, at validation
+        and before any work, a case whose sweep the analysis (typically its
+        finalize) cannot handle; raise ``ValueError("dotted.path: message")``
+        naming the case-file field (``stabmap validate`` exits 2 with it).
     """
 
     model: str
@@ -166,3 +175,4 @@ class Analysis:
     prepare: Callable[[dict[str, Any]], dict[str, Any]] | None = None
     status_codes: Mapping[int, str] = field(default_factory=dict)
     description: str = ""
+    check_sweep: Callable[[Mapping[str, Any], Mapping[str, np.ndarray], Any], None] | None = None

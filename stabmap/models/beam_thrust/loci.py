@@ -7,6 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from stabmap.models.beam_thrust.basis import BASIS_FREE_FREE, Basis, coordinate_names
+from stabmap.models.beam_thrust.pulsating_options import MAX_FREQUENCY_RATIO
 from stabmap.models.beam_thrust.spectrum import constant_thrust_spectrum
 from stabmap.numerics.brackets import Brackets, bisect_flag, find_brackets
 
@@ -112,7 +113,13 @@ def mettler_loci(frequencies: np.ndarray, order: int, longitudinal_frequency: fl
             if value <= frequency_max:
                 add(f"omega_L({n})", np.full(rows, value), 0)
     elif np.isfinite(longitudinal_frequency):
-        for k in range(1, int(np.floor(frequency_max / longitudinal_frequency)) + 1):
+        # resonances k = σ̄ beyond MAX_FREQUENCY_RATIO lie where no point is
+        # computed; the cap also keeps ω̄L = 1e-300 from asking for 1e300 loci
+        with np.errstate(over="ignore", divide="ignore"):
+            count = np.floor(frequency_max / longitudinal_frequency)
+        count = int(min(count, MAX_FREQUENCY_RATIO)) if np.isfinite(count) else int(
+            MAX_FREQUENCY_RATIO)
+        for k in range(1, count + 1):
             add("omega_L" if k == 1 else f"{k}*omega_L",
                 np.full(rows, k * longitudinal_frequency), 0)
     frequency = np.stack(columns, axis=1) if columns else np.zeros((rows, 0))

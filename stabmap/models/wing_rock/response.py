@@ -8,6 +8,7 @@ import numpy as np
 
 from stabmap.models.base import (
     STATUS_DIVERGED,
+    STATUS_NOT_CONVERGED,
     STATUS_OK,
     Analysis,
     Coordinate,
@@ -41,14 +42,12 @@ def _response_outputs(fixed: Any, axes: Any, solver: Any) -> list[Variable]:
             "deg",
             "roll angle phi, numerical integration",
             dims=time,
-            allow_nonfinite=True,
         ),
         _v(
             "pitch_deg",
             "deg",
             "pitch angle theta, numerical integration",
             dims=time,
-            allow_nonfinite=True,
         ),
         _v(
             "roll_mts_deg",
@@ -92,7 +91,7 @@ def evaluate_response(points: dict[str, Any], solver: ResponseOptions) -> dict[s
         mts = mts_coefficients(model)
         analytic = mts_response(model, mts, time, initial)
         amplitude = mts_amplitude(model.roll_damping, mts.p1)
-    states, diverged = integrate(
+    states, diverged, failed = integrate(
         exact_system(aero, vehicle, alpha0),
         initial,
         time,
@@ -102,6 +101,7 @@ def evaluate_response(points: dict[str, Any], solver: ResponseOptions) -> dict[s
     )
     status = np.full(alpha0.size, STATUS_OK, dtype=np.int8)
     status[diverged] = STATUS_DIVERGED
+    status[failed] = STATUS_NOT_CONVERGED
     status[~(model.omega_sq > 0)] = STATUS_NO_ROLL_OSCILLATION
     return {
         "roll_deg": np.degrees(states[0]),
