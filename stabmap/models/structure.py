@@ -25,7 +25,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import cached_property, lru_cache
-from typing import Any
+from typing import Annotated, Any
 
 import numpy as np
 import pydantic
@@ -63,6 +63,20 @@ DEFAULT_MODES = 24
 # Schema
 # --------------------------------------------------------------------------
 
+#: Largest ratio accepted between the values of one coefficient (and between a
+#: point mass and the distributed mass): beyond it the finite-element matrices
+#: are too ill-conditioned for the 1e-5 convergence promise (a real vehicle
+#: spans a factor ~10-100).
+MAX_SPREAD = 1.0e6
+
+#: Most stations (and point masses): each is a mesh node, and the dense
+#: finite-element matrices grow with the square of the node count.
+MAX_STATIONS = 200
+
+#: Largest magnitude of any number of a structure: keeps every matrix entry
+#: (EI/h³, m h, ...) and their products far from overflow.
+MAX_VALUE = 1.0e30
+
 
 class PointMass(pydantic.BaseModel):
     """A concentrated mass on the axis: engine, payload, tank, ballast."""
@@ -70,8 +84,8 @@ class PointMass(pydantic.BaseModel):
     model_config = pydantic.ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
     station: float
-    mass: float = pydantic.Field(ge=0.0)
-    rotary_inertia: float = pydantic.Field(0.0, ge=0.0)
+    mass: float = pydantic.Field(ge=0.0, le=MAX_VALUE)
+    rotary_inertia: float = pydantic.Field(0.0, ge=0.0, le=MAX_VALUE)
 
 
 def _fail(location: tuple[Any, ...], expected: str, got: Any) -> ValidationError:
@@ -102,12 +116,13 @@ class Structure(pydantic.BaseModel):
 
     model_config = pydantic.ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
-    length: float = pydantic.Field(gt=0.0)
-    stations: list[float] = pydantic.Field(min_length=2)
-    bending_stiffness: list[pydantic.PositiveFloat]
-    mass_per_length: list[pydantic.PositiveFloat]
-    axial_stiffness: list[pydantic.PositiveFloat] | None = None
-    point_masses: list[PointMass] = pydantic.Field(default_factory=list)
+    length: float = pydantic.Field(gt=0.0, le=MAX_VALUE)
+    stations: list[float] = pydantic.Field(min_length=2, max_length=MAX_STATIONS)
+    bending_stiffness: list[Annotated[float, pydantic.Field(gt=0.0, le=MAX_VALUE)]]
+    mass_per_length: list[Annotated[float, pydantic.Field(gt=0.0, le=MAX_VALUE)]]
+    axial_stiffness: list[Annotated[float, pydantic.Field(gt=0.0, le=MAX_VALUE)]] | None = None
+    point_masses: list[PointMass] = pydantic.Field(default_factory=list,
+                                                   max_length=MAX_STATIONS)
 
     @pydantic.model_validator(mode="after")
     def _consistent(self) -> Structure:
@@ -128,10 +143,29 @@ class Structure(pydantic.BaseModel):
             if values is not None and len(values) != len(stations):
                 raise _fail((name,), f"{len(stations)} values, one per station",
                             len(values))
+        for name in ("bending_stiffness", "mass_per_length", "axial_stiffness"):
+            values = getattr(self, name)
+            if values is None:
+                continue
+            largest = max(values)
+            for i, value in enumerate(values):
+                if value * MAX_SPREAD < largest:
+                    raise _fail((name, i), f"a value within a factor {MAX_SPREAD:g} of the "
+                                f"largest, {largest!r}", value)
+        distributed = sum(0.5 * (a + b) * (x1 - x0) for a, b, x0, x1 in zip(
+            self.mass_per_length[:-1], self.mass_per_length[1:], stations[:-1], stations[1:],
+            strict=True))
         for i, point in enumerate(self.point_masses):
             if not 0.0 <= point.station <= length:
                 raise _fail(("point_masses", i, "station"),
                             f"a station on the body, 0 .. {length!r}", point.station)
+            if point.mass > MAX_SPREAD * distributed:
+                raise _fail(("point_masses", i, "mass"), f"at most {MAX_SPREAD:g} times the "
+                            f"distributed mass, {distributed!r} kg", point.mass)
+            if point.rotary_inertia > MAX_SPREAD * distributed * length**2:
+                raise _fail(("point_masses", i, "rotary_inertia"), f"at most {MAX_SPREAD:g} "
+                            f"times M l^2 of the distributed mass, "
+                            f"{distributed * length**2!r} kg m^2", point.rotary_inertia)
         return self
 
 

@@ -60,6 +60,12 @@ def test_issue_example_is_valid_with_defaults() -> None:
     ({"point_masses": [{"station": 1.0, "mass": 5.0, "inertia": 1.0}]},
      ("point_masses", 0, "inertia")),
     ({"stiffness": 1.0}, ("stiffness",)),
+    ({"bending_stiffness": [2.0e6, 6.0e6, 1.0, 8.0e6, 5.0e6]}, ("bending_stiffness", 2)),
+    ({"mass_per_length": [40.0, 90.0, 110.0, 100.0, 1e31]}, ("mass_per_length", 4)),
+    ({"point_masses": [{"station": 1.0, "mass": 1e10}]}, ("point_masses", 0, "mass")),
+    ({"point_masses": [{"station": 1.0, "mass": 1.0, "rotary_inertia": 1e12}]},
+     ("point_masses", 0, "rotary_inertia")),
+    ({"stations": list(np.linspace(0.0, 12.0, 201))}, ("stations",)),
     ({"bending_stiffness": [2.0e6, 6.0e6, float("nan"), 8.0e6, 5.0e6]},
      ("bending_stiffness", 2)),
 ])

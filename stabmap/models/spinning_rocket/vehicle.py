@@ -23,6 +23,8 @@ import pydantic
 
 from stabmap.models.base import Coordinate
 from stabmap.models.structure import (
+    MAX_STATIONS,
+    MAX_VALUE,
     BendingMode,
     Structure,
     density_ratio,
@@ -55,9 +57,9 @@ class Aerodynamics(pydantic.BaseModel):
 
     model_config = pydantic.ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
-    air_density: float = pydantic.Field(gt=0.0)
-    reference_area: float = pydantic.Field(gt=0.0)
-    stations: list[AerodynamicStation] = pydantic.Field(min_length=1)
+    air_density: float = pydantic.Field(gt=0.0, le=MAX_VALUE)
+    reference_area: float = pydantic.Field(gt=0.0, le=MAX_VALUE)
+    stations: list[AerodynamicStation] = pydantic.Field(min_length=1, max_length=MAX_STATIONS)
 
 
 def _structure_of(values: Mapping[str, Any]) -> Structure | None:
