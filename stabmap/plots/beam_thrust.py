@@ -234,7 +234,8 @@ def _draw_against_thrust(result: Result, options: FigureOptions) -> Figure:
     if clipped:
         handles.append(Line2D([], [], ls="none", label=f"{clipped} curve"
                               f"{'s start' if clipped > 1 else ' starts'} above "
-                              rf"$\bar\omega$ = {y_top:.3g}"))
+                              + (f"{y_top:.3g} Hz" if _hertz(result) != 1.0
+                                 else rf"$\bar\omega$ = {y_top:.3g}")))
     if handles:
         figure.legend(handles=handles, loc="outside lower center",
                       ncol=2 if count == 1 else 4, frameon=False)
