@@ -340,12 +340,14 @@ class ThrustProjection:
     ----------
     elastic, axial
         E and A, shape (m, m).
-    end
-        M⁻¹ b(l) · (unit scaling), shape (m+1,) before reduction (internal).
     model
         The finite-element model the projection came from.
     basis
         DOF vectors of (translation, rotation, modes[, attachment]), (d, m+1).
+    inverse_mass
+        M⁻¹ of the basis (before the translation is eliminated), (m+1, m+1).
+    modes, enriched
+        N and whether the attachment function is included.
     """
 
     elastic: np.ndarray
