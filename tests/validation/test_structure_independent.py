@@ -12,7 +12,7 @@ import pytest
 
 from stabmap.models import structure as st
 from stabmap.numerics.beam_elements import refine_until_converged
-from tests.validation import structure_collocation as ref
+from tests.validation import structure_shooting as ref
 
 UNIFORM = st.Structure(length=1.0, stations=[0.0, 1.0], bending_stiffness=[1.0, 1.0],
                        mass_per_length=[1.0, 1.0])
