@@ -22,7 +22,8 @@ def test_every_model_and_analysis_has_a_case() -> None:
 
     expected = {f"{model}_{analysis}".replace("-", "_") for model, analysis in ANALYSES
                 if model != "toy"}
-    assert expected == set(CASE_NAMES)
+    # plus the SI variants of a real vehicle (parameters.structure)
+    assert expected == {name for name in CASE_NAMES if not name.endswith("_structure")}
 
 
 @pytest.mark.parametrize("name", CASE_NAMES)
@@ -50,7 +51,8 @@ def test_parts_split_the_file(results: dict[str, Path], name: str) -> None:
     assert set(grid.data_vars) | set(products.data_vars) == set(whole.data_vars)
     assert not set(grid.data_vars) & set(products.data_vars)
     for variable in products.data_vars.values():  # each product converts on its own
-        assert len(variable.to_dataframe()) == variable.size
+        if variable.ndim:  # a scalar product (a value per case) is no table
+            assert len(variable.to_dataframe()) == variable.size
 
 
 def test_unknown_part_is_one_line(results: dict[str, Path]) -> None:
