@@ -1,8 +1,9 @@
 """One small real result per model x analysis, run once per session.
 
-The cases are in ``tests/files/cases/`` (one per model and analysis, a few
-seconds each, and the SI variants of a ``structure`` case, ``*_structure``); the file-format tests (CF rules, the CF checker, the parts of a
-file and their ``to_dataframe``) read these outputs.
+The cases are in ``tests/files/cases/``: one per model and analysis, a few
+seconds each, and the SI variants of a ``structure`` case (``*_structure``).
+The file-format tests (CF rules, the CF checker, the parts of a file and
+their ``to_dataframe``) read these outputs.
 """
 
 from __future__ import annotations
