@@ -13,6 +13,7 @@ import matplotlib as mpl
 import numpy as np
 from matplotlib.figure import Figure
 
+from stabmap.plots import save_figure
 from stabmap.result import Result
 
 _LABELS = {
@@ -42,7 +43,7 @@ def _frequency_curves(real: np.ndarray, imag: np.ndarray
     return real_frequency, coalesced_frequency, complex_
 
 
-def plot_constant(result: Result, path: str | Path) -> None:
+def plot_constant(result: Result, path: str | Path | None) -> Figure:
     """Frequency ω̄ = ω/ω1 against thrust T̄0 for each curve family.
 
     Solid: real frequencies; dotted: oscillation frequency Re √ω̄² of a
@@ -132,14 +133,14 @@ def plot_constant(result: Result, path: str | Path) -> None:
     figure.suptitle(f"{result.attrs.get('name', 'beam-thrust')}: frequency vs thrust"
                     + (f" ({fixed})" if fixed else ""), fontsize=10)
     figure.tight_layout()
-    figure.savefig(path, dpi=120)
+    return save_figure(figure, path, dpi=120)
 
 
 _MARKERS = {0: "x", 1: "o", 2: "s"}
 _MECHANISMS = {0: "none found", 1: "coalescence", 2: "frequency through zero"}
 
 
-def plot_critical(result: Result, path: str | Path) -> None:
+def plot_critical(result: Result, path: str | Path | None) -> Figure:
     """Critical thrust against the last sweep axis (typically N), one line per
     value of the other axes; marker shape gives the mechanism; grey lines give
     the Euler load π² and Silverberg's N → ∞ limit for the controlled beam."""
@@ -184,4 +185,4 @@ def plot_critical(result: Result, path: str | Path) -> None:
     ax.legend(fontsize=8)
     ax.set_title(f"{result.attrs.get('name', 'beam-thrust')}: critical thrust", fontsize=10)
     figure.tight_layout()
-    figure.savefig(path, dpi=120)
+    return save_figure(figure, path, dpi=120)

@@ -12,6 +12,7 @@ import numpy as np
 from matplotlib.colors import LogNorm
 from matplotlib.figure import Figure
 
+from stabmap.plots import save_figure
 from stabmap.result import Result
 
 _AXIS_LABELS = {
@@ -33,7 +34,7 @@ def _as_text(value: object) -> str:
     return value.decode() if isinstance(value, bytes) else str(value)
 
 
-def plot_pulsating(result: Result, path: str | Path) -> None:
+def plot_pulsating(result: Result, path: str | Path | None) -> Figure:
     """Draw the chart: slow axis (thrust) against Ω̄, regions from located edges.
 
     Unstable intervals (``unstable_lo``/``unstable_hi``) are filled black per
@@ -55,8 +56,7 @@ def plot_pulsating(result: Result, path: str | Path) -> None:
         axes.plot(x, np.asarray(data["growth_rate"], dtype=float).ravel())
         axes.set_xlabel(_AXIS_LABELS["forcing_frequency"])
         axes.set_ylabel("growth rate per unit tau")
-        figure.savefig(path, dpi=130)
-        return
+        return save_figure(figure, path, dpi=130)
     y = np.asarray(data[slow_name], dtype=float)
     growth = np.asarray(data["growth_rate"], dtype=float)
     stable = np.asarray(data["stable"])
@@ -124,4 +124,4 @@ def plot_pulsating(result: Result, path: str | Path) -> None:
     if parameters.get("basis", "free-free") != "free-free":
         details.append(f"basis={parameters['basis']}")
     axes.set_title(title + ("\n" + ", ".join(details) if details else ""), fontsize=9)
-    figure.savefig(path, dpi=130)
+    return save_figure(figure, path, dpi=130)

@@ -7,11 +7,15 @@ Reads a stored ``spinning-rocket``/``boundary`` result; computes no physics
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from stabmap.plots import save_figure
 from stabmap.result import Result
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 # overlay variable -> (label, line style); x/y picked from its dimension
 _OVERLAYS: dict[str, tuple[str, Any]] = {
@@ -68,7 +72,7 @@ def _panel(axis: Any, result: Result, speed_scale: float, spin_scale: float, tit
     axis.set_title(title, fontsize=9)
 
 
-def plot_boundary(result: Result, path: str | Path) -> None:
+def plot_boundary(result: Result, path: str | Path | None) -> Figure:
     """Draw the P-U chart: raw (P/omega_B, U/(omega_B l)) and normalised axes.
 
     Parameters
@@ -84,8 +88,7 @@ def plot_boundary(result: Result, path: str | Path) -> None:
     from matplotlib.patches import Patch
 
     if set(result.dims["instability_mechanism"]) != {"spin", "speed"}:
-        _plot_generic(result, path)
-        return
+        return _plot_generic(result, path)
     speed_scale = float(result.attrs.get("speed_scale_UcrP0", np.nan))
     spin_scale = float(result.attrs.get("spin_scale_PcrU0", 1.0))
     panels = 2 if np.isfinite(speed_scale) and speed_scale > 0 else 1
@@ -108,10 +111,10 @@ def plot_boundary(result: Result, path: str | Path) -> None:
     figure.suptitle(f"spinning rocket (Tomita) {name}, equations: {equations}".strip(),
                     fontsize=10)
     figure.tight_layout(rect=(0, 0.14, 1, 0.95))
-    figure.savefig(path, dpi=120)
+    return save_figure(figure, path, dpi=120)
 
 
-def _plot_generic(result: Result, path: str | Path) -> None:
+def _plot_generic(result: Result, path: str | Path | None) -> Figure:
     """Sweeps other than exactly (spin, speed): growth rate or type map.
 
     One axis: growth rate against it.  More: the type map over the last two
@@ -143,4 +146,4 @@ def _plot_generic(result: Result, path: str | Path) -> None:
     where = ", ".join(f"{name} = {np.asarray(result.data[name])[0]:.4g}" for name in first)
     axis.set_title(f"spinning rocket {where}".strip(), fontsize=9)
     figure.tight_layout()
-    figure.savefig(path, dpi=120)
+    return save_figure(figure, path, dpi=120)

@@ -6,10 +6,15 @@ Each function reads a stored :class:`~stabmap.result.Result`; nothing is recompu
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
+from stabmap.plots import save_figure
 from stabmap.result import Result
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 KIND_LABELS = {
     0: "Hopf",
@@ -93,7 +98,7 @@ def _draw_bifurcations(ax, result: Result) -> None:  # noqa: ANN001
         ax.annotate(text, (a, y), textcoords="offset points", xytext=offset, fontsize=7)
 
 
-def plot_amplitude(result: Result, path: str | Path) -> None:
+def plot_amplitude(result: Result, path: str | Path | None) -> Figure:
     """α0–amplitude bifurcation diagram (top) and μ̃, p̃1 vs α0 (bottom, paper Fig. 5).
 
     Top: MTS amplitude √(−μ̃/2p̃1) (line), simulated amplitudes from the case's
@@ -176,10 +181,10 @@ def plot_amplitude(result: Result, path: str | Path) -> None:
     bottom.legend(lines, [line.get_label() for line in lines], fontsize=8, loc="upper left")
     bottom.set_title("roll damping and cubic coefficient (paper Fig. 5)", fontsize=10)
     bottom.grid(True, linewidth=0.3)
-    figure.savefig(path, dpi=120)
+    return save_figure(figure, path, dpi=120)
 
 
-def plot_response(result: Result, path: str | Path) -> None:
+def plot_response(result: Result, path: str | Path | None) -> Figure:
     """Roll and pitch time histories per α0: numerical (solid), MTS (dashed)."""
     alpha = np.atleast_1d(np.asarray(result["alpha0_deg"]))
     time = np.asarray(result["time"])
@@ -204,4 +209,4 @@ def plot_response(result: Result, path: str | Path) -> None:
                 ax.legend(fontsize=8, loc="upper right")
             else:
                 ax.set_xlabel("time [s]")
-    figure.savefig(path, dpi=120)
+    return save_figure(figure, path, dpi=120)

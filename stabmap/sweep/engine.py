@@ -40,6 +40,7 @@ from stabmap.models.base import (
     Coordinate,
     Variable,
 )
+from stabmap.sweep.backends import Executor
 from stabmap.sweep.checkpoint import Checkpoint
 
 # Per chunk, the raising points' offsets and exception messages (first line).
@@ -193,8 +194,10 @@ class Engine:
     """Runs one case."""
 
     def __init__(self, case: Case, jobs: int | None = None, chunk_size: int | None = None,
-                 progress: Callable[[int, int], None] | None = None):
+                 progress: Callable[[int, int], None] | None = None,
+                 executor: Executor | None = None):
         self.case = case
+        self.executor = executor  # None: joblib/loky on this machine, below
         self.analysis = case.analysis
         self.jobs = jobs or default_jobs()
         self.points = grid_points(case)
@@ -233,7 +236,13 @@ class Engine:
         self.progress(resumed, total)
         key = (self.case.model, self.analysis.name)
         common = (self.case.fixed, self.case.solver)
-        if self.jobs == 1:
+        if self.executor is not None:
+            stream = self.executor.imap_unordered(
+                _worker, ((key, *common, p, self.grid_descriptions, self.shapes, i)
+                          for i, p in todo))
+            self._collect(stream, finished, total)
+            result = self._assemble(finished, parallel=True)
+        elif self.jobs == 1:
             serial = (_worker(key, *common, p, self.grid_descriptions, self.shapes, i)
                       for i, p in todo)
             self._collect(serial, finished, total)
@@ -314,7 +323,12 @@ class Engine:
             size = FINALIZE_PIECE_POINTS
             pieces = [{k: v[s:s + size] for k, v in points.items()}
                       for s in range(0, count, size)]
-            if not parallel or len(pieces) == 1:
+            if self.executor is not None and len(pieces) > 1:
+                results = list(self.executor.imap_unordered(
+                    _worker, ((key, self.case.fixed, self.case.solver, piece,
+                               self.grid_descriptions, self.shapes, i)
+                              for i, piece in enumerate(pieces))))
+            elif not parallel or len(pieces) == 1:
                 results = [_worker(key, self.case.fixed, self.case.solver, piece,
                                    self.grid_descriptions, self.shapes, i)
                            for i, piece in enumerate(pieces)]

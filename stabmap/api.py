@@ -1,0 +1,388 @@
+"""The Python API: run a case, open a result, draw its figure.
+
+For notebooks and scripts; the command line is a thin layer over the same
+functions (``cli -> api -> sweep/store/plots``)::
+
+    import stabmap
+    result = stabmap.run("configs/tomita_fig4.yaml")          # an xarray.Dataset
+    result = stabmap.run({"model": "spinning-rocket", ...})   # a case as a dict
+    stabmap.plot(result)                                     # a matplotlib Figure
+
+Errors are the same as the command line's one-line messages, raised as
+exceptions: :class:`stabmap.CaseError` for bad input (a case dict's messages
+name the key path, e.g. ``sweep.speed.num``), :class:`stabmap.ResultError`
+for a file that is not a stabmap result.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import copy
+import math
+import os
+import shutil
+import tempfile
+from collections.abc import Callable, Iterator, Mapping
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import yaml
+
+from stabmap.errors import CaseError, ResultError
+
+if TYPE_CHECKING:
+    import xarray
+    from matplotlib.figure import Figure
+
+    from stabmap.case import Case
+    from stabmap.result import Result
+    from stabmap.sweep.engine import SweepResult
+
+# What a case dict is called in messages, where a file has "path:line".
+DICT_SOURCE = "<case dict>"
+
+
+# --------------------------------------------------------------------------
+# Cases
+# --------------------------------------------------------------------------
+
+
+def _plain(value: Any, location: str) -> Any:
+    """A case dict's values as YAML-able Python (numpy arrays and scalars too)."""
+    if isinstance(value, Mapping):
+        plain = {}
+        for key, item in value.items():
+            if not isinstance(key, str):
+                raise CaseError(f"{DICT_SOURCE}: {location or 'case'}: key {key!r}: expected "
+                                "string keys")
+            plain[key] = _plain(item, f"{location}.{key}" if location else key)
+        return plain
+    if isinstance(value, (list, tuple, np.ndarray)):
+        return [_plain(item, f"{location}[{index}]") for index, item in enumerate(value)]
+    if isinstance(value, np.bool_):
+        return bool(value)
+    if isinstance(value, np.integer):
+        return int(value)
+    if isinstance(value, np.floating):
+        return float(value)
+    if isinstance(value, Path):
+        return str(value)
+    if value is None or isinstance(value, (bool, int, float, str)):
+        return value
+    raise CaseError(f"{DICT_SOURCE}: {location}: {type(value).__name__} is not a case "
+                    "value; expected numbers, strings, lists and dicts")
+
+
+class _CaseDumper(yaml.SafeDumper):
+    """Quotes every string that the case loader (YAML 1.2 numbers) would read
+    as something else, so that the stored ``case_yaml`` reads back the same."""
+
+
+def _case_dumper() -> type[yaml.SafeDumper]:
+    if not getattr(_CaseDumper, "_case_resolvers", False):
+        from stabmap.case import _CaseLoader
+
+        for first, resolvers in _CaseLoader.yaml_implicit_resolvers.items():
+            for tag, pattern in resolvers:
+                _CaseDumper.add_implicit_resolver(tag, pattern, [first])
+        _CaseDumper._case_resolvers = True  # type: ignore[attr-defined]
+    return _CaseDumper
+
+
+def case_text(case: Mapping[str, Any]) -> str:
+    """The YAML text of a case dict, as stored in a result's ``case_yaml``."""
+    return yaml.dump(_plain(case, ""), Dumper=_case_dumper(), sort_keys=False,
+                     allow_unicode=True)
+
+
+def load(case: str | os.PathLike[str] | Mapping[str, Any]) -> Case:
+    """Validate a case file path or a case dict exactly as the command line does.
+
+    A dict goes through the same YAML reader as a file (its text is what the
+    result stores in ``case_yaml``); its messages name the key path instead of
+    a line.  A dict without ``name`` is named ``case``.
+    """
+    from stabmap.case import load_case, load_yaml, validate_case
+
+    if isinstance(case, Mapping):
+        data = dict(case)
+        data.setdefault("name", "case")
+        text = case_text(data)
+        parsed, source = load_yaml(text, DICT_SOURCE)
+        source.lines.clear()  # lines of generated text mean nothing to the caller
+        return validate_case(parsed, source, text)
+    if isinstance(case, (str, os.PathLike)):
+        return load_case(Path(case))
+    raise CaseError(f"case: {type(case).__name__}; expected a case file path or a dict "
+                    "with the case-file schema")
+
+
+# --------------------------------------------------------------------------
+# Running
+# --------------------------------------------------------------------------
+
+
+@contextlib.contextmanager
+def exclusive(target: Path) -> Iterator[None]:
+    """Hold an advisory lock on ``target`` for a whole run.
+
+    A second run on the same output (another terminal, a re-submitted job)
+    would otherwise discard or mix the first one's checkpoint.  The kernel
+    releases the lock when its holder dies, even by SIGKILL.
+    """
+    try:
+        import fcntl
+    except ImportError:  # pragma: no cover - not POSIX: no locking
+        yield
+        return
+    target.parent.mkdir(parents=True, exist_ok=True)
+    lock_path = target.with_name(f".{target.name}.lock")
+    handle = open(lock_path, "a+")  # noqa: SIM115 - held for the whole run
+    try:
+        try:
+            fcntl.flock(handle.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            raise CaseError(f"{target}: another stabmap run is writing it; expected one "
+                            "run per output at a time") from None
+        try:
+            yield
+        finally:
+            lock_path.unlink(missing_ok=True)
+    finally:
+        handle.close()
+
+
+def execute(case: Case, target: Path, *, figure: Path | None = None, jobs: int | None = None,
+            backend: str | None = None, scheduler: Any = None, resume: bool = False,
+            overwrite: bool = False, chunk_size: int | None = None,
+            progress: Callable[[int, int], None] | None = None) -> SweepResult:
+    """Sweep a validated case into ``target`` (HDF5) and draw ``figure`` if given.
+
+    The shared core of :func:`run` and ``stabmap run``: one run per output at
+    a time, an existing output or an interrupted run's checkpoint is never
+    replaced silently, the file is published atomically and the checkpoint
+    removed only after.
+    """
+    from stabmap.store import write_result
+    from stabmap.sweep.backends import make_executor
+    from stabmap.sweep.checkpoint import partial_directory
+    from stabmap.sweep.engine import Engine, default_jobs
+
+    if scheduler is not None and jobs is not None:
+        raise CaseError("--jobs: the cluster's workers decide the parallelism with "
+                        "--scheduler; expected --jobs only without --scheduler")
+    with exclusive(target):
+        interrupted = (partial_directory(target) / "manifest.json").is_file()
+        if target.exists() and not overwrite and not (resume and interrupted):
+            hint = ("nothing to resume (no " + str(partial_directory(target)) + "); "
+                    if resume else "")
+            raise CaseError(f"{target}: exists; {hint}expected --overwrite to replace it"
+                            + (" (or --resume to finish the interrupted run in "
+                               f"{partial_directory(target)})" if interrupted else ""))
+        if interrupted and not (resume or overwrite):
+            raise CaseError(f"{partial_directory(target)}: holds the finished chunks of an "
+                            "interrupted run; expected --resume to finish it (or "
+                            "--overwrite to discard it)")
+        # validated before any worker starts: bad input fails fast
+        engine = Engine(case, jobs=jobs, chunk_size=chunk_size, progress=progress)
+        if backend is None and scheduler is None:
+            result = engine.run(target, resume=resume)  # joblib/loky
+        else:
+            executor = make_executor(backend, jobs or default_jobs(), scheduler)
+            try:
+                engine.executor = executor
+                result = engine.run(target, resume=resume)
+            finally:
+                executor.close()
+        write_result(result, target)
+        engine.discard_checkpoint()
+        if figure is not None:
+            draw(target, figure)
+    return result
+
+
+def draw(result_file: Path, figure: Path) -> None:
+    """Draw the figure of a stored result to ``figure`` (PNG), atomically."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from stabmap.plots import get_plotter
+    from stabmap.store import read_result
+
+    result = read_result(result_file)
+    figure.parent.mkdir(parents=True, exist_ok=True)
+    temporary = figure.with_name(f".{figure.stem}.{os.getpid()}.tmp.png")
+    try:
+        get_plotter(result.model, result.analysis)(result, temporary)
+        os.replace(temporary, figure)
+    finally:
+        temporary.unlink(missing_ok=True)
+
+
+def run(case: str | os.PathLike[str] | Mapping[str, Any], *,
+        output: str | os.PathLike[str] | None = None, jobs: int | None = None,
+        scheduler: Any = None, resume: bool = False, overwrite: bool = False,
+        plot: bool = False, backend: str | None = None) -> xarray.Dataset:
+    """Run a case and return its result as an :class:`xarray.Dataset`.
+
+    Parameters
+    ----------
+    case
+        A case file path, or a dict with the case-file schema (numpy arrays and
+        scalars allowed as values), validated exactly as a file is.
+    output
+        HDF5 file to write (and keep).  None: nothing is written except
+        temporary checkpoints, removed when the run ends; the case's
+        ``output`` section is not used.
+    jobs
+        Local worker processes (default: the usable cores).
+    scheduler
+        ``"tcp://HOST:PORT"`` of a dask.distributed scheduler, or a
+        ``distributed.Client``: the chunks run on that cluster.
+    resume
+        Finish the interrupted run of ``output`` (needs ``output``).
+    overwrite
+        Replace an existing ``output``.
+    plot
+        Also draw the figure beside ``output`` (``.png``; needs ``output``).
+    backend
+        ``"loky"`` (default) or ``"dask"`` (a local dask cluster of ``jobs``
+        workers, unless ``scheduler`` is given).
+
+    Returns
+    -------
+    xarray.Dataset
+        Dims, coordinates, ``units``/``long_name`` and root attributes as in
+        the file (loaded into memory; no file stays open).
+
+    Raises
+    ------
+    stabmap.CaseError
+        Bad input: the message names the file and line, or the dict's key path.
+    """
+    validated = load(case)
+    if output is None:
+        if resume:
+            raise CaseError("resume=True: an in-memory run has no checkpoint to resume; "
+                            "expected output= (the interrupted run's file)")
+        if plot:
+            raise CaseError("plot=True: an in-memory run writes no file; expected output= "
+                            "(or stabmap.plot(result) for a Figure)")
+        directory = Path(tempfile.mkdtemp(prefix="stabmap-"))
+        try:
+            target = directory / f"{validated.name}.h5"
+            execute(validated, target, jobs=jobs, backend=backend, scheduler=scheduler)
+            return open_result(target)
+        finally:
+            shutil.rmtree(directory, ignore_errors=True)
+    target = Path(output)
+    if target.is_dir():
+        raise CaseError(f"output={str(target)!r}: is a directory; expected a file path")
+    figure = target.with_suffix(".png") if plot else None
+    if figure is not None and figure.resolve() == target.resolve():
+        raise CaseError(f"output={str(target)!r}: the figure would replace the result; "
+                        "expected an HDF5 path such as results/name.h5")
+    execute(validated, target, figure=figure, jobs=jobs, backend=backend,
+            scheduler=scheduler, resume=resume, overwrite=overwrite)
+    return open_result(target)
+
+
+# --------------------------------------------------------------------------
+# Results
+# --------------------------------------------------------------------------
+
+
+def open_result(path: str | os.PathLike[str]) -> xarray.Dataset:
+    """Read a stabmap HDF5 result into memory as an :class:`xarray.Dataset`.
+
+    Values, dtypes and attributes are as stored: no masking, scaling or
+    time decoding (a ``time`` in seconds stays a float).
+    """
+    import xarray
+
+    file = Path(path)
+    if not file.is_file():
+        raise ResultError(f"{file}: no such result file")
+    try:
+        with xarray.open_dataset(file, engine="h5netcdf", mask_and_scale=False,
+                                 decode_times=False, decode_timedelta=False) as dataset:
+            loaded = dataset.load()
+    except (OSError, ValueError) as error:
+        raise ResultError(f"{file}: cannot open as a stabmap result "
+                          f"({str(error).splitlines()[0][:120]})") from None
+    for key in ("model", "analysis", "case_normalised"):
+        if key not in loaded.attrs:
+            raise ResultError(f"{file}: root attribute {key!r} missing; expected a "
+                              "stabmap result")
+    return loaded
+
+
+def _attribute(value: Any) -> Any:
+    if isinstance(value, bytes):
+        return value.decode()
+    if isinstance(value, np.ndarray) and value.dtype.kind in "OSU":
+        return [v.decode() if isinstance(v, bytes) else str(v) for v in value]
+    if isinstance(value, np.generic):
+        return value.item()
+    return value
+
+
+def _number(value: Any) -> Any:
+    if value in ("inf", "-inf"):
+        return math.inf if value == "inf" else -math.inf
+    return value
+
+
+def as_result(dataset: xarray.Dataset) -> Result:
+    """The plotting layer's :class:`~stabmap.result.Result` of a Dataset."""
+    import json
+
+    from stabmap.result import Result
+
+    result = Result()
+    result.attrs = {key: _attribute(value) for key, value in dataset.attrs.items()}
+    for key in ("model", "analysis", "case_normalised"):
+        if key not in result.attrs:
+            raise ResultError(f"dataset: attribute {key!r} missing; expected a stabmap "
+                              "result (stabmap.run or stabmap.open_result)")
+    for name, variable in list(dataset.coords.items()) + list(dataset.data_vars.items()):
+        result.data[str(name)] = np.asarray(variable.values)
+        result.dims[str(name)] = tuple(str(dim) for dim in variable.dims)
+        result.variable_attrs[str(name)] = {key: _attribute(value)
+                                            for key, value in variable.attrs.items()}
+    normalised = json.loads(result.attrs["case_normalised"])
+    result.axes = tuple(normalised.get("axes", result.attrs.get("axes", ())))
+    result.parameters = {key: _number(value) for key, value in
+                         copy.deepcopy(normalised["parameters"]).items()}
+    result.attrs["solver"] = normalised.get("solver", {})
+    return result
+
+
+def plot(result: xarray.Dataset | str | os.PathLike[str],
+         path: str | os.PathLike[str] | None = None) -> Figure:
+    """Draw the figure of a result (a Dataset or a result file); never recomputes.
+
+    Parameters
+    ----------
+    result
+        What :func:`run` or :func:`open_result` returned, or an HDF5 path.
+    path
+        Also write the figure there (PNG).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        A bare Figure (no pyplot state): displayed by a notebook as it is.
+    """
+    from stabmap.plots import get_plotter
+
+    if isinstance(result, (str, os.PathLike)):
+        from stabmap.store import read_result
+
+        loaded = read_result(Path(result))
+    else:
+        loaded = as_result(result)
+    if path is not None:
+        Path(path).parent.mkdir(parents=True, exist_ok=True)
+    return get_plotter(loaded.model, loaded.analysis)(loaded, path)

@@ -1,0 +1,247 @@
+"""Where chunks run: one executor contract, a joblib/loky and a dask.distributed backend.
+
+An executor takes a picklable module-level function and an iterable of
+argument tuples and yields the function's results as they finish, in any
+order (every result carries its chunk index, so the engine puts them back in
+place).  Tasks are handed out as workers free up, never all at once: a sweep of
+millions of points is thousands of chunks, and a task graph of that size costs
+the scheduler memory and minutes before the first chunk runs.
+
+The numbers do not depend on the backend: every chunk is evaluated by the same
+function on the same points with BLAS held to one thread; only the process it
+runs in differs.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import itertools
+import logging
+from collections.abc import Callable, Iterable, Iterator
+from typing import Any, Protocol
+
+from stabmap import __version__
+from stabmap.errors import CaseError, SolverError
+
+BACKENDS = ("loky", "dask")
+# Seconds to reach an existing scheduler.  A reachable scheduler answers in
+# well under a second even on a loaded login node; the rest is a wrong address
+# or a firewall, which should not look like a hang.
+SCHEDULER_TIMEOUT_SECONDS = 10.0
+# Tasks in flight per worker thread: one running, one queued beside it so that
+# a worker never idles waiting for the client to submit its next chunk.
+IN_FLIGHT_PER_THREAD = 2
+MIN_IN_FLIGHT = 4  # while a cluster's workers are still arriving
+DASK_EXTRA_HINT = "expected dask.distributed installed: pip install 'stabmap[dask]'"
+
+
+class Executor(Protocol):
+    """The contract the sweep engine calls."""
+
+    name: str
+
+    def imap_unordered(self, function: Callable[..., Any],
+                       arguments: Iterable[tuple[Any, ...]]) -> Iterator[Any]:
+        """``function(*args)`` for every tuple, yielded as each finishes."""
+        ...
+
+    def close(self) -> None:
+        """Release workers (a cluster this executor started is shut down)."""
+        ...
+
+
+class LokyExecutor:
+    """Local worker processes through joblib's loky backend (``jobs == 1``: in process)."""
+
+    name = "loky"
+
+    def __init__(self, jobs: int):
+        self.jobs = jobs
+
+    def imap_unordered(self, function: Callable[..., Any],
+                       arguments: Iterable[tuple[Any, ...]]) -> Iterator[Any]:
+        if self.jobs == 1:
+            yield from (function(*args) for args in arguments)
+            return
+        from joblib import Parallel, delayed
+
+        # joblib dispatches lazily, at most 2 * n_jobs tasks ahead (pre_dispatch)
+        with Parallel(n_jobs=self.jobs, return_as="generator_unordered") as parallel:
+            yield from parallel(delayed(function)(*args) for args in arguments)
+
+    def close(self) -> None:
+        """Nothing to release: loky keeps its pool for the next run in this process."""
+
+
+def _stabmap_version_here() -> str:
+    """The version a worker's ``import stabmap`` gives (run on each worker)."""
+    import stabmap
+
+    return str(stabmap.__version__)
+
+
+def _checked_call(expected_version: str, function: Callable[..., Any], *args: Any) -> Any:
+    """Run a task on a worker, refusing a worker with another stabmap version.
+
+    Workers that join after the start-up check (a cluster scaling up) are
+    checked here, at their first task.
+    """
+    found = _stabmap_version_here()
+    if found != expected_version:
+        address = "a worker"
+        with contextlib.suppress(Exception):
+            from distributed import get_worker
+
+            address = str(get_worker().address)
+        raise VersionMismatch(address, found)
+    return function(*args)
+
+
+class VersionMismatch(Exception):
+    """Raised on a worker whose stabmap is not the client's."""
+
+
+def _version_error(versions: dict[str, str]) -> CaseError:
+    listed = "; ".join(f"{address} has {version}" for address, version in
+                       sorted(versions.items()))
+    return CaseError(f"--scheduler: workers with another stabmap version ({listed}); "
+                     f"expected stabmap {__version__} (this client's) on every worker")
+
+
+class DaskExecutor:
+    """Chunks as tasks on a dask.distributed cluster.
+
+    Parameters
+    ----------
+    scheduler
+        ``tcp://HOST:PORT`` of a running scheduler, an existing
+        ``distributed.Client``, or None to start a ``LocalCluster`` of
+        ``jobs`` single-threaded worker processes on this machine.
+    jobs
+        Worker processes of the local cluster (only without ``scheduler``).
+    """
+
+    name = "dask"
+
+    def __init__(self, scheduler: Any = None, jobs: int | None = None):
+        try:
+            import distributed
+        except ImportError:
+            raise CaseError(f"--backend dask: dask.distributed is not installed; "
+                            f"{DASK_EXTRA_HINT}") from None
+        self._distributed = distributed
+        self._cluster: Any = None
+        self._own_client = True
+        if scheduler is not None and not isinstance(scheduler, str):
+            self.client = scheduler  # the user's Client: theirs to close
+            self._own_client = False
+        elif scheduler is not None:
+            self.client = self._connect(scheduler)
+        else:
+            self._cluster = distributed.LocalCluster(
+                n_workers=jobs or 1, threads_per_worker=1, processes=True,
+                dashboard_address=None, silence_logs=logging.ERROR)
+            self.client = distributed.Client(self._cluster, set_as_default=False)
+        try:
+            self._check_versions()
+        except BaseException:
+            self.close()
+            raise
+
+    @staticmethod
+    def _connect(address: str) -> Any:
+        import distributed
+
+        try:
+            return distributed.Client(address, timeout=SCHEDULER_TIMEOUT_SECONDS,
+                                      set_as_default=False)
+        except (OSError, TimeoutError) as error:
+            reason = str(error).splitlines()[0] if str(error) else type(error).__name__
+            raise CaseError(f"--scheduler {address}: unreachable within "
+                            f"{SCHEDULER_TIMEOUT_SECONDS:g} s ({reason[:120]}); expected a "
+                            "running dask scheduler at tcp://HOST:PORT") from None
+        except ValueError as error:  # a malformed address
+            raise CaseError(f"--scheduler {address}: {str(error).splitlines()[0]}; "
+                            "expected tcp://HOST:PORT") from None
+
+    def _check_versions(self) -> None:
+        """Refuse workers whose stabmap is another version (or missing)."""
+        answers = self.client.run(_version_probe, on_error="return")
+        versions: dict[str, str] = {}
+        for address, answer in answers.items():
+            if isinstance(answer, BaseException):
+                versions[address] = f"no usable stabmap ({type(answer).__name__})"
+            elif answer != __version__:
+                versions[address] = str(answer)
+        if versions:
+            raise _version_error(versions)
+
+    def _in_flight(self) -> int:
+        threads = sum(self.client.nthreads().values())
+        return max(MIN_IN_FLIGHT, IN_FLIGHT_PER_THREAD * threads)
+
+    def imap_unordered(self, function: Callable[..., Any],
+                       arguments: Iterable[tuple[Any, ...]]) -> Iterator[Any]:
+        distributed = self._distributed
+        pending = iter(arguments)
+        completed = distributed.as_completed(loop=self.client.loop)
+        futures: set[Any] = set()
+
+        def submit(count: int) -> None:
+            for args in itertools.islice(pending, count):
+                future = self.client.submit(_checked_call, __version__, function, *args,
+                                            pure=False)
+                futures.add(future)
+                completed.add(future)
+
+        try:
+            submit(self._in_flight())
+            for future in completed:
+                try:
+                    result = future.result()
+                except VersionMismatch as error:
+                    address, version = error.args
+                    raise _version_error({address: version}) from None
+                except distributed.KilledWorker as error:
+                    raise SolverError(
+                        f"dask: a chunk killed every worker that ran it ({error}); a "
+                        "crash in native code or the workers' memory limit") from None
+                futures.discard(future)
+                future.release()
+                # one finished, one more in: the count in flight stays bounded
+                # while adapting to workers that join or leave
+                submit(max(1, self._in_flight() - len(futures)))
+                yield result
+        finally:
+            if futures:
+                with contextlib.suppress(Exception):
+                    self.client.cancel(list(futures))
+
+    def close(self) -> None:
+        with contextlib.suppress(Exception):
+            if self._own_client:
+                self.client.close()
+        if self._cluster is not None:
+            with contextlib.suppress(Exception):
+                self._cluster.close()
+
+
+def _version_probe() -> str:
+    # Imported by name on the worker: a worker whose stabmap lacks this
+    # module fails here, and the client reports it as "no usable stabmap".
+    return _stabmap_version_here()
+
+
+def make_executor(backend: str | None, jobs: int, scheduler: Any = None) -> Executor:
+    """The executor for ``--backend`` / ``--scheduler`` (a scheduler implies dask)."""
+    if backend is None:
+        backend = "dask" if scheduler is not None else "loky"
+    if backend not in BACKENDS:
+        raise CaseError(f"--backend {backend}: unknown backend; expected one of: "
+                        f"{', '.join(BACKENDS)}")
+    if backend == "loky":
+        if scheduler is not None:
+            raise CaseError("--backend loky: --scheduler needs the dask backend; expected "
+                            "--backend dask (or no --backend)")
+        return LokyExecutor(jobs)
+    return DaskExecutor(scheduler, jobs)
