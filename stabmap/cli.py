@@ -6,11 +6,9 @@ points (``run``) or files differ (``compare`` exits 1 as ``diff`` does).
 
 from __future__ import annotations
 
-import contextlib
-import os
 import sys
 import traceback
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -112,6 +110,12 @@ def run(
                      ] = False,
     chunk_size: Annotated[int | None, typer.Option("--chunk-size", min=1, hidden=True,
                                                    help="Grid points per chunk.")] = None,
+    backend: Annotated[str | None, typer.Option(
+        "--backend", help="loky (default: local worker processes) or dask (a local dask "
+        "cluster of --jobs workers, or the cluster of --scheduler).")] = None,
+    scheduler: Annotated[str | None, typer.Option(
+        "--scheduler", help="tcp://HOST:PORT of a dask.distributed scheduler (implies "
+        "--backend dask; needs pip install 'stabmap[dask]').")] = None,
 ) -> None:
     """Run a case: sweep, write HDF5, draw the figure."""
 
@@ -130,70 +134,24 @@ def run(
             raise CaseError(f"--output {target}: the figure would replace the result; "
                             "expected an HDF5 path such as results/name.h5")
 
-        from stabmap.store import write_result
-        from stabmap.sweep.checkpoint import partial_directory
-        from stabmap.sweep.engine import Engine
+        from stabmap.api import execute
 
-        with _exclusive(target):  # one run per output at a time
-            interrupted = (partial_directory(target) / "manifest.json").is_file()
-            if target.exists() and not overwrite and not (resume and interrupted):
-                hint = ("nothing to resume (no " + str(partial_directory(target)) + "); "
-                        if resume else "")
-                raise CaseError(f"{target}: exists; {hint}expected --overwrite to replace it"
-                                + (" (or --resume to finish the interrupted run in "
-                                   f"{partial_directory(target)})" if interrupted else ""))
-            if interrupted and not (resume or overwrite):
-                raise CaseError(f"{partial_directory(target)}: holds the finished chunks of an "
-                                "interrupted run; expected --resume to finish it (or "
-                                "--overwrite to discard it)")
-            show = not quiet and sys.stderr.isatty()
-            with _Progress(show, case.name) as progress:
-                engine = Engine(case, jobs=jobs, chunk_size=chunk_size, progress=progress.update)
-                result = engine.run(target, resume=resume)
-            write_result(result, target)
-            engine.discard_checkpoint()
-            if not no_plot:
-                _draw(target, figure)
-            if not quiet:
-                where = f"{target}" + ("" if no_plot else f", {figure}")
-                reused = (f", {result.resumed_chunks} finished chunks reused"
-                          if result.resumed_chunks else "")
-                typer.echo(f"{case.name}: {case.size} points, {result.failed} failed"
-                           f"{_failure_breakdown(result)}, {result.wall_seconds:.1f} s{reused}, "
-                           f"{where}")
-            return EXIT_FAILED_POINTS if result.failed else EXIT_OK
+        show = not quiet and sys.stderr.isatty()
+        with _Progress(show, case.name) as progress:
+            result = execute(case, target, figure=None if no_plot else figure, jobs=jobs,
+                             backend=backend, scheduler=scheduler, resume=resume,
+                             overwrite=overwrite, chunk_size=chunk_size,
+                             progress=progress.update)
+        if not quiet:
+            where = f"{target}" + ("" if no_plot else f", {figure}")
+            reused = (f", {result.resumed_chunks} finished chunks reused"
+                      if result.resumed_chunks else "")
+            typer.echo(f"{case.name}: {case.size} points, {result.failed} failed"
+                       f"{_failure_breakdown(result)}, {result.wall_seconds:.1f} s{reused}, "
+                       f"{where}")
+        return EXIT_FAILED_POINTS if result.failed else EXIT_OK
 
     _guard(body)
-
-
-@contextlib.contextmanager
-def _exclusive(target: Path) -> Iterator[None]:
-    """Hold an advisory lock on ``target`` for a whole run.
-
-    A second run on the same output (another terminal, a re-submitted job)
-    would otherwise discard or mix the first one's checkpoint.  The kernel
-    releases the lock when its holder dies, even by SIGKILL.
-    """
-    try:
-        import fcntl
-    except ImportError:  # pragma: no cover - not POSIX: no locking
-        yield
-        return
-    target.parent.mkdir(parents=True, exist_ok=True)
-    lock_path = target.with_name(f".{target.name}.lock")
-    handle = open(lock_path, "a+")  # noqa: SIM115 - held for the whole run
-    try:
-        try:
-            fcntl.flock(handle.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            raise CaseError(f"{target}: another stabmap run is writing it; expected one "
-                            "run per output at a time") from None
-        try:
-            yield
-        finally:
-            lock_path.unlink(missing_ok=True)
-    finally:
-        handle.close()
 
 
 def _failure_breakdown(result: Any) -> str:
@@ -205,23 +163,6 @@ def _failure_breakdown(result: Any) -> str:
     parts = [f"{count} {result.status_codes.get(int(code), 'status ' + str(code))}"
              for code, count in zip(codes, counts, strict=True)]
     return " (" + "; ".join(parts) + ")"
-
-
-def _draw(result_file: Path, figure: Path) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    from stabmap.plots import get_plotter
-    from stabmap.store import read_result
-
-    result = read_result(result_file)
-    figure.parent.mkdir(parents=True, exist_ok=True)
-    temporary = figure.with_name(f".{figure.stem}.{os.getpid()}.tmp.png")
-    try:
-        get_plotter(result.model, result.analysis)(result, temporary)
-        os.replace(temporary, figure)
-    finally:
-        temporary.unlink(missing_ok=True)
 
 
 @app.command()
@@ -252,7 +193,9 @@ def plot(
         if target.resolve() == result_file.resolve():
             raise CaseError(f"--output {target}: the figure would replace the result; "
                             "expected a .png path")
-        _draw(result_file, target)
+        from stabmap.api import draw
+
+        draw(result_file, target)
         typer.echo(str(target))
         return EXIT_OK
 
