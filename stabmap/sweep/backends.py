@@ -17,6 +17,7 @@ from __future__ import annotations
 import contextlib
 import itertools
 import logging
+import re
 from collections.abc import Callable, Iterable, Iterator
 from typing import Any, Protocol
 
@@ -24,6 +25,7 @@ from stabmap import __version__
 from stabmap.errors import CaseError, SolverError
 
 BACKENDS = ("loky", "dask")
+SCHEDULER_ADDRESS = re.compile(r"tcp://(\[[0-9a-fA-F:]+\]|[A-Za-z0-9_.\-]+):[0-9]{1,5}")
 # Seconds to reach an existing scheduler.  A reachable scheduler answers in
 # well under a second even on a loaded login node; the rest is a wrong address
 # or a firewall, which should not look like a hang.
@@ -138,9 +140,12 @@ class DaskExecutor:
         elif scheduler is not None:
             self.client = self._connect(scheduler)
         else:
+            # no dashboard; its health/metrics server on any free port, not on
+            # 8787, which another cluster on this machine may hold
             self._cluster = distributed.LocalCluster(
                 n_workers=jobs or 1, threads_per_worker=1, processes=True,
-                dashboard_address=None, silence_logs=logging.ERROR)
+                host="127.0.0.1", dashboard_address=None, silence_logs=logging.ERROR,
+                scheduler_kwargs={"dashboard_address": ":0"})
             self.client = distributed.Client(self._cluster, set_as_default=False)
         try:
             self._check_versions()
@@ -152,6 +157,12 @@ class DaskExecutor:
     def _connect(address: str) -> Any:
         import distributed
 
+        # checked here: a malformed address makes distributed leave a
+        # half-built Client whose finaliser hangs 20 s and prints a traceback
+        if not SCHEDULER_ADDRESS.fullmatch(address):
+            raise CaseError(f"--scheduler {address}: not a scheduler address; expected "
+                            "tcp://HOST:PORT (a TLS cluster: pass a distributed.Client to "
+                            "stabmap.run)")
         try:
             return distributed.Client(address, timeout=SCHEDULER_TIMEOUT_SECONDS,
                                       set_as_default=False)
@@ -160,9 +171,6 @@ class DaskExecutor:
             raise CaseError(f"--scheduler {address}: unreachable within "
                             f"{SCHEDULER_TIMEOUT_SECONDS:g} s ({reason[:120]}); expected a "
                             "running dask scheduler at tcp://HOST:PORT") from None
-        except ValueError as error:  # a malformed address
-            raise CaseError(f"--scheduler {address}: {str(error).splitlines()[0]}; "
-                            "expected tcp://HOST:PORT") from None
 
     def _check_versions(self) -> None:
         """Refuse workers whose stabmap is another version (or missing)."""
