@@ -200,12 +200,15 @@ def registered() -> Iterator[None]:
 
 
 def plot(result, path):
-    import matplotlib.pyplot as plt
+    """The plotter contract: draw, write to ``path`` unless None, return the Figure."""
+    from matplotlib.figure import Figure
 
-    figure, axis = plt.subplots()
+    figure = Figure()
+    axis = figure.subplots()
     name = "growth_rate" if "growth_rate" in result else "blas_threads"
     axis.plot(result.data[name].ravel())
-    figure.savefig(path)
-    plt.close(figure)
+    if path is not None:
+        figure.savefig(path)
+    return figure
 
 
