@@ -14,6 +14,7 @@ runs in differs.
 
 from __future__ import annotations
 
+import concurrent.futures
 import contextlib
 import itertools
 import logging
@@ -34,6 +35,7 @@ SCHEDULER_TIMEOUT_SECONDS = 10.0
 # a worker never idles waiting for the client to submit its next chunk.
 IN_FLIGHT_PER_THREAD = 2
 MIN_IN_FLIGHT = 4  # while a cluster's workers are still arriving
+KEPT = "the finished chunks are kept in the output's .partial folder: rerun with --resume"
 DASK_EXTRA_HINT = "expected dask.distributed installed: pip install 'stabmap[dask]'"
 
 
@@ -213,7 +215,17 @@ class DaskExecutor:
                 except distributed.KilledWorker as error:
                     raise SolverError(
                         f"dask: a chunk killed every worker that ran it ({error}); a "
-                        "crash in native code or the workers' memory limit") from None
+                        "crash in native code or the workers' memory limit; "
+                        f"{KEPT}") from None
+                except (OSError, concurrent.futures.CancelledError) as error:
+                    # the scheduler died or the network went: CommClosedError
+                    # is an OSError, futures of a lost client are cancelled
+                    reason = str(error).splitlines()[0] if str(error) else ""
+                    reason = reason.split("for reason: ")[-1].rstrip(".")[:120]
+                    raise SolverError(
+                        "dask: lost the connection to the scheduler "
+                        f"({type(error).__name__}{': ' + reason if reason else ''}); "
+                        f"{KEPT}") from None
                 futures.discard(future)
                 future.release()
                 # one finished, one more in: the count in flight stays bounded

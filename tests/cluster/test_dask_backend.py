@@ -23,6 +23,7 @@ import stabmap
 from stabmap.case import load_case
 from stabmap.cli import app
 from stabmap.compare import compare_results
+from stabmap.errors import SolverError
 from stabmap.store import read_result, write_result
 from stabmap.sweep import backends
 from stabmap.sweep.backends import IN_FLIGHT_PER_THREAD, DaskExecutor
@@ -195,3 +196,32 @@ def test_api_run_on_the_cluster_matches_a_local_api_run(two_workers: LocalDaskCl
         assert np.array_equal(local[name].values, remote[name].values, equal_nan=True), name
     assert not any(toy_work.iterdir()) or sorted(p.name for p in toy_work.iterdir()) == \
         ["case.yaml"]
+
+
+def test_scheduler_lost_mid_run_keeps_the_chunks_for_resume(tmp_path: Path,
+                                                            toy_work: Path) -> None:
+    """The scheduler dies mid-run: a one-line SolverError (not a hang, not a
+    traceback), the finished chunks stay, and a local --resume finishes with
+    the local run's data."""
+    case = load_case(toy_work / "case.yaml")
+    with running_cluster(tmp_path / "lost", workers=1) as doomed:
+        executor = DaskExecutor(doomed.address)
+
+        def progress(done: int, total: int) -> None:
+            if done == 3 and doomed.scheduler is not None:
+                doomed.kill(doomed.scheduler)
+
+        try:
+            with pytest.raises(SolverError, match="lost the connection to the scheduler") as lost:
+                Engine(case, chunk_size=2, progress=progress, executor=executor).run(
+                    toy_work / "out" / "toy.h5")
+        finally:
+            executor.close()
+    assert len(str(lost.value).splitlines()) == 1 and "--resume" in str(lost.value)
+    assert _chunks_on_disk(toy_work / "out" / "toy.h5.partial") >= 3
+    resumed = _invoke([*TOY_RUN[:-1], "--jobs", "1", "--resume"])
+    assert resumed.exit_code == 3, resumed.output
+    assert "finished chunks reused" in resumed.output
+    local = _invoke([*TOY_RUN, "-o", "local.h5", "--jobs", "1"])
+    assert local.exit_code == 3, local.output
+    _identical(toy_work / "local.h5", toy_work / "out" / "toy.h5")
