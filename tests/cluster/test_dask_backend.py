@@ -225,3 +225,14 @@ def test_scheduler_lost_mid_run_keeps_the_chunks_for_resume(tmp_path: Path,
     local = _invoke([*TOY_RUN, "-o", "local.h5", "--jobs", "1"])
     assert local.exit_code == 3, local.output
     _identical(toy_work / "local.h5", toy_work / "out" / "toy.h5")
+
+
+def test_blas_holds_one_thread_in_cluster_workers(two_workers: LocalDaskCluster,
+                                                  toy_work: Path) -> None:
+    """As in loky workers: no thread-count-dependent summation order on a cluster."""
+    probe = TOY_CASE.replace("analysis: map", "analysis: threads").replace(
+        "solver: {delay: 0.1}", "solver: {}")
+    (toy_work / "threads.yaml").write_text(probe)
+    result = stabmap.run("threads.yaml", scheduler=two_workers.address)
+    assert result["blas_threads"].size == 2 * CHUNKS
+    np.testing.assert_array_equal(result["blas_threads"].values, 1.0)
