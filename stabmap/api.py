@@ -186,7 +186,7 @@ def execute(case: Case, target: Path, *, figure: Path | None = None, jobs: int |
                             "--overwrite to discard it)")
         # validated before any worker starts: bad input fails fast
         engine = Engine(case, jobs=jobs, chunk_size=chunk_size, progress=progress)
-        if backend is None and scheduler is None:
+        if scheduler is None and (backend or "loky") == "loky":
             result = engine.run(target, resume=resume)  # joblib/loky
         else:
             executor = make_executor(backend, jobs or default_jobs(), scheduler)

@@ -236,3 +236,12 @@ def test_blas_holds_one_thread_in_cluster_workers(two_workers: LocalDaskCluster,
     result = stabmap.run("threads.yaml", scheduler=two_workers.address)
     assert result["blas_threads"].size == 2 * CHUNKS
     np.testing.assert_array_equal(result["blas_threads"].values, 1.0)
+
+
+def test_api_takes_a_client_and_leaves_it_open(two_workers: LocalDaskCluster,
+                                               toy_work: Path) -> None:
+    with two_workers.client() as client:
+        result = stabmap.run("case.yaml", scheduler=client)
+        assert client.status == "running"  # the user's client: theirs to close
+        assert client.submit(abs, -2).result() == 2
+    assert int(result["status"].size) == 2 * CHUNKS
