@@ -202,6 +202,20 @@ def execute(case: Case, target: Path, *, figure: Path | None = None, jobs: int |
     return result
 
 
+def quiet_distributed_logs() -> None:
+    """Mute distributed's own log handlers (set up when it is imported), for
+    the command line: it logs a lost scheduler with tracebacks on stderr, and
+    the run reports every failure in one line itself."""
+    import logging
+
+    try:
+        import distributed  # noqa: F401 - importing it installs the handlers
+    except ImportError:  # reported by the backend, in one line
+        return
+    for handler in logging.getLogger("distributed").handlers:
+        handler.setLevel(logging.CRITICAL)
+
+
 def draw(result_file: Path, figure: Path) -> None:
     """Draw the figure of a stored result to ``figure`` (PNG), atomically."""
     import matplotlib

@@ -134,10 +134,10 @@ def run(
             raise CaseError(f"--output {target}: the figure would replace the result; "
                             "expected an HDF5 path such as results/name.h5")
 
-        from stabmap.api import execute
+        from stabmap.api import execute, quiet_distributed_logs
 
         if backend is not None or scheduler is not None:
-            _quiet_distributed()
+            quiet_distributed_logs()
         show = not quiet and sys.stderr.isatty()
         with _Progress(show, case.name) as progress:
             result = execute(case, target, figure=None if no_plot else figure, jobs=jobs,
@@ -154,20 +154,6 @@ def run(
         return EXIT_FAILED_POINTS if result.failed else EXIT_OK
 
     _guard(body)
-
-
-def _quiet_distributed() -> None:
-    """Mute distributed's own log handlers (set up when it is imported): it
-    logs a lost scheduler with tracebacks on stderr, and the run reports every
-    failure in one line itself."""
-    import logging
-
-    try:
-        import distributed  # noqa: F401 - importing it installs the handlers
-    except ImportError:  # reported by the backend, in one line
-        return
-    for handler in logging.getLogger("distributed").handlers:
-        handler.setLevel(logging.CRITICAL)
 
 
 def _failure_breakdown(result: Any) -> str:

@@ -93,3 +93,36 @@ def test_the_scan_catches_what_it_forbids() -> None:
     names = [name for _, name in _imports(ast.parse(source), "stabmap.models")]
     for prefix in ("h5py", "stabmap.case", "stabmap.sweep", "matplotlib", "typer"):
         assert any(_is_under(name, prefix) for name in names), prefix
+
+
+# Above the engine: the CLI runs sweeps only through the Python API, the API
+# knows nothing of the command line, and the executors nothing of either.
+UPPER_FORBIDDEN = {
+    "cli.py": ("stabmap.sweep", "joblib", "distributed", "dask"),
+    "api.py": ("stabmap.cli", "typer", "rich"),
+    "sweep/backends.py": ("stabmap.cli", "stabmap.api", "typer", "h5py", "matplotlib"),
+}
+
+
+@pytest.mark.parametrize("name", sorted(UPPER_FORBIDDEN))
+def test_cli_over_api_over_sweep(name: str) -> None:
+    path = PACKAGE / name
+    tree = ast.parse(path.read_text(), filename=str(path))
+    bad = [f"line {line}: {imported}" for line, imported in
+           _imports(tree, _package_name(path))
+           if any(_is_under(imported, prefix) for prefix in UPPER_FORBIDDEN[name])]
+    assert not bad, f"{name} imports across the layers: {bad}"
+
+
+def test_core_install_needs_no_dask() -> None:
+    """dask/distributed are an optional extra: no module imports them at import time."""
+    bad = []
+    for path in sorted(PACKAGE.rglob("*.py")):
+        tree = ast.parse(path.read_text(), filename=str(path))
+        for node in tree.body:  # module level only; imports inside functions are lazy
+            if isinstance(node, (ast.Import, ast.ImportFrom)):
+                names = ([alias.name for alias in node.names] if isinstance(node, ast.Import)
+                         else [node.module or ""])
+                bad += [f"{path.name}:{node.lineno}: {n}" for n in names
+                        if _is_under(n, "distributed") or _is_under(n, "dask")]
+    assert not bad, bad
