@@ -247,8 +247,8 @@ def run(case: str | os.PathLike[str] | Mapping[str, Any], *,
         scalars allowed as values), validated exactly as a file is.
     output
         HDF5 file to write (and keep).  None: nothing is written except
-        temporary checkpoints, removed when the run ends; the case's
-        ``output`` section is not used.
+        temporary checkpoints, removed when the run ends.  The case's own
+        ``output`` section is never used here (it is the command line's).
     jobs
         Local worker processes (default: the usable cores).
     scheduler
