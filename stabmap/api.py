@@ -216,15 +216,15 @@ def quiet_distributed_logs() -> None:
         handler.setLevel(logging.CRITICAL)
 
 
-def draw(result_file: Path, figure: Path) -> None:
-    """Draw the figure of a stored result to ``figure`` (PNG), atomically."""
+def draw(result_file: Path | Result, figure: Path) -> None:
+    """Draw the figure of a stored result (its file, or read) to ``figure``, atomically."""
     import matplotlib
 
     matplotlib.use("Agg")
     from stabmap.plots import get_plotter
     from stabmap.store import read_result
 
-    result = read_result(result_file)
+    result = read_result(result_file) if isinstance(result_file, Path) else result_file
     figure.parent.mkdir(parents=True, exist_ok=True)
     temporary = figure.with_name(f".{figure.stem}.{os.getpid()}.tmp.png")
     try:
@@ -389,7 +389,7 @@ def plot(result: xarray.Dataset | str | os.PathLike[str],
     matplotlib.figure.Figure
         A bare Figure (no pyplot state): displayed by a notebook as it is.
     """
-    from stabmap.plots import get_plotter
+    from stabmap import plots
 
     if isinstance(result, (str, os.PathLike)):
         from stabmap.store import read_result
@@ -397,6 +397,6 @@ def plot(result: xarray.Dataset | str | os.PathLike[str],
         loaded = read_result(Path(result))
     else:
         loaded = as_result(result)
-    if path is not None:
-        Path(path).parent.mkdir(parents=True, exist_ok=True)
-    return get_plotter(loaded.model, loaded.analysis)(loaded, path)
+    if path is not None:  # the file exactly as `stabmap plot` writes it
+        draw(loaded, Path(path))
+    return plots.draw(loaded)

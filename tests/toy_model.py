@@ -177,7 +177,7 @@ def register() -> None:
 
     for key, attribute in KEYS.items():
         models.ANALYSES[key] = f"tests.toy_model:{attribute}"
-        plots.PLOTS[key] = "tests.toy_model:plot"
+        plots.PLOTS[key] = "tests.toy_model:plot_toy"
 
 
 def unregister() -> None:
@@ -199,16 +199,18 @@ def registered() -> Iterator[None]:
         unregister()
 
 
-def plot(result, path):
-    """The plotter contract: draw, write to ``path`` unless None, return the Figure."""
+def draw_toy(result, options):
+    """The drawing half of the plotter contract: a bare Figure, not saved."""
     from matplotlib.figure import Figure
 
     figure = Figure()
     axis = figure.subplots()
     name = "growth_rate" if "growth_rate" in result else "blas_threads"
     axis.plot(result.data[name].ravel())
-    if path is not None:
-        figure.savefig(path)
     return figure
+
+
+def plot_toy(result, path):
+    draw_toy(result, None).savefig(path)
 
 

@@ -1,17 +1,17 @@
-"""Diagrams.  Each reads a stored result; none recomputes physics."""
+"""Diagrams.  Each reads a stored result; none recomputes physics.
+
+Every ``(model, analysis)`` has a ``plot_*(result, path)`` that writes the
+figure file and a ``draw_*(result, options) -> Figure`` behind it that only
+draws (what tests and the Python API use).
+"""
 
 from __future__ import annotations
 
 import importlib
 from collections.abc import Callable
-from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import Any
 
-if TYPE_CHECKING:
-    from matplotlib.figure import Figure
-
-# (model, analysis) -> "module:function"; function(result, path) draws the figure,
-# writes it to path (a PNG) unless path is None, and returns it.
+# (model, analysis) -> "module:function"; function(result, path) draws the PNG.
 PLOTS: dict[tuple[str, str], str] = {
     ("beam-thrust", "constant"): "stabmap.plots.beam_thrust:plot_constant",
     ("beam-thrust", "critical"): "stabmap.plots.beam_thrust:plot_critical",
@@ -22,15 +22,23 @@ PLOTS: dict[tuple[str, str], str] = {
 }
 
 
-def get_plotter(model: str, analysis: str) -> Callable[..., Figure]:
+def get_plotter(model: str, analysis: str) -> Callable[..., None]:
     """Import and return the plotting function for ``(model, analysis)``."""
     module_name, attribute = PLOTS[(model, analysis)].split(":")
     return getattr(importlib.import_module(module_name), attribute)
 
 
-def save_figure(figure: Figure, path: str | Path | None, dpi: int) -> Figure:
-    """Write ``figure`` to ``path`` (unless None) and return it, for the API's
-    ``stabmap.plot`` to hand the Figure itself to a notebook."""
-    if path is not None:
-        figure.savefig(path, dpi=dpi)
-    return figure
+def draw(result: Any) -> Any:
+    """The :class:`~matplotlib.figure.Figure` of ``result``, drawn, not saved.
+
+    Uses the style and slice of the result's stored case file; the caller
+    closes nothing (a bare Figure holds no pyplot state).
+    """
+    from stabmap.plots.common import figure_options, style_context
+
+    module_name, attribute = PLOTS[(result.model, result.analysis)].split(":")
+    drawer = getattr(importlib.import_module(module_name),
+                     attribute.replace("plot_", "draw_", 1))
+    options = figure_options(result)
+    with style_context(options):
+        return drawer(result, options)
