@@ -23,7 +23,7 @@ from collections.abc import Callable, Iterable, Iterator
 from typing import Any, Protocol
 
 from stabmap import __version__
-from stabmap.errors import CaseError, SolverError
+from stabmap.errors import CaseError
 
 BACKENDS = ("loky", "dask")
 SCHEDULER_ADDRESS = re.compile(r"tcp://(\[[0-9a-fA-F:]+\]|[A-Za-z0-9_.\-]+):[0-9]{1,5}")
@@ -35,7 +35,6 @@ SCHEDULER_TIMEOUT_SECONDS = 10.0
 # a worker never idles waiting for the client to submit its next chunk.
 IN_FLIGHT_PER_THREAD = 2
 MIN_IN_FLIGHT = 4  # while a cluster's workers are still arriving
-KEPT = "the finished chunks are kept in the output's .partial folder: rerun with --resume"
 DASK_EXTRA_HINT = "expected dask.distributed installed: pip install 'stabmap[dask]'"
 
 
@@ -99,6 +98,13 @@ def _checked_call(expected_version: str, function: Callable[..., Any], *args: An
             address = str(get_worker().address)
         raise VersionMismatch(address, found)
     return function(*args)
+
+
+class ExecutorLost(Exception):
+    """The executor cannot go on (workers or scheduler gone for good).
+
+    The engine reports it in one line with the finished chunks it keeps.
+    """
 
 
 class VersionMismatch(Exception):
@@ -213,19 +219,18 @@ class DaskExecutor:
                     address, version = error.args
                     raise _version_error({address: version}) from None
                 except distributed.KilledWorker as error:
-                    raise SolverError(
-                        f"dask: a chunk killed every worker that ran it ({error}); a "
-                        "crash in native code or the workers' memory limit; "
-                        f"{KEPT}") from None
+                    raise ExecutorLost(
+                        f"dask: a chunk killed every worker that ran it ({error}): a "
+                        "crash in native code or the workers' memory limit") from None
                 except (OSError, concurrent.futures.CancelledError) as error:
                     # the scheduler died or the network went: CommClosedError
                     # is an OSError, futures of a lost client are cancelled
                     reason = str(error).splitlines()[0] if str(error) else ""
                     reason = reason.split("for reason: ")[-1].rstrip(".")[:120]
-                    raise SolverError(
+                    raise ExecutorLost(
                         "dask: lost the connection to the scheduler "
-                        f"({type(error).__name__}{': ' + reason if reason else ''}); "
-                        f"{KEPT}") from None
+                        f"({type(error).__name__}{': ' + reason if reason else ''})"
+                    ) from None
                 futures.discard(future)
                 future.release()
                 # one finished, one more in: the count in flight stays bounded

@@ -40,7 +40,7 @@ from stabmap.models.base import (
     Coordinate,
     Variable,
 )
-from stabmap.sweep.backends import Executor
+from stabmap.sweep.backends import Executor, ExecutorLost
 from stabmap.sweep.checkpoint import Checkpoint
 
 # Per chunk, the raising points' offsets and exception messages (first line).
@@ -240,8 +240,13 @@ class Engine:
             stream = self.executor.imap_unordered(
                 _worker, ((key, *common, p, self.grid_descriptions, self.shapes, i)
                           for i, p in todo))
-            self._collect(stream, finished, total)
-            result = self._assemble(finished, parallel=True)
+            try:
+                self._collect(stream, finished, total)
+                result = self._assemble(finished, parallel=True)
+            except ExecutorLost as error:
+                raise SolverError(f"{error}; the {len(finished)} finished chunks are kept "
+                                  f"in {self._checkpoint.directory}: rerun with --resume"
+                                  ) from None
         elif self.jobs == 1:
             serial = (_worker(key, *common, p, self.grid_descriptions, self.shapes, i)
                       for i, p in todo)

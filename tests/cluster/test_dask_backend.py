@@ -217,7 +217,10 @@ def test_scheduler_lost_mid_run_keeps_the_chunks_for_resume(tmp_path: Path,
                     toy_work / "out" / "toy.h5")
         finally:
             executor.close()
-    assert len(str(lost.value).splitlines()) == 1 and "--resume" in str(lost.value)
+    message = str(lost.value)
+    assert len(message.splitlines()) == 1 and "--resume" in message
+    kept = _chunks_on_disk(toy_work / "out" / "toy.h5.partial")
+    assert f"the {kept} finished chunks are kept in" in message
     assert _chunks_on_disk(toy_work / "out" / "toy.h5.partial") >= 3
     resumed = _invoke([*TOY_RUN[:-1], "--jobs", "1", "--resume"])
     assert resumed.exit_code == 3, resumed.output
