@@ -62,7 +62,7 @@ from stabmap.numerics.floquet import (
     stability_margin,
     z_tolerance,
 )
-from stabmap.numerics.hill import hill_floquet
+from stabmap.numerics.hill import hill_floquet, hill_harmonics, hill_matrix_size
 
 
 class PulsatingOptions(pydantic.BaseModel):
@@ -91,6 +91,18 @@ class PulsatingOptions(pydantic.BaseModel):
         bound.
     refinements
         Floquet: step doublings allowed per point (see ``max_z_error``).
+    max_steps
+        Floquet: step budget, the most steps one integration over a half
+        period may take.  A point that needs more (large thrust, very low
+        forcing frequency: the steps grow like ``sqrt(||F||) / Ω̄``) is not
+        integrated and is recorded as not converged (status 3) at once; a
+        refinement that would exceed the budget is not made (the point stays
+        status 3 if its error is still above ``max_z_error``).
+    max_matrix_size
+        Hill: the largest truncated Hill matrix, of order ``(2H + 1) 2m``
+        with the check harmonics included (its eigenvalues cost
+        ``O(size^3)``); a point that needs a larger one is recorded as not
+        converged (status 3) without being computed.
     resonance_tolerance
         Points with ``|sin(π σ̄)|`` below this are at longitudinal
         resonance, where G is unbounded: status 4, no values.
@@ -123,6 +135,11 @@ class PulsatingOptions(pydantic.BaseModel):
     check_harmonics: int = pydantic.Field(4, ge=1, le=50)
     max_z_error: float = pydantic.Field(1e-7, gt=0.0)
     refinements: int = pydantic.Field(3, ge=0, le=10)
+    # ~3 s per point at two modes; the Fig. 7-9 charts need at most 236
+    # (1.9e3 after three refinements), far inside the budget
+    max_steps: int = pydantic.Field(100_000, ge=16, le=100_000_000)
+    # a complex eigenproblem of order 1200 takes ~1 s; the Fig. 7-9 charts need <= 468
+    max_matrix_size: int = pydantic.Field(1200, ge=16, le=20_000)
     resonance_tolerance: float = pydantic.Field(1e-9, gt=0.0, lt=0.1)
     loci_order: int = pydantic.Field(1, ge=1, le=4)
     edge_tolerance: float = pydantic.Field(1e-8, gt=0.0, le=1e-2)
@@ -132,6 +149,11 @@ class PulsatingOptions(pydantic.BaseModel):
     search_resolution: float = pydantic.Field(1e-6, gt=0.0, le=1e-2)
     max_intervals: int = pydantic.Field(24, ge=1, le=1000)
 
+
+MAX_FREQUENCY_RATIO = 1.0e4
+"""Largest σ̄ = Ω̄/ω̄L whose G is computed: its Gauss-Legendre quadrature takes
+about π σ̄ / 2 nodes (1.6e4 here); beyond, the point is not converged (status
+3), instead of a quadrature order that cannot be allocated."""
 
 STATUS_CODES: dict[int, str] = {}
 """No model-specific codes: longitudinal resonance is ``STATUS_SINGULAR`` (4),
@@ -170,11 +192,33 @@ def at_resonance(ratio: np.ndarray, tolerance: float) -> np.ndarray:
     return (ratio > 0.5) & (np.abs(np.sin(np.pi * ratio)) < tolerance)
 
 
+def _floquet_steps(mean: np.ndarray, amplitude: np.ndarray, frequency: np.ndarray,
+                   solver: PulsatingOptions) -> np.ndarray:
+    """Half-period step counts; above ``solver.max_steps`` where over budget."""
+    with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
+        period = 2.0 * np.pi / frequency
+        norm = np.linalg.norm(mean, axis=(-2, -1)) + np.linalg.norm(amplitude, axis=(-2, -1))
+    return half_period_steps(period, norm, solver.steps_per_radian, solver.minimum_steps,
+                             limit=solver.max_steps)
+
+
+def _floquet_affordable(mean: np.ndarray, amplitude: np.ndarray, frequency: np.ndarray,
+                        solver: PulsatingOptions) -> np.ndarray:
+    return _floquet_steps(mean, amplitude, frequency, solver) <= solver.max_steps
+
+
+def _hill_affordable(mean: np.ndarray, amplitude: np.ndarray, frequency: np.ndarray,
+                     solver: PulsatingOptions) -> np.ndarray:
+    harmonics = hill_harmonics(mean, frequency, solver.extra_harmonics,
+                               limit=solver.max_matrix_size)
+    size = hill_matrix_size(harmonics + solver.check_harmonics, mean.shape[-1])
+    return size <= solver.max_matrix_size
+
+
 def _floquet_method(mean: np.ndarray, amplitude: np.ndarray, frequency: np.ndarray,
                     solver: PulsatingOptions) -> PointStability:
     period = 2.0 * np.pi / frequency
-    norm = np.linalg.norm(mean, axis=(-2, -1)) + np.linalg.norm(amplitude, axis=(-2, -1))
-    steps = half_period_steps(period, norm, solver.steps_per_radian, solver.minimum_steps)
+    steps = _floquet_steps(mean, amplitude, frequency, solver)
     stiffness = cosine_stiffness(mean, amplitude, frequency)
     result = floquet_even(stiffness, period, steps)
     z, z_error = result.z.copy(), result.z_error.copy()
@@ -182,7 +226,8 @@ def _floquet_method(mean: np.ndarray, amplitude: np.ndarray, frequency: np.ndarr
     # longitudinal resonance) are redone with twice the steps, each on its
     # own: the outcome of a point never depends on the rest of the batch
     for _ in range(solver.refinements):
-        retry = np.nonzero(~(z_error <= solver.max_z_error * (1.0 + np.abs(z).max(axis=-1))))[0]
+        retry = np.nonzero(~(z_error <= solver.max_z_error * (1.0 + np.abs(z).max(axis=-1)))
+                           & (2 * steps <= solver.max_steps))[0]
         if retry.size == 0:
             break
         steps = steps.copy()
@@ -204,6 +249,13 @@ METHODS: dict[str, Callable[..., PointStability]] = {
     "hill": _hill_method,
 }
 """Solver method name -> ``method(F, γG, Ω̄, solver) -> PointStability``."""
+
+AFFORDABLE: dict[str, Callable[..., np.ndarray]] = {
+    "floquet": _floquet_affordable,
+    "hill": _hill_affordable,
+}
+"""Solver method name -> ``affordable(F, γG, Ω̄, solver)``: True where the point
+fits the method's budget (``max_steps``, ``max_matrix_size``)."""
 
 
 def _outputs(fixed: Mapping[str, Any], axes: Mapping[str, np.ndarray],
@@ -272,21 +324,31 @@ def evaluate_points(points: Mapping[str, np.ndarray], solver: PulsatingOptions
         ratio = frequency_ratio(omega, np.asarray(points["longitudinal_frequency"])[group])
         singular = at_resonance(ratio, solver.resonance_tolerance)
         status[group[singular]] = STATUS_SINGULAR
-        index = group[~singular]
+        # G's quadrature needs ~ π σ̄ / 2 nodes: beyond the budget not computed
+        too_fast = ~singular & ~(np.abs(ratio) <= MAX_FREQUENCY_RATIO)
+        status[group[too_fast]] = STATUS_NOT_CONVERGED
+        keep = ~singular & ~too_fast
+        index = group[keep]
         if index.size == 0:
             continue
         arguments = (modes, thrust[index], np.asarray(points["control_gain"])[index],
                      np.asarray(points["sensor_station"])[index])
         mean = constant_thrust_matrix(*arguments, basis=basis)
         amplitude = np.asarray(points["thrust_ratio"], dtype=float)[index, None, None] * (
-            pulsating_thrust_matrix(*arguments, ratio[~singular], basis=basis)
+            pulsating_thrust_matrix(*arguments, ratio[keep], basis=basis)
         )
         finite = np.isfinite(amplitude).all(axis=(-2, -1)) & np.isfinite(mean).all(axis=(-2, -1))
         status[index[~finite]] = STATUS_SINGULAR
         index, mean, amplitude = index[finite], mean[finite], amplitude[finite]
+        frequency = omega[keep][finite]
+        # over the step / matrix budget: not computed, never a made-up monodromy
+        affordable = AFFORDABLE[solver.method](mean, amplitude, frequency, solver)
+        status[index[~affordable]] = STATUS_NOT_CONVERGED
+        index, mean, amplitude = index[affordable], mean[affordable], amplitude[affordable]
+        frequency = frequency[affordable]
         if index.size == 0:
             continue
-        result = method(mean, amplitude, omega[~singular][finite], solver)
+        result = method(mean, amplitude, frequency, solver)
         tolerance = z_tolerance(result.z_error, result.z)
         growth[index] = growth_rate_from_z(result.z, result.period)
         kind[index] = region_type(result.z, tolerance)
@@ -409,7 +471,13 @@ def mettler_loci(frequencies: np.ndarray, order: int, longitudinal_frequency: fl
                 add(wrap(f"omega({names[j]})-omega({names[i]})"),
                     np.abs(frequencies[:, j] - frequencies[:, i]) / k, 2)
     if np.isfinite(longitudinal_frequency):
-        for k in range(1, int(np.floor(frequency_max / longitudinal_frequency)) + 1):
+        # resonances k = σ̄ beyond MAX_FREQUENCY_RATIO lie where no point is
+        # computed; the cap also keeps ω̄L = 1e-300 from asking for 1e300 loci
+        with np.errstate(over="ignore", divide="ignore"):
+            count = np.floor(frequency_max / longitudinal_frequency)
+        count = int(min(count, MAX_FREQUENCY_RATIO)) if np.isfinite(count) else int(
+            MAX_FREQUENCY_RATIO)
+        for k in range(1, count + 1):
             add("omega_L" if k == 1 else f"{k}*omega_L",
                 np.full(rows, k * longitudinal_frequency), 0)
     frequency = np.stack(columns, axis=1) if columns else np.zeros((rows, 0))
@@ -851,6 +919,26 @@ def assign_loci(lower: np.ndarray, upper: np.ndarray, loci: np.ndarray) -> np.nd
     return np.where(none, -1, nearest).astype(np.int16)
 
 
+def _boundaries_drawn(names: list[str]) -> bool:
+    """Whether finalize locates the boundaries: forcing_frequency and one other axis."""
+    return "forcing_frequency" in names and len(names) == 2 and "modes" not in names
+
+
+def check_sweep(fixed: Mapping[str, Any], axes: Mapping[str, np.ndarray],
+                solver: PulsatingOptions) -> None:
+    """Refuse at validation what :func:`_finalize` cannot do (see ``Analysis.check_sweep``).
+
+    The Mettler loci the boundary search starts from depend on the
+    longitudinal frequency (σ̄ = Ω̄/ω̄L), one value per chart.
+    """
+    if _boundaries_drawn(list(axes)) and "longitudinal_frequency" in axes:
+        raise ValueError(
+            "sweep.longitudinal_frequency: the pulsating boundaries over forcing_frequency "
+            "need one longitudinal frequency per chart; expected a fixed "
+            "longitudinal_frequency under parameters (or sweep thrust or thrust_ratio "
+            "beside forcing_frequency)")
+
+
 def _finalize(axes: Mapping[str, np.ndarray], fixed: Mapping[str, Any],
               solver: PulsatingOptions, grid: Mapping[str, np.ndarray],
               evaluate: Callable[[Mapping[str, np.ndarray]], dict[str, np.ndarray]]
@@ -864,7 +952,7 @@ def _finalize(axes: Mapping[str, np.ndarray], fixed: Mapping[str, Any],
         attributes["critical_thrust"] = critical_thrust(
             int(constant["modes"]), float(constant["control_gain"]),
             float(constant["sensor_station"]), basis=basis)
-    if "forcing_frequency" not in names or len(names) != 2 or "modes" in names:
+    if not _boundaries_drawn(names):
         return Finalized(attributes=attributes)
     fast = names.index("forcing_frequency")
     slow_name = names[1 - fast]
@@ -986,6 +1074,7 @@ PULSATING = Analysis(
     solver_options=PulsatingOptions,
     finalize=_finalize,
     status_codes=STATUS_CODES,
+    check_sweep=check_sweep,
     description=(
         "Floquet stability chart of q'' + (F + gamma cos(Omega tau) G) q = 0 (Beal 1965, "
         "Part II): growth rate, Mettler region type, located edges of every unstable "
