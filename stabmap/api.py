@@ -138,31 +138,69 @@ def exclusive(target: Path) -> Iterator[None]:
         return
     target.parent.mkdir(parents=True, exist_ok=True)
     lock_path = target.with_name(f".{target.name}.lock")
-    handle = open(lock_path, "a+")  # noqa: SIM115 - held for the whole run
-    try:
+    while True:
+        handle = open(lock_path, "a+")  # noqa: SIM115 - held for the whole run
         try:
             fcntl.flock(handle.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
+            handle.close()
             raise CaseError(f"{target}: another stabmap run is writing it; expected one "
                             "run per output at a time") from None
+        # The holder before us unlinks the path while it still holds the lock;
+        # a lock taken on that unlinked inode locks nothing: open again.
         try:
-            yield
-        finally:
-            lock_path.unlink(missing_ok=True)
+            current = os.stat(lock_path)
+        except FileNotFoundError:
+            handle.close()
+            continue
+        opened = os.fstat(handle.fileno())
+        if (current.st_dev, current.st_ino) == (opened.st_dev, opened.st_ino):
+            break
+        handle.close()
+    try:
+        yield
     finally:
+        lock_path.unlink(missing_ok=True)  # while holding it: see the re-check above
         handle.close()
 
 
-def execute(case: Case, target: Path, *, figure: Path | None = None, jobs: int | None = None,
+def usable_cores() -> int:
+    """The cores this process may use (the default ``jobs``)."""
+    from stabmap.sweep.engine import default_jobs
+
+    return default_jobs()
+
+
+def execute(case: Case, target: Path, *, figure: Path | None = None,
+            figure_option: str = "figure", jobs: int | None = None,
             backend: str | None = None, scheduler: Any = None, resume: bool = False,
             overwrite: bool = False, chunk_size: int | None = None,
-            progress: Callable[[int, int], None] | None = None) -> SweepResult:
-    """Sweep a validated case into ``target`` (HDF5) and draw ``figure`` if given.
+            progress: Callable[[int, int], None] | None = None,
+            on_stage: Callable[[str, Path], None] | None = None,
+            publish: Callable[[SweepResult], None] | None = None) -> SweepResult:
+    """Sweep a validated case into ``target`` (HDF5).
 
     The shared core of :func:`run` and ``stabmap run``: one run per output at
     a time, an existing output or an interrupted run's checkpoint is never
     replaced silently, the file is published atomically and the checkpoint
     removed only after.
+
+    Parameters
+    ----------
+    figure
+        The figure the caller will draw: its path is checked before any work
+        (never a result, a case file or another program's file; an existing
+        figure only with ``overwrite`` or an interrupted run's ``resume``).
+    figure_option
+        How messages name ``figure`` (``--output``, ``case.yaml: output.figure``).
+    on_stage
+        ``on_stage(kind, checkpoint_folder)`` as the run moves on: ``"sweeping"``
+        (finished chunks are kept from here on), ``"published"`` (the result
+        file is complete).
+    publish
+        Called with the result inside the run's lock once the file is
+        written and the checkpoint removed (the command line draws the
+        figure there).
     """
     from stabmap.store import write_result
     from stabmap.sweep.backends import make_executor
@@ -184,6 +222,12 @@ def execute(case: Case, target: Path, *, figure: Path | None = None, jobs: int |
             raise CaseError(f"{partial_directory(target)}: holds the finished chunks of an "
                             "interrupted run; expected --resume to finish it (or "
                             "--overwrite to discard it)")
+        if figure is not None:  # never a result, a case file or notes; a figure: overwrite
+            from stabmap.plots.files import check_figure_target
+
+            check_figure_target(figure, figure_option, overwrite or (resume and interrupted))
+        stage = on_stage or (lambda kind, folder: None)
+        stage("sweeping", partial_directory(target))
         # validated before any worker starts: bad input fails fast
         engine = Engine(case, jobs=jobs, chunk_size=chunk_size, progress=progress)
         if scheduler is None and (backend or "loky") == "loky":
@@ -196,9 +240,10 @@ def execute(case: Case, target: Path, *, figure: Path | None = None, jobs: int |
             finally:
                 executor.close()
         write_result(result, target)
+        stage("published", partial_directory(target))
         engine.discard_checkpoint()
-        if figure is not None:
-            draw(target, figure)
+        if publish is not None:
+            publish(result)
     return result
 
 
@@ -222,16 +267,11 @@ def draw(result_file: Path | Result, figure: Path) -> None:
 
     matplotlib.use("Agg")
     from stabmap.plots import get_plotter
+    from stabmap.plots.files import write_figure
     from stabmap.store import read_result
 
     result = read_result(result_file) if isinstance(result_file, Path) else result_file
-    figure.parent.mkdir(parents=True, exist_ok=True)
-    temporary = figure.with_name(f".{figure.stem}.{os.getpid()}.tmp.png")
-    try:
-        get_plotter(result.model, result.analysis)(result, temporary)
-        os.replace(temporary, figure)
-    finally:
-        temporary.unlink(missing_ok=True)
+    write_figure(get_plotter(result.model, result.analysis), result, figure)
 
 
 def run(case: str | os.PathLike[str] | Mapping[str, Any], *,
@@ -290,15 +330,19 @@ def run(case: str | os.PathLike[str] | Mapping[str, Any], *,
             return open_result(target)
         finally:
             shutil.rmtree(directory, ignore_errors=True)
+    from stabmap.case import check_derived_names
+
     target = Path(output)
+    check_derived_names(target, "output=")
     if target.is_dir():
         raise CaseError(f"output={str(target)!r}: is a directory; expected a file path")
     figure = target.with_suffix(".png") if plot else None
     if figure is not None and figure.resolve() == target.resolve():
         raise CaseError(f"output={str(target)!r}: the figure would replace the result; "
                         "expected an HDF5 path such as results/name.h5")
-    execute(validated, target, figure=figure, jobs=jobs, backend=backend,
-            scheduler=scheduler, resume=resume, overwrite=overwrite)
+    execute(validated, target, figure=figure, figure_option="plot=True:", jobs=jobs,
+            backend=backend, scheduler=scheduler, resume=resume, overwrite=overwrite,
+            publish=None if figure is None else (lambda result: draw(target, figure)))
     return open_result(target)
 
 

@@ -210,7 +210,12 @@ def draw_toy(result, options):
     return figure
 
 
-def plot_toy(result, path):
+def plot(result, path):
+    """The file half (tests replace it to make figures fail)."""
     draw_toy(result, None).savefig(path)
+
+
+def plot_toy(result, path):
+    plot(result, path)  # looked up at call time: a test's replacement is used
 
 
