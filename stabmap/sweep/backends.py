@@ -18,8 +18,9 @@ import concurrent.futures
 import contextlib
 import itertools
 import logging
+import os
 import re
-from collections.abc import Callable, Iterable, Iterator
+from collections.abc import Callable, Generator, Iterable
 from typing import Any, Protocol
 
 from stabmap import __version__
@@ -44,8 +45,9 @@ class Executor(Protocol):
     name: str
 
     def imap_unordered(self, function: Callable[..., Any],
-                       arguments: Iterable[tuple[Any, ...]]) -> Iterator[Any]:
-        """``function(*args)`` for every tuple, yielded as each finishes."""
+                       arguments: Iterable[tuple[Any, ...]]) -> Generator[Any, None, None]:
+        """``function(*args)`` for every tuple, yielded as each finishes
+        (closing the generator stops what is still running)."""
         ...
 
     def close(self) -> None:
@@ -53,8 +55,21 @@ class Executor(Protocol):
         ...
 
 
+def _watched_call(parent: int, function: Callable[..., Any], *args: Any) -> Any:
+    """In a loky worker: exit with the run (``parent``), then run the task."""
+    from stabmap.sweep.engine import _exit_with_parent
+
+    _exit_with_parent(parent)
+    return function(*args)
+
+
 class LokyExecutor:
-    """Local worker processes through joblib's loky backend (``jobs == 1``: in process)."""
+    """Local worker processes through joblib's loky backend (``jobs == 1``: in process).
+
+    The workers start with SIGINT blocked (Ctrl-C is the run's to handle) and
+    exit on their own when the run is gone (SIGKILL, OOM killer); a worker
+    that dies mid-run is :class:`ExecutorLost`.
+    """
 
     name = "loky"
 
@@ -62,15 +77,28 @@ class LokyExecutor:
         self.jobs = jobs
 
     def imap_unordered(self, function: Callable[..., Any],
-                       arguments: Iterable[tuple[Any, ...]]) -> Iterator[Any]:
+                       arguments: Iterable[tuple[Any, ...]]) -> Generator[Any, None, None]:
         if self.jobs == 1:
             yield from (function(*args) for args in arguments)
             return
         from joblib import Parallel, delayed
 
-        # joblib dispatches lazily, at most 2 * n_jobs tasks ahead (pre_dispatch)
-        with Parallel(n_jobs=self.jobs, return_as="generator_unordered") as parallel:
-            yield from parallel(delayed(function)(*args) for args in arguments)
+        from stabmap.sweep.engine import TerminatedWorkerError, _workers_without_sigint
+
+        try:
+            with contextlib.ExitStack() as stack:
+                with _workers_without_sigint():  # entering starts the pool
+                    parallel = stack.enter_context(
+                        Parallel(n_jobs=self.jobs, return_as="generator_unordered"))
+                    # joblib dispatches lazily, at most 2 * n_jobs tasks ahead
+                    stream = parallel(delayed(_watched_call)(os.getpid(), function, *args)
+                                      for args in arguments)
+                yield from stream
+        except TerminatedWorkerError as error:
+            codes = str(error).split("exit codes of the workers are ")[-1].split("\n")[0]
+            raise ExecutorLost(
+                f"a worker process died ({codes if codes != str(error) else 'killed'}: "
+                "a crash in native code, or the system killing it for memory)") from None
 
     def close(self) -> None:
         """Nothing to release: loky keeps its pool for the next run in this process."""
@@ -197,7 +225,7 @@ class DaskExecutor:
         return max(MIN_IN_FLIGHT, IN_FLIGHT_PER_THREAD * threads)
 
     def imap_unordered(self, function: Callable[..., Any],
-                       arguments: Iterable[tuple[Any, ...]]) -> Iterator[Any]:
+                       arguments: Iterable[tuple[Any, ...]]) -> Generator[Any, None, None]:
         distributed = self._distributed
         pending = iter(arguments)
         completed = distributed.as_completed(loop=self.client.loop)

@@ -2,8 +2,9 @@
 
 The grid is the Cartesian product of the axes (first axis slowest), flattened
 in C order and cut into chunks of consecutive points.  Each chunk goes to the
-model's batched ``evaluate`` in a joblib worker with BLAS held to one thread;
-finished chunks are checkpointed as they arrive; once every chunk is in, the
+model's batched ``evaluate`` in a worker of the executor (joblib/loky
+processes here, or a dask cluster: ``stabmap.sweep.backends``) with BLAS held
+to one thread; finished chunks are checkpointed as they arrive; once every chunk is in, the
 analysis's ``finalize`` runs on the whole grid.  Results do not depend on the
 number of workers or the chunk size.
 """
@@ -22,7 +23,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from joblib import Parallel, delayed
 
 try:
     from joblib.externals.loky.process_executor import TerminatedWorkerError
@@ -44,7 +44,7 @@ from stabmap.models.base import (
     Finalized,
     Variable,
 )
-from stabmap.sweep.backends import Executor, ExecutorLost
+from stabmap.sweep.backends import Executor, ExecutorLost, LokyExecutor
 from stabmap.sweep.checkpoint import Checkpoint
 
 # Per chunk, the raising points' offsets and exception messages (first line).
@@ -244,10 +244,8 @@ def _workers_without_sigint() -> Iterator[None]:
 
 def _worker(analysis_key: tuple[str, str], fixed: Mapping[str, Any], solver: Any,
             points: Mapping[str, np.ndarray], descriptions: list[Variable],
-            shapes: Mapping[str, tuple[int, ...]], index: int, parent: int | None = None
+            shapes: Mapping[str, tuple[int, ...]], index: int
             ) -> tuple[int, dict[str, np.ndarray]]:
-    if parent is not None:
-        _exit_with_parent(parent)
     from stabmap.models import get_analysis
 
     analysis = get_analysis(*analysis_key)
@@ -343,41 +341,18 @@ class Engine:
         self.progress(resumed, total)
         key = (self.case.model, self.analysis.name)
         common = (self.case.fixed, self.case.solver)
-        if self.executor is not None:
-            stream = self.executor.imap_unordered(
-                _worker, ((key, *common, p, self.grid_descriptions, self.shapes, i)
-                          for i, p in todo))
-            try:
-                self._collect(stream, finished, total)
-                result = self._assemble(finished, parallel=True)
-            except ExecutorLost as error:
-                raise SolverError(f"{error}; the {len(finished)} finished chunks are kept "
-                                  f"in {self._checkpoint.directory}: rerun with --resume"
-                                  ) from None
-        elif self.jobs == 1:
-            serial = (_worker(key, *common, p, self.grid_descriptions, self.shapes, i)
-                      for i, p in todo)
-            self._collect(serial, finished, total)
-            result = self._assemble(finished, parallel=False)
-        else:
-            try:
-                with contextlib.ExitStack() as stack:
-                    with _workers_without_sigint():  # entering starts the pool
-                        parallel = stack.enter_context(
-                            Parallel(n_jobs=self.jobs, return_as="generator_unordered"))
-                        stream = parallel(delayed(_worker)(key, *common, p,
-                                                           self.grid_descriptions,
-                                                           self.shapes, i, os.getpid())
-                                          for i, p in todo)
-                    self._collect(stream, finished, total)
-                    result = self._assemble(finished, parallel=True)
-            except TerminatedWorkerError as error:
-                codes = str(error).split("exit codes of the workers are ")[-1].split("\n")[0]
-                raise SolverError(
-                    f"a worker process died ({codes if codes != str(error) else 'killed'}: "
-                    "a crash in native code, or the system killing it for memory); the "
-                    f"{len(finished)} finished chunks are kept in "
-                    f"{self._checkpoint.directory}: rerun with --resume") from None
+        executor = self.executor or LokyExecutor(self.jobs)
+        stream = executor.imap_unordered(
+            _worker, ((key, *common, p, self.grid_descriptions, self.shapes, i)
+                      for i, p in todo))
+        try:
+            self._collect(stream, finished, total)
+            result = self._assemble(finished, parallel=True)
+        except ExecutorLost as error:
+            raise SolverError(f"{error}; the {len(finished)} finished chunks are kept in "
+                              f"{self._checkpoint.directory}: rerun with --resume") from None
+        finally:
+            stream.close()  # a local pool stops here, also on Ctrl-C
         result.wall_seconds = time.perf_counter() - started
         result.resumed_chunks = resumed
         return result
@@ -439,21 +414,16 @@ class Engine:
             size = FINALIZE_PIECE_POINTS
             pieces = [{k: v[s:s + size] for k, v in points.items()}
                       for s in range(0, count, size)]
-            if self.executor is not None and len(pieces) > 1:
-                results = list(self.executor.imap_unordered(
+            if parallel and len(pieces) > 1:  # spread over the workers (or the cluster)
+                executor = self.executor or LokyExecutor(self.jobs)
+                results = list(executor.imap_unordered(
                     _worker, ((key, self.case.fixed, self.case.solver, piece,
                                self.grid_descriptions, self.shapes, i)
                               for i, piece in enumerate(pieces))))
-            elif not parallel or len(pieces) == 1:
+            else:
                 results = [_worker(key, self.case.fixed, self.case.solver, piece,
                                    self.grid_descriptions, self.shapes, i)
                            for i, piece in enumerate(pieces)]
-            else:
-                with _workers_without_sigint():  # the pool may start again here
-                    results = list(Parallel(n_jobs=self.jobs)(
-                        delayed(_worker)(key, self.case.fixed, self.case.solver, piece,
-                                         self.grid_descriptions, self.shapes, i, os.getpid())
-                        for i, piece in enumerate(pieces)))
             results.sort(key=lambda item: item[0])
             return {name: np.concatenate([r[1][name] for r in results])
                     for name in results[0][1] if name not in EXCEPTION_KEYS}
