@@ -20,6 +20,7 @@ import itertools
 import logging
 import os
 import re
+import warnings
 from collections.abc import Callable, Generator, Iterable
 from typing import Any, Protocol
 
@@ -93,7 +94,14 @@ class LokyExecutor:
                     # joblib dispatches lazily, at most 2 * n_jobs tasks ahead
                     stream = parallel(delayed(_watched_call)(os.getpid(), function, *args)
                                       for args in arguments)
-                yield from stream
+                for item in stream:
+                    try:
+                        yield item
+                    except GeneratorExit:  # the run stops (Ctrl-C, an error) on purpose:
+                        with warnings.catch_warnings():  # not joblib's "tasks cancelled"
+                            warnings.simplefilter("ignore", UserWarning)
+                            stream.close()
+                        raise
         except TerminatedWorkerError as error:
             codes = str(error).split("exit codes of the workers are ")[-1].split("\n")[0]
             raise ExecutorLost(

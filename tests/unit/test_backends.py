@@ -130,3 +130,17 @@ def test_make_executor_defaults_to_loky() -> None:
     assert make_executor(None, 2).name == "loky"
     with pytest.raises(CaseError, match="unknown backend"):
         make_executor("ray", 2)
+
+
+def test_closing_a_loky_stream_early_is_silent() -> None:
+    """The engine closes the stream when a run stops (Ctrl-C, an error): the
+    one-line message must not be followed by joblib's "tasks cancelled" warning."""
+    import time
+    import warnings
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        stream = LokyExecutor(2).imap_unordered(time.sleep, ((0.05,) for _ in range(20)))
+        next(stream)
+        stream.close()
+    assert not [str(w.message) for w in caught if "cancelled" in str(w.message)]
