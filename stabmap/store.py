@@ -173,7 +173,7 @@ def _fill(handle: h5py.File, result: SweepResult) -> None:
         "comment": "grid variables have exactly the sweep axes (root attribute 'axes') as "
                    "dimensions, one value per grid point; every other variable is a product "
                    "(per mode, time sample or interval, located edges, loci, overlays, "
-                   "branches); stabmap.store.open_dataset(path, part='grid' or 'products') "
+                   "branches); stabmap.open_result(path, part='grid' or 'products') "
                    "opens one part",
         "model": case.model,
         "analysis": case.analysis.name,
@@ -362,8 +362,16 @@ def open_dataset(path: str | Path, part: str | None = None) -> Any:
         cause = (str(error).splitlines() or [""])[0]
         raise ResultError(f"{path}: cannot open as a stabmap result "
                           f"({type(error).__name__}: {cause[:120]})") from None
+    return select_part(dataset, part, path)
+
+
+def select_part(dataset: Any, part: str | None, path: str | Path = "<dataset>") -> Any:
+    """The ``part`` (``"grid"``, ``"products"``, None: all) of an open result;
+    see :func:`open_dataset`."""
     if part is None:
         return dataset
+    if part not in PARTS:
+        raise ResultError(f"part={part!r}: expected one of {', '.join(PARTS)} or None")
     axes = _axes_of(dataset, path)
     names = [name for name, variable in dataset.data_vars.items()
              if part_of(tuple(str(dim) for dim in variable.dims), axes) == part]

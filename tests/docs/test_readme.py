@@ -29,6 +29,8 @@ COMMANDS: dict[str, str | None] = {
     "make figures": "stabmap run configs/beal_fig7.yaml --overwrite --quiet && "
                     "stabmap run configs/beal_fig8.yaml --overwrite --quiet",
     "make test": None,  # the whole suite: this test is part of it
+    # needs a running dask.distributed scheduler at that address (docs/cluster.md)
+    "stabmap run configs/beal_fig7.yaml --overwrite --scheduler tcp://head:8786": None,
 }
 # Cases the README runs, shrunk to a few points (the same keys, fewer samples).
 SMALL_SWEEPS: dict[str, dict[str, dict[str, float]]] = {

@@ -12,9 +12,14 @@ from pathlib import Path
 import pytest
 import xarray
 
+import stabmap
 from stabmap.errors import ResultError
 from stabmap.store import open_dataset
 from tests.files.conftest import CASE_NAMES
+
+# the two ways to open a part: stabmap.open_result (into memory) and the lazy
+# stabmap.store.open_dataset; both must split a file the same way
+OPENERS = {"open_result": stabmap.open_result, "open_dataset": open_dataset}
 
 
 def test_every_model_and_analysis_has_a_case() -> None:
@@ -26,13 +31,15 @@ def test_every_model_and_analysis_has_a_case() -> None:
     assert expected == {name for name in CASE_NAMES if not name.endswith("_structure")}
 
 
+@pytest.mark.parametrize("opener", OPENERS)
 @pytest.mark.parametrize("name", CASE_NAMES)
-def test_grid_part_gives_one_row_per_point(results: dict[str, Path], name: str) -> None:
+def test_grid_part_gives_one_row_per_point(results: dict[str, Path], name: str,
+                                           opener: str) -> None:
     whole = xarray.open_dataset(results[name], engine="h5netcdf")
     axes = list(whole.attrs["axes"]) if not isinstance(whole.attrs["axes"], str) else [
         whole.attrs["axes"]]
     points = math.prod(whole.sizes[axis] for axis in axes)
-    grid = open_dataset(results[name], part="grid")
+    grid = OPENERS[opener](results[name], part="grid")
     frame = grid.to_dataframe()
     assert len(frame) == points
     assert list(frame.index.names) == axes
@@ -55,10 +62,11 @@ def test_parts_split_the_file(results: dict[str, Path], name: str) -> None:
             assert len(variable.to_dataframe()) == variable.size
 
 
-def test_unknown_part_is_one_line(results: dict[str, Path]) -> None:
+@pytest.mark.parametrize("opener", OPENERS)
+def test_unknown_part_is_one_line(results: dict[str, Path], opener: str) -> None:
     path = results[CASE_NAMES[0]]
     with pytest.raises(ResultError, match=r"part='edges': expected one of grid, products"):
-        open_dataset(path, part="edges")
+        OPENERS[opener](path, part="edges")
 
 
 def test_missing_file_is_one_line(tmp_path: Path) -> None:
