@@ -133,12 +133,18 @@ def _duration(seconds: float) -> str:
     return f"{int(seconds // 3600)} h {int(seconds % 3600 // 60)} min"
 
 
+# Progress lines in a log start with this, as errors with "error: ": a reader
+# (or `grep -v '^progress: '`) tells them from the one-line messages.
+PROGRESS_PREFIX = "progress: "
+
+
 class _Progress:
     """What a run is doing: the grid in points, then each named stage.
 
     ``mode`` ``"bar"``: a rich progress bar (a terminal); ``"lines"``: one
     line per stage and about every 10 % of the grid on stderr (a batch job's
-    log); ``"off"``: nothing (``--quiet``).  The rate and ETA are the points
+    log), each starting with :data:`PROGRESS_PREFIX`; ``"off"``: nothing
+    (``--quiet``).  The rate and ETA are the points
     evaluated in this run over its elapsed time (steady, not a moving window).
     """
 
@@ -175,7 +181,7 @@ class _Progress:
 
     def _line(self, text: str) -> None:
         try:
-            typer.echo(f"{self.label}: {text}", err=True)
+            typer.echo(f"{PROGRESS_PREFIX}{self.label}: {text}", err=True)
         except OSError:  # stderr closed (`2>&1 | head`): progress is not worth the run
             self.mode = "off"
 

@@ -369,14 +369,15 @@ def test_progress_without_terminal_names_stages_and_tenths(work: Path) -> None:
                                       "--chunk-size", "1"])
     assert result.exit_code == 0, result.output
     lines = result.stderr.splitlines()
-    grid = [line for line in lines if line.startswith("clean: grid ")]
-    assert grid[0].startswith("clean: grid 0/30 points (0 %)")
-    assert grid[-1].startswith("clean: grid 30/30 points") and grid[-1].endswith("(100 %)")
+    grid = [line for line in lines if line.startswith("progress: clean: grid ")]
+    assert grid[0].startswith("progress: clean: grid 0/30 points (0 %)")
+    assert grid[-1].startswith("progress: clean: grid 30/30 points")
+    assert grid[-1].endswith("(100 %)")
     assert 10 <= len(grid) <= 12  # about every 10 %, not every point
     assert "points/s, ETA " in grid[-2]
-    stages = [line for line in lines if not line.startswith("clean: grid ")]
-    assert stages[-2:] == ["clean: writing results/clean.h5",
-                           "clean: drawing results/clean.png"]
+    stages = [line for line in lines if not line.startswith("progress: clean: grid ")]
+    assert stages[-2:] == ["progress: clean: writing results/clean.h5",
+                           "progress: clean: drawing results/clean.png"]
 
 
 def test_compare_shape_mismatch_and_missing_file(work: Path) -> None:

@@ -24,7 +24,7 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner, Result
 
-from stabmap.cli import app
+from stabmap.cli import PROGRESS_PREFIX, app
 from stabmap.sweep.checkpoint import partial_directory
 from tests import toy_model
 from tests.toy_model import CLI
@@ -48,7 +48,10 @@ def invoke(*args: str) -> Result:
 
 
 def _lines(text: str) -> list[str]:
-    return [line for line in text.splitlines() if line.strip()]
+    """The messages on stderr: without a terminal a run also logs its progress
+    there, on lines of their own that start with ``progress: ``."""
+    return [line for line in text.splitlines()
+            if line.strip() and not line.startswith(PROGRESS_PREFIX)]
 
 
 def _one_line(result: Result, code: int, *fragments: str) -> str:

@@ -29,7 +29,7 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from stabmap.cli import app
+from stabmap.cli import PROGRESS_PREFIX, app
 from tests.toy_model import CLI
 
 pytestmark = pytest.mark.resume
@@ -174,7 +174,8 @@ def _datasets_bytes(path: Path) -> dict[str, bytes]:
 def _root_attributes(path: Path) -> dict[str, object]:
     with h5py.File(path, "r") as handle:
         return {key: (value.tolist() if isinstance(value, np.ndarray) else value)
-                for key, value in handle.attrs.items() if key != "created"}
+                # both carry the time of the run (CF's history names it)
+                for key, value in handle.attrs.items() if key not in ("created", "history")}
 
 
 @pytest.fixture(scope="module")
@@ -289,10 +290,12 @@ def test_worker_that_dies_loses_no_finished_chunk(reference: dict[str, Path],
                              env={**os.environ, "STABMAP_TOY_CRASH_AT": "31"})
     assert crashed.returncode == 1, crashed.stderr
     on_disk = _chunks_on_disk(partial)
-    assert crashed.stderr.strip() == (
+    messages = [line for line in crashed.stderr.splitlines()
+                if line.strip() and not line.startswith(PROGRESS_PREFIX)]  # progress log
+    assert messages == [
         "error: a worker process died ({EXIT(70)}: a crash in native code, or the system "
         f"killing it for memory); the {on_disk} finished chunks are kept in "
-        "out/toy.h5.partial: rerun with --resume")
+        "out/toy.h5.partial: rerun with --resume"], crashed.stderr
     assert not output.exists()
     assert 0 < on_disk < CHUNKS  # a = 31 is chunk 30 of 40; chunks before it were saved
     finished = subprocess.run([*CLI, *RUN, "--resume", "--jobs", "1"], cwd=tmp_path,
