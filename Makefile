@@ -12,6 +12,9 @@ $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet -e '.[test]'
+	# compile the numba kernels into their cache now, so that the first run
+	# does not pay the compilation (docs/performance.md)
+	$(PY) -c "from stabmap.numerics import floquet_kernel; floquet_kernel.warm_up()"
 	touch $(STAMP)
 
 install: $(STAMP)

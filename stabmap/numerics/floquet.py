@@ -45,7 +45,9 @@ from dataclasses import dataclass
 from math import factorial, sqrt
 
 import numpy as np
-from threadpoolctl import threadpool_limits
+
+from stabmap.numerics import floquet_kernel
+from stabmap.numerics.threads import single_thread
 
 Stiffness = Callable[[np.ndarray, np.ndarray], np.ndarray]
 """``stiffness(t, index) -> P``: times (k,), point indices (k,) -> (k, m, m)."""
@@ -98,6 +100,9 @@ class FloquetResult:
         Period ``T`` of each point, shape (n,).
     steps
         Integration steps used over the integrated span, shape (n,).
+    block
+        The unextrapolated ``M11`` at ``steps``, shape (n, m, m): the coarse
+        block of a rerun with twice the steps (``floquet_even(coarse_block=)``).
     """
 
     z: np.ndarray
@@ -106,6 +111,7 @@ class FloquetResult:
     z_error: np.ndarray
     period: np.ndarray
     steps: np.ndarray
+    block: np.ndarray | None = None
 
 
 class CosineStiffness:
@@ -251,6 +257,12 @@ def propagate(
     index = np.asarray(index)
     span = np.asarray(span, dtype=float)
     steps = np.broadcast_to(np.asarray(steps, dtype=int), span.shape)
+    if isinstance(stiffness, CosineStiffness) and floquet_kernel.ENABLED and span.size:
+        # the same steps compiled, one loop per point (floquet_kernel)
+        local = stiffness.subset(index)
+        return floquet_kernel.half_period_maps(
+            local.mean, local.amplitude, local.frequency, span, steps, _GAUSS_NODES,
+            (_ALPHA_1, _ALPHA_2), _QUADRATIC_COEFFICIENTS, _SCALED_NORM)
     order = np.argsort(-steps, kind="stable")
     sorted_steps = steps[order]
     h = span[order] / sorted_steps
@@ -472,6 +484,7 @@ def floquet_even(
     period: np.ndarray,
     steps: np.ndarray,
     extrapolate: bool = True,
+    coarse_block: np.ndarray | None = None,
 ) -> FloquetResult:
     """Floquet characteristics of even periodic ``q'' + P(t) q = 0``, batched.
 
@@ -488,6 +501,11 @@ def floquet_even(
         Also integrate with half the steps, estimate the error of ``M11`` by
         Richardson's formula ``|M_h - M_2h| / (2^4 - 1)`` and return the
         extrapolated ``(16 M_h - M_2h) / 15`` (costs 50 % more).
+    coarse_block
+        ``M11`` at ``steps // 2`` when the caller has it (the ``block`` of an
+        earlier result at half these steps): the coarse integration is then
+        skipped.  Per point the same arithmetic as integrating it again, so the
+        result is bitwise that of a call without it.
 
     Returns
     -------
@@ -509,11 +527,15 @@ def floquet_even(
     n = period.shape[0]
     block_error = np.full(n, np.nan)
     # BLAS/LAPACK threads only add overhead on many tiny matrices
-    with threadpool_limits(limits=1):
+    with single_thread():
         index = np.arange(n)
         half_period = 0.5 * period
         coarse_steps = np.maximum(steps // 2, 1)
-        if extrapolate and n < _FUSE_BELOW:
+        if extrapolate and coarse_block is not None:
+            # the caller has M11 at half the steps already (a step doubling)
+            block = monodromy_block(propagate(stiffness, index, half_period, steps))
+            coarse = np.asarray(coarse_block, dtype=float)
+        elif extrapolate and n < _FUSE_BELOW and not floquet_kernel.ENABLED:
             # small batches are overhead-bound: fine and coarse integrations
             # share one sweep of the step loop (same arithmetic per point)
             both = monodromy_block(propagate(
@@ -525,6 +547,7 @@ def floquet_even(
             block = monodromy_block(propagate(stiffness, index, half_period, steps))
             if extrapolate:
                 coarse = monodromy_block(propagate(stiffness, index, half_period, coarse_steps))
+        unextrapolated = block
         if extrapolate:
             difference = block - coarse
             block_error = np.abs(difference).max(axis=(-2, -1)) / (2.0**ORDER - 1.0)
@@ -540,6 +563,7 @@ def floquet_even(
         z_error=block_error,
         period=period,
         steps=steps,
+        block=unextrapolated,
     )
 
 

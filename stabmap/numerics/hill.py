@@ -33,9 +33,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from threadpoolctl import threadpool_limits
 
 from stabmap.numerics.floquet import growth_rate_from_z
+from stabmap.numerics.threads import single_thread
 
 
 @dataclass(frozen=True)
@@ -247,7 +247,7 @@ def hill_floquet(
     z = np.empty((n, m), dtype=complex)
     z_error = np.empty(n)
     # LAPACK threads only add overhead on many small matrices
-    with threadpool_limits(limits=1):
+    with single_thread():
         for count in np.unique(harmonics):
             index = np.nonzero(harmonics == count)[0]
             args = (mean[index], amplitude[index], frequency[index])

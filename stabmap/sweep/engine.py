@@ -26,7 +26,7 @@ try:
 except ImportError:  # pragma: no cover - a joblib without loky
     class TerminatedWorkerError(Exception):  # type: ignore[no-redef]
         """Never raised."""
-from threadpoolctl import threadpool_limits
+
 
 from stabmap import __version__
 from stabmap.case import Case
@@ -40,6 +40,7 @@ from stabmap.models.base import (
     Coordinate,
     Variable,
 )
+from stabmap.numerics.threads import allow_kernel_threads, single_thread
 from stabmap.sweep.checkpoint import Checkpoint
 
 # Per chunk, the raising points' offsets and exception messages (first line).
@@ -153,7 +154,7 @@ def evaluate_chunk(analysis: Analysis, fixed: Mapping[str, Any], solver: Any,
     still raises gets ``STATUS_EXCEPTION`` and fill values.
     """
     count = len(next(iter(points.values())))
-    with threadpool_limits(limits=1):
+    with single_thread():
         try:
             values = analysis.evaluate(_broadcast(analysis, fixed, points), solver)
             return _check_outputs(values, descriptions, shapes, count)
@@ -363,9 +364,12 @@ class Engine:
         if exceptions:
             attributes["solver_exceptions"] = json.dumps(exceptions)
         if self.analysis.finalize is not None:
-            extra = self.analysis.finalize(dict(self.case.axes), self.case.fixed,
-                                           self.case.solver, dict(variables),
-                                           self._evaluator(parallel))
+            # the workers are idle now: the points finalize evaluates in this
+            # process may use the cores through the GIL-free kernels
+            with allow_kernel_threads(self.jobs):
+                extra = self.analysis.finalize(dict(self.case.axes), self.case.fixed,
+                                               self.case.solver, dict(variables),
+                                               self._evaluator(parallel))
             variables.update(extra.variables)
             descriptions.update({d.name: d for d in extra.descriptions})
             coordinates.update({c.name: c for c in extra.coordinates})

@@ -8,7 +8,17 @@ from scipy.integrate import solve_ivp
 from scipy.linalg import expm
 
 from stabmap.numerics import floquet as fl
+from stabmap.numerics import floquet_kernel
 from stabmap.numerics.hill import set_distance
+
+
+@pytest.fixture(autouse=True, params=["compiled", "numpy"])
+def kernel_route(request: pytest.FixtureRequest, monkeypatch: pytest.MonkeyPatch) -> str:
+    """Every test here on both routes: the numba kernel and the numpy fallback."""
+    if request.param == "compiled" and not floquet_kernel.AVAILABLE:
+        pytest.skip("numba not installed")
+    monkeypatch.setattr(floquet_kernel, "ENABLED", request.param == "compiled")
+    return str(request.param)
 
 
 def _two_dof_system(count: int, seed: int = 3) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

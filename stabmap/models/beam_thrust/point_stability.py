@@ -69,6 +69,8 @@ def _floquet_method(mean: np.ndarray, amplitude: np.ndarray, frequency: np.ndarr
     stiffness = cosine_stiffness(mean, amplitude, frequency)
     result = floquet_even(stiffness, period, steps)
     z, z_error = result.z.copy(), result.z_error.copy()
+    block = result.block
+    assert block is not None  # floquet_even always returns it
     # points whose error estimate is too large (strong modulation near a
     # longitudinal resonance) are redone with twice the steps, each on its
     # own: the outcome of a point never depends on the rest of the batch
@@ -78,8 +80,12 @@ def _floquet_method(mean: np.ndarray, amplitude: np.ndarray, frequency: np.ndarr
             break
         steps = steps.copy()
         steps[retry] *= 2
-        again = floquet_even(stiffness.subset(retry), period[retry], steps[retry])
+        # the retry's coarse integration (the old steps) is the last fine one
+        again = floquet_even(stiffness.subset(retry), period[retry], steps[retry],
+                             coarse_block=block[retry])
         z[retry], z_error[retry] = again.z, again.z_error
+        block = block.copy()
+        block[retry] = again.block
     return PointStability(z, z_error, period)
 
 

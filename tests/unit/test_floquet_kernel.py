@@ -1,0 +1,89 @@
+"""The compiled Floquet kernel against the numpy route it replaces.
+
+Both routes do the same operations per point in the same order except for the
+summation order inside numpy's batched products, so they agree to round-off;
+each route on its own is pointwise (a point's result does not depend on its
+batch), which the chunking and determinism promises rest on.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from stabmap.models.beam_thrust import point_stability, pulsating_options
+from stabmap.numerics import floquet as fl
+from stabmap.numerics import floquet_kernel
+
+pytestmark = pytest.mark.skipif(not floquet_kernel.AVAILABLE, reason="numba not installed")
+
+
+def _system(count: int, modes: int, seed: int) -> tuple[np.ndarray, ...]:
+    rng = np.random.default_rng(seed)
+    mean = np.diag(np.arange(1.0, modes + 1.0) ** 2)[None] + 0.3 * rng.standard_normal(
+        (count, modes, modes))
+    amplitude = 0.4 * rng.standard_normal((count, modes, modes))
+    frequency = rng.uniform(0.3, 4.0, count)
+    # step counts spread over a decade, with large steps that need squaring
+    steps = rng.integers(1, 40, count)
+    return mean, amplitude, frequency, np.pi / frequency, steps
+
+
+def _maps(enabled: bool, mean: np.ndarray, amplitude: np.ndarray, frequency: np.ndarray,
+          span: np.ndarray, steps: np.ndarray, monkeypatch: pytest.MonkeyPatch) -> np.ndarray:
+    monkeypatch.setattr(floquet_kernel, "ENABLED", enabled)
+    stiffness = fl.cosine_stiffness(mean, amplitude, frequency)
+    return fl.propagate(stiffness, np.arange(span.size), span, steps)
+
+
+@pytest.mark.parametrize("modes", [1, 2, 3, 6])
+def test_kernel_matches_numpy_route(modes: int, monkeypatch: pytest.MonkeyPatch) -> None:
+    system = _system(150, modes, seed=modes)
+    compiled = _maps(True, *system, monkeypatch)
+    reference = _maps(False, *system, monkeypatch)
+    # the same steps; only the order of the sums in each small product
+    # differs, amplified by at most the fundamental matrix's growth
+    scale = np.abs(reference).max(axis=(-2, -1), keepdims=True)
+    np.testing.assert_allclose(compiled, reference, rtol=0, atol=1e-12 * scale.max())
+    assert np.all(np.abs(compiled - reference) <= 1e-12 * scale)
+
+
+def test_kernel_point_does_not_depend_on_its_batch(monkeypatch: pytest.MonkeyPatch) -> None:
+    mean, amplitude, frequency, span, steps = _system(200, 3, seed=11)
+    together = _maps(True, mean, amplitude, frequency, span, steps, monkeypatch)
+    for pick in (np.array([5]), np.arange(3, 200, 7), np.arange(199, -1, -1)):
+        alone = _maps(True, mean[pick], amplitude[pick], frequency[pick], span[pick],
+                      steps[pick], monkeypatch)
+        np.testing.assert_array_equal(alone, together[pick])
+
+
+def test_beam_thrust_points_agree_on_both_routes(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Fig. 7 parameters: every output the same to round-off, flags identical."""
+    rng = np.random.default_rng(4)
+    n = 300
+    points = {"modes": np.full(n, 2), "control_gain": np.full(n, 1.0),
+              "sensor_station": np.full(n, 0.5), "thrust_ratio": np.full(n, 0.1),
+              "longitudinal_frequency": np.full(n, 100.0),
+              "thrust": rng.uniform(0.5, 26.5, n), "forcing_frequency": rng.uniform(0.05, 7.0, n)}
+    options = pulsating_options.PulsatingOptions()
+    monkeypatch.setattr(floquet_kernel, "ENABLED", True)
+    compiled = point_stability.evaluate_points(points, options)
+    monkeypatch.setattr(floquet_kernel, "ENABLED", False)
+    reference = point_stability.evaluate_points(points, options)
+    for name, value in reference.items():
+        if value.dtype.kind == "f":
+            # 1e-11 relative: round-off of the monodromy, far below max_z_error 1e-7
+            np.testing.assert_allclose(compiled[name], value, rtol=1e-11, atol=1e-11,
+                                       err_msg=name)
+        else:
+            np.testing.assert_array_equal(compiled[name], value, err_msg=name)
+
+
+def test_kernel_threads_change_no_bit(monkeypatch: pytest.MonkeyPatch) -> None:
+    from stabmap.numerics.threads import allow_kernel_threads
+
+    system = _system(700, 3, seed=5)
+    one = _maps(True, *system, monkeypatch)
+    with allow_kernel_threads(2):
+        two = _maps(True, *system, monkeypatch)
+    np.testing.assert_array_equal(one, two)
