@@ -151,6 +151,13 @@ class Analysis:
         parameters (raise ``ValueError("field: message")`` on bad input).
     status_codes
         Model-specific status codes (>= 10) and their meanings.
+    releases_gil
+        Optional ``releases_gil(solver) -> bool``: True if ``evaluate`` with
+        these options spends most of its time in code that releases the GIL
+        (a compiled kernel).  The engine then evaluates the chunks in threads
+        of its own process instead of worker processes, which saves each
+        worker's start-up (imports, loading the compiled code); results are
+        the same either way (``evaluate`` is pure and pointwise).
     """
 
     model: str
@@ -164,3 +171,4 @@ class Analysis:
     prepare: Callable[[dict[str, Any]], dict[str, Any]] | None = None
     status_codes: Mapping[int, str] = field(default_factory=dict)
     description: str = ""
+    releases_gil: Callable[[Any], bool] | None = None

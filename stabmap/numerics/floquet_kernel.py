@@ -83,10 +83,11 @@ def _half_period_maps_python(mean: np.ndarray, amplitude: np.ndarray, frequency:
     norm = np.empty(lanes)
     squarings = np.zeros(lanes, dtype=np.int64)
     for first in range(0, n, lanes):
-        for lane in range(lanes):
-            # lanes past the end repeat the last point with no steps
-            p = min(first + lane, n - 1)
-            count[lane] = steps[p] if first + lane < n else 0
+        # the last group may be partial: its loops run over its points only
+        width = min(lanes, n - first)
+        for lane in range(width):
+            p = first + lane
+            count[lane] = steps[p]
             h[lane] = span[p] / steps[p]
             omega[lane] = frequency[p]
             for i in range(m):
@@ -95,19 +96,19 @@ def _half_period_maps_python(mean: np.ndarray, amplitude: np.ndarray, frequency:
                     local_amplitude[i, j, lane] = amplitude[p, i, j]
         for i in range(size):
             for j in range(size):
-                for lane in range(lanes):
+                for lane in range(width):
                     phi[i, j, lane] = 1.0 if i == j else 0.0
         most = 0
-        for lane in range(lanes):
+        for lane in range(width):
             most = max(most, count[lane])
         for k in range(most):
-            for lane in range(lanes):
+            for lane in range(width):
                 t0 = k * h[lane]
                 c1[lane] = cos(omega[lane] * (t0 + nodes[0] * h[lane]))
                 c2[lane] = cos(omega[lane] * (t0 + nodes[1] * h[lane]))
             for stage in range(2):
                 # Q = mean + 2 (a c1 + b c2) amplitude, first (a2, a1), then (a1, a2)
-                for lane in range(lanes):
+                for lane in range(width):
                     if stage == 0:
                         weight[lane] = 2.0 * (weights[1] * c1[lane] + weights[0] * c2[lane])
                     else:
@@ -116,93 +117,93 @@ def _half_period_maps_python(mean: np.ndarray, amplitude: np.ndarray, frequency:
                     norm[lane] = 0.0
                 # X = step^2 Q and its infinity norm
                 for i in range(m):
-                    for lane in range(lanes):
+                    for lane in range(width):
                         product[0, 0, lane] = 0.0  # row sum
                     for j in range(m):
-                        for lane in range(lanes):
+                        for lane in range(width):
                             x[i, j, lane] = (step[lane] * step[lane]) * (
                                 local_mean[i, j, lane]
                                 + weight[lane] * local_amplitude[i, j, lane])
                             product[0, 0, lane] += abs(x[i, j, lane])
-                    for lane in range(lanes):
+                    for lane in range(width):
                         norm[lane] = max(norm[lane], product[0, 0, lane])
                 deepest = 0
-                for lane in range(lanes):
+                for lane in range(width):
                     squarings[lane] = 0
                     if norm[lane] > scaled_norm:
                         squarings[lane] = max(
                             int(ceil(log(norm[lane] / scaled_norm) / log(4.0))), 0)
                         deepest = max(deepest, squarings[lane])
                 if deepest > 0:
-                    for lane in range(lanes):
+                    for lane in range(width):
                         scale = 0.5 ** squarings[lane]
                         step[lane] = step[lane] * scale
                         for i in range(m):
                             for j in range(m):
                                 x[i, j, lane] = x[i, j, lane] * (scale * scale)
-                _product(x, x, x2, m)
-                _product(x2, x, cube, m)
+                _product(x, x, x2, m, width)
+                _product(x2, x, cube, m, width)
                 # Paterson-Stockmeyer: p = B0 + Y (B1 + Y B2), Y = X^3, B_j quadratic
                 for kind in range(2):
                     last = kind * blocks + blocks - 1
                     for i in range(m):
                         for j in range(m):
-                            for lane in range(lanes):
+                            for lane in range(width):
                                 series[kind, i, j, lane] = (
                                     coefficients[last, 0] * (1.0 if i == j else 0.0)
                                     + coefficients[last, 1] * x[i, j, lane]
                                     + coefficients[last, 2] * x2[i, j, lane])
                     for block in range(blocks - 2, -1, -1):
                         row_index = kind * blocks + block
-                        _product(cube, series[kind], temporary, m)
+                        _product(cube, series[kind], temporary, m, width)
                         for i in range(m):
                             for j in range(m):
-                                for lane in range(lanes):
+                                for lane in range(width):
                                     series[kind, i, j, lane] = (
                                         coefficients[row_index, 0] * (1.0 if i == j else 0.0)
                                         + coefficients[row_index, 1] * x[i, j, lane]
                                         + coefficients[row_index, 2] * x2[i, j, lane]
                                         + temporary[i, j, lane])
                 # flow = [[C, step S], [-(X S)/step, C]]
-                _product(x, series[1], temporary, m)
+                _product(x, series[1], temporary, m, width)
                 for i in range(m):
                     for j in range(m):
-                        for lane in range(lanes):
+                        for lane in range(width):
                             flow[i, j, lane] = series[0, i, j, lane]
                             flow[m + i, m + j, lane] = series[0, i, j, lane]
                             flow[i, m + j, lane] = step[lane] * series[1, i, j, lane]
                             flow[m + i, j, lane] = -temporary[i, j, lane] / step[lane]
                 for level in range(deepest):
-                    _product(flow, flow, product, size)
+                    _product(flow, flow, product, size, width)
                     for i in range(size):
                         for j in range(size):
-                            for lane in range(lanes):
+                            for lane in range(width):
                                 if squarings[lane] > level:
                                     flow[i, j, lane] = product[i, j, lane]
                 # Phi <- flow Phi, for the lanes that still step
-                _product(flow, phi, product, size)
+                _product(flow, phi, product, size, width)
                 for i in range(size):
                     for j in range(size):
-                        for lane in range(lanes):
+                        for lane in range(width):
                             if k < count[lane]:
                                 phi[i, j, lane] = product[i, j, lane]
-        for lane in range(lanes):
-            if first + lane < n:
-                for i in range(size):
-                    for j in range(size):
-                        result[first + lane, i, j] = phi[i, j, lane]
+        for lane in range(width):
+            for i in range(size):
+                for j in range(size):
+                    result[first + lane, i, j] = phi[i, j, lane]
     return result
 
 
-def _product_python(left: np.ndarray, right: np.ndarray, out: np.ndarray, size: int) -> None:
-    """``out = left @ right`` per lane, (size, size, lanes) arrays, sums in q order."""
-    lanes = out.shape[2]
+def _product_python(left: np.ndarray, right: np.ndarray, out: np.ndarray, size: int,
+                    width: int) -> None:
+    """``out = left @ right`` for the first ``width`` lanes of (size, size, lanes) arrays,
+    summed in q order."""
     for i in range(size):
         for j in range(size):
-            for lane in range(lanes):
+            for lane in range(width):
                 out[i, j, lane] = 0.0
             for q in range(size):
-                for lane in range(lanes):
+                for lane in range(width):
                     out[i, j, lane] += left[i, q, lane] * right[q, j, lane]
 
 

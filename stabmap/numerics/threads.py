@@ -2,7 +2,8 @@
 
 ``threadpoolctl.threadpool_limits`` scans the loaded libraries on every call
 (about 4 ms, paid by each of the hundreds of small batches an edge search
-evaluates); the controller here scans once per process and only switches.
+evaluates); the controller here scans again only after new imports (a BLAS
+library is loaded only by one) and otherwise just switches.
 
 Compiled kernels that release the GIL (:mod:`stabmap.numerics.floquet_kernel`)
 split a large batch over :func:`kernel_threads` threads.  The sweep engine
@@ -14,21 +15,46 @@ of a result.
 
 from __future__ import annotations
 
+import sys
+import threading
 from collections.abc import Iterator
-from contextlib import AbstractContextManager, contextmanager
+from contextlib import contextmanager
 from typing import Any
 
 from threadpoolctl import ThreadpoolController
 
 _controller: ThreadpoolController | None = None
+_scanned_modules = -1  # len(sys.modules) at the last scan
+_limiter: Any = None
+_depth = 0
+_lock = threading.Lock()
 
 
-def single_thread() -> AbstractContextManager[Any]:
-    """Context manager: BLAS/LAPACK limited to one thread inside it."""
-    global _controller
-    if _controller is None:
-        _controller = ThreadpoolController()
-    return _controller.limit(limits=1)
+@contextmanager
+def single_thread() -> Iterator[None]:
+    """Context manager: BLAS/LAPACK limited to one thread inside it.
+
+    Re-entrant and shared by threads: the limit is set by the outermost entry
+    and restored by the last exit, so threads evaluating chunks side by side
+    never restore it under each other.
+    """
+    global _controller, _limiter, _depth, _scanned_modules
+    with _lock:
+        if _depth == 0:
+            # a BLAS library arrives only with an import: rescan after imports
+            if _controller is None or len(sys.modules) != _scanned_modules:
+                _controller = ThreadpoolController()
+                _scanned_modules = len(sys.modules)
+            _limiter = _controller.limit(limits=1)
+        _depth += 1
+    try:
+        yield
+    finally:
+        with _lock:
+            _depth -= 1
+            if _depth == 0:
+                _limiter.restore_original_limits()
+                _limiter = None
 
 
 _kernel_threads = 1

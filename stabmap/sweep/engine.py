@@ -14,6 +14,7 @@ import json
 import os
 import time
 from collections.abc import Callable, Iterator, Mapping
+from concurrent.futures import ThreadPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -234,10 +235,20 @@ class Engine:
         self.progress(resumed, total)
         key = (self.case.model, self.analysis.name)
         common = (self.case.fixed, self.case.solver)
+        threaded = (self.jobs > 1 and self.analysis.releases_gil is not None
+                    and self.analysis.releases_gil(self.case.solver))
         if self.jobs == 1:
             serial = (_worker(key, *common, p, self.grid_descriptions, self.shapes, i)
                       for i, p in todo)
             self._collect(serial, finished, total)
+            result = self._assemble(finished, parallel=False)
+        elif threaded:
+            # a GIL-free kernel: threads of this process, no worker start-up;
+            # one BLAS thread for the whole pool (single_thread is shared)
+            with single_thread(), ThreadPoolExecutor(max_workers=self.jobs) as pool:
+                futures = [pool.submit(_worker, key, *common, p, self.grid_descriptions,
+                                       self.shapes, i) for i, p in todo]
+                self._collect((f.result() for f in as_completed(futures)), finished, total)
             result = self._assemble(finished, parallel=False)
         else:
             try:

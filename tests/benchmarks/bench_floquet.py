@@ -1,117 +1,247 @@
-"""Benchmark: the Fig. 7 Floquet chart (120 x 400 points) on 2 cores.
+"""Benchmark: pulsating (Floquet) charts, whole runs against the previous release.
 
-Prints wall time of the whole run (grid + located boundaries), its split,
-microseconds per grid point, and the ratio against a naive baseline measured
-in the same run: one ``scipy.integrate.solve_ivp`` (DOP853, rtol 1e-10)
-full-period monodromy per point on a sample of points, extrapolated to the
-grid.  Also the largest difference in Z between the two on the sample.
+Plain script (``make bench``).  Each chart is run as ``stabmap run`` in a
+subprocess (start-up included), with this tree and with the previous release
+(``git archive`` of ``STABMAP_BASELINE_REF``, default the main branch before
+the speed work, run from a temporary folder on the same interpreter), each
+``REPEAT`` times in alternation; the minimum is kept.  Printed per run: wall
+time, CPU time of the process and its workers (``getrusage`` of the
+children: the machine is shared, wall clock is only a guide), microseconds
+per grid point per core, and the ratio to the baseline measured in the same
+run.  Then, in-process: the grid evaluation alone per point on both routes
+(numba kernel, numpy), against a naive per-point ``solve_ivp`` monodromy, with
+the largest difference in Z; the split of one run into grid and edges; and
+the cold start (empty numba cache) against the warm one.
 
     .venv/bin/python tests/benchmarks/bench_floquet.py
 """
 
 from __future__ import annotations
 
-import dataclasses
 import os
+import resource
+import subprocess
+import sys
+import tarfile
 import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
+import yaml
 from scipy.integrate import solve_ivp
-from threadpoolctl import threadpool_limits
 
-from stabmap.case import load_case
 from stabmap.models.beam_thrust import point_stability, pulsating_options
 from stabmap.models.beam_thrust.matrices import constant_thrust_matrix, pulsating_thrust_matrix
+from stabmap.numerics import floquet_kernel
 from stabmap.numerics.hill import set_distance
-from stabmap.sweep.engine import Engine
+from stabmap.numerics.threads import single_thread
 
 ROOT = Path(__file__).resolve().parents[2]
-JOBS = 2
+# main before the speed work (issue 13); override to compare with another release
+BASELINE_REF = os.environ.get("STABMAP_BASELINE_REF", "1eb291e")
+REPEAT = int(os.environ.get("STABMAP_BENCH_REPEAT", "3"))
 SAMPLE = 40
 
+FIXED = {"modes": 2, "control_gain": 1.0, "sensor_station": 0.5, "thrust_ratio": 0.1,
+         "longitudinal_frequency": 100.0}
+CHART_12K = {
+    "name": "chart_12k", "model": "beam-thrust", "analysis": "pulsating",
+    "parameters": FIXED,
+    "sweep": {"thrust": {"start": 0.5, "stop": 26.5, "num": 60},
+              "forcing_frequency": {"start": 0.05, "stop": 7.0, "num": 200}},
+    "solver": {"method": "floquet", "edge_tolerance": 1e-8},
+}
 
-def baseline_z(thrust: float, frequency: float, fixed: dict) -> tuple[np.ndarray, float]:
+
+def _fig7(loci_order: int) -> dict:
+    case = yaml.safe_load((ROOT / "configs" / "beal_fig7.yaml").read_text())
+    case["solver"]["loci_order"] = loci_order
+    case["name"] = f"fig7_loci{loci_order}"
+    case.pop("output", None)
+    return case
+
+
+def _baseline_tree(directory: Path) -> Path | None:
+    """The previous release's ``stabmap`` package, unpacked into ``directory``."""
+    archive = directory / "baseline.tar"
+    done = subprocess.run(["git", "-C", str(ROOT), "archive", "-o", str(archive),
+                           BASELINE_REF, "stabmap"], capture_output=True)
+    if done.returncode != 0:
+        print(f"  (no baseline: git archive {BASELINE_REF} failed)")
+        return None
+    with tarfile.open(archive) as tar:
+        tar.extractall(directory / "baseline", filter="data")
+    return directory / "baseline"
+
+
+def _run(case_file: Path, jobs: int, output: Path, tree: Path | None,
+         environment: dict[str, str] | None = None) -> tuple[float, float]:
+    """(wall, CPU of the process and its workers) of one ``stabmap run``."""
+    env = dict(os.environ, **(environment or {}))
+    if tree is not None:
+        env["PYTHONPATH"] = str(tree)
+    command = [sys.executable, "-c", "from stabmap.cli import app; app()", "run",
+               str(case_file), "-o", str(output), "--jobs", str(jobs), "--overwrite",
+               "--no-plot", "--quiet"]
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    start = time.perf_counter()
+    done = subprocess.run(command, env=env, capture_output=True, text=True,
+                          cwd=tree or ROOT)
+    wall = time.perf_counter() - start
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    if done.returncode not in (0, 3):
+        raise RuntimeError(f"stabmap run failed ({done.returncode}): {done.stderr[-500:]}")
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    return wall, cpu
+
+
+def whole_runs(directory: Path, tree: Path | None) -> None:
+    charts = [("12,000-point chart", CHART_12K), ("Fig. 7, loci_order 1", _fig7(1)),
+              ("Fig. 7, shipped loci_order 2", _fig7(2))]
+    for label, case in charts:
+        case_file = directory / f"{case['name']}.yaml"
+        case_file.write_text(yaml.safe_dump(case))
+        size = int(np.prod([axis["num"] for axis in case["sweep"].values()]))
+        print(f"{label}: {size} points")
+        ours: dict[int, tuple[float, float]] = {}
+        for jobs in (1, 2):
+            runs: dict[str, list[tuple[float, float]]] = {"this tree": [], "baseline": []}
+            for _ in range(REPEAT):
+                runs["this tree"].append(_run(case_file, jobs, directory / "ours.h5", None))
+                if tree is not None:
+                    runs["baseline"].append(_run(case_file, jobs, directory / "base.h5", tree))
+            wall = min(r[0] for r in runs["this tree"])
+            cpu = min(r[1] for r in runs["this tree"])
+            ours[jobs] = (wall, cpu)
+            line = (f"  jobs {jobs}: wall {wall:.2f} s ({wall * jobs / size * 1e6:.0f} us per "
+                    f"point per core), CPU {cpu:.2f} s ({cpu / size * 1e6:.0f} us per point)")
+            if runs["baseline"]:
+                base_wall = min(r[0] for r in runs["baseline"])
+                base_cpu = min(r[1] for r in runs["baseline"])
+                line += (f"; baseline wall {base_wall:.2f} s, CPU {base_cpu:.2f} s: "
+                         f"x{base_wall / wall:.1f} wall, x{base_cpu / cpu:.1f} CPU")
+            print(line)
+        print(f"  2-job speed-up (wall, noisy under load): x{ours[1][0] / ours[2][0]:.2f}")
+
+
+def _points(count: int, seed: int = 0) -> dict[str, np.ndarray]:
+    rng = np.random.default_rng(seed)
+    points = {name: np.full(count, value) for name, value in FIXED.items()}
+    points["thrust"] = rng.uniform(0.5, 26.5, count)
+    points["forcing_frequency"] = rng.uniform(0.05, 7.0, count)
+    return points
+
+
+def naive_z(thrust: float, frequency: float) -> tuple[np.ndarray, float]:
     """Z by a generic adaptive integrator over the full period (the naive route)."""
-    args = (2, np.array([thrust]), np.array([fixed["control_gain"]]),
-            np.array([fixed["sensor_station"]]))
+    args = (2, np.array([thrust]), np.array([1.0]), np.array([0.5]))
     mean = constant_thrust_matrix(*args)[0]
-    ratio = frequency / fixed["longitudinal_frequency"]
-    amplitude = fixed["thrust_ratio"] * pulsating_thrust_matrix(*args, np.array([ratio]))[0]
+    amplitude = 0.1 * pulsating_thrust_matrix(*args, np.array([frequency / 100.0]))[0]
     m = mean.shape[0]
 
-    def rhs(t, y):
+    def rhs(t: float, y: np.ndarray) -> np.ndarray:
         x = y.reshape(2 * m, 2 * m)
         stiffness = mean + np.cos(frequency * t) * amplitude
         return np.concatenate([x[m:], -stiffness @ x[:m]]).ravel()
 
-    start = time.perf_counter()
+    start = time.process_time()
     solution = solve_ivp(rhs, (0.0, 2 * np.pi / frequency), np.eye(2 * m).ravel(),
                          method="DOP853", rtol=1e-10, atol=1e-12)
-    elapsed = time.perf_counter() - start
+    elapsed = time.process_time() - start
     monodromy = solution.y[:, -1].reshape(2 * m, 2 * m)
     # reversible system: M + M^-1 = 2 diag(M11, M22), so Z = eig(M11)
     return np.linalg.eigvals(monodromy[:m, :m]).astype(complex), elapsed
 
 
-def main() -> None:
-    case = load_case(ROOT / "configs" / "beal_fig7.yaml")
-    size = case.size
-    # the issue's target is for first-order loci (the paper's chart); the
-    # shipped case also searches second-order tongues: time both
-    first_order = dataclasses.replace(
-        case, solver=case.solver.model_copy(update={"loci_order": 1}))
-    walls = {}
-    for label, variant in (("loci_order 1", first_order),
-                           (f"shipped, loci_order {case.solver.loci_order}", case)):
-        with tempfile.TemporaryDirectory() as directory:
-            engine = Engine(variant, jobs=JOBS)
-            start = time.perf_counter()
-            engine.run(Path(directory) / "fig7.h5")
-            walls[label] = time.perf_counter() - start
-
-    # grid alone, one process, for the per-point cost
-    fixed = dict(case.fixed)
-    thrust, frequency = np.meshgrid(case.axes["thrust"], case.axes["forcing_frequency"],
-                                    indexing="ij")
-    rng = np.random.default_rng(0)
-    pick = rng.choice(size, 2048, replace=False)
-    points = {name: np.full(pick.size, value) for name, value in fixed.items()}
-    points.update(thrust=thrust.ravel()[pick], forcing_frequency=frequency.ravel()[pick])
-    with threadpool_limits(1):
-        start = time.perf_counter()
-        ours = point_stability.evaluate_points(points, pulsating_options.PulsatingOptions())
-        per_point = (time.perf_counter() - start) / pick.size
-        ours_z = point_stability._floquet_method(  # Z for the accuracy comparison
-            constant_thrust_matrix(2, points["thrust"][:SAMPLE], points["control_gain"][:SAMPLE],
-                                   points["sensor_station"][:SAMPLE]),
-            fixed["thrust_ratio"] * pulsating_thrust_matrix(
-                2, points["thrust"][:SAMPLE], points["control_gain"][:SAMPLE],
-                points["sensor_station"][:SAMPLE],
-                points["forcing_frequency"][:SAMPLE] / fixed["longitudinal_frequency"]),
-            points["forcing_frequency"][:SAMPLE], pulsating_options.PulsatingOptions()).z
-        naive = []
-        worst = 0.0
+def grid_alone() -> None:
+    options = pulsating_options.PulsatingOptions()
+    points = _points(2048)
+    per_point = {}
+    with single_thread():
+        for route in ("numba kernel", "numpy"):
+            floquet_kernel.ENABLED = route == "numba kernel" and floquet_kernel.AVAILABLE
+            point_stability.evaluate_points(points, options)  # load / warm caches
+            best = np.inf
+            for _ in range(REPEAT):
+                start = time.process_time()
+                point_stability.evaluate_points(points, options)
+                best = min(best, time.process_time() - start)
+            per_point[route] = best / 2048
+        floquet_kernel.ENABLED = floquet_kernel.AVAILABLE
+        sample = _points(SAMPLE, seed=1)
+        ours = point_stability.evaluate_points(sample, options)
+        del ours
+        args = (2, sample["thrust"], sample["control_gain"], sample["sensor_station"])
+        ours_z = point_stability._floquet_method(
+            constant_thrust_matrix(*args),
+            0.1 * pulsating_thrust_matrix(*args, sample["forcing_frequency"] / 100.0),
+            sample["forcing_frequency"], options).z
+        naive, worst = [], 0.0
         for k in range(SAMPLE):
-            z, elapsed = baseline_z(points["thrust"][k], points["forcing_frequency"][k], fixed)
+            z, elapsed = naive_z(sample["thrust"][k], sample["forcing_frequency"][k])
             naive.append(elapsed)
-            scale = 1.0 + np.abs(z).max()
-            worst = max(worst, set_distance(ours_z[k:k + 1], z[None])[0] / scale)
-    naive_per_point = float(np.mean(naive))
-    failed = int(np.count_nonzero(ours["status"]))
-    print(f"Fig. 7 chart: {size} points, {JOBS} jobs, load average "
-          f"{os.getloadavg()[0]:.1f} on {os.cpu_count()} cores (figures scale with load)")
-    for label, wall in walls.items():
-        print(f"  wall time, grid + located boundaries ({label}): {wall:.2f} s"
-              f" = {wall * JOBS / size * 1e6:.0f} us per grid point per core")
-    print(f"  grid evaluation alone, 1 core: {per_point * 1e6:.1f} us per point "
-          f"({failed} failed in the sample)")
-    print(f"  naive solve_ivp monodromy (DOP853, rtol 1e-10): {naive_per_point * 1e6:.0f} us "
-          f"per point on {SAMPLE} sampled points")
-    print(f"  speed-up of the grid evaluation over the naive route: "
-          f"{naive_per_point / per_point:.0f}x")
-    print(f"  largest relative difference in Z against the naive route: {worst:.1e}")
+            worst = max(worst, set_distance(ours_z[k:k + 1], z[None])[0]
+                        / (1.0 + np.abs(z).max()))
+    naive_point = float(np.mean(naive))
+    print("grid evaluation alone, 1 core, CPU time per point (2048 random Fig. 7 points):")
+    for route, value in per_point.items():
+        print(f"  {route}: {value * 1e6:.1f} us  (naive solve_ivp x{naive_point / value:.0f})")
+    print(f"  naive solve_ivp monodromy (DOP853, rtol 1e-10): {naive_point * 1e6:.0f} us; "
+          f"largest relative difference in Z against it: {worst:.1e}")
+
+
+def split(directory: Path) -> None:
+    """Grid and edges of the 12,000-point chart in one process (jobs 1), CPU time."""
+    from stabmap.case import load_case
+    from stabmap.sweep.engine import Engine
+
+    case_file = directory / "chart_12k.yaml"
+    case = load_case(case_file)
+    engine = Engine(case, jobs=1)
+    marks: dict[str, float] = {}
+    collect, assemble = engine._collect, engine._assemble
+
+    def timed_collect(*args, **kwargs):  # noqa: ANN002, ANN003, ANN202
+        start = time.process_time()
+        collect(*args, **kwargs)
+        marks["grid"] = time.process_time() - start
+
+    def timed_assemble(*args, **kwargs):  # noqa: ANN002, ANN003, ANN202
+        start = time.process_time()
+        value = assemble(*args, **kwargs)
+        marks["edges"] = time.process_time() - start
+        return value
+
+    engine._collect, engine._assemble = timed_collect, timed_assemble  # type: ignore[method-assign]
+    engine.run(directory / "split.h5")
+    size = case.size
+    print(f"12,000-point chart in one process (warm): grid {marks['grid']:.2f} s CPU "
+          f"({marks['grid'] / size * 1e6:.1f} us per point), edges and loci "
+          f"{marks['edges']:.2f} s CPU")
+
+
+def cold_start(directory: Path) -> None:
+    case_file = directory / "chart_12k.yaml"
+    warm = min(_run(case_file, 1, directory / "warm.h5", None)[0] for _ in range(2))
+    cold_cache = tempfile.mkdtemp(dir=directory)
+    cold = _run(case_file, 1, directory / "cold.h5", None, {"NUMBA_CACHE_DIR": cold_cache})[0]
+    print(f"cold start (empty numba cache, i.e. without make install's warm-up): {cold:.2f} s"
+          f" wall vs warm {warm:.2f} s; make install fills the cache, so a first run is warm")
+
+
+def main() -> None:
+    load = os.getloadavg()[0]
+    print(f"load average {load:.1f} on {os.cpu_count()} cores (CPU times are the reliable "
+          f"figures; wall times scale with the load); numba kernel "
+          f"{'on' if floquet_kernel.AVAILABLE else 'not installed'}; baseline {BASELINE_REF}")
+    with tempfile.TemporaryDirectory() as name:
+        directory = Path(name)
+        tree = _baseline_tree(directory)
+        whole_runs(directory, tree)
+        split(directory)
+        cold_start(directory)
+    grid_alone()
 
 
 if __name__ == "__main__":

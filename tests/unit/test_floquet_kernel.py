@@ -87,3 +87,20 @@ def test_kernel_threads_change_no_bit(monkeypatch: pytest.MonkeyPatch) -> None:
     with allow_kernel_threads(2):
         two = _maps(True, *system, monkeypatch)
     np.testing.assert_array_equal(one, two)
+
+
+def test_threaded_sweep_is_bitwise_the_serial_one(tmp_path) -> None:  # noqa: ANN001
+    """jobs 2 runs the kernel in threads (no worker processes): same bits as jobs 1."""
+    from pathlib import Path
+
+    from stabmap.case import load_case
+    from stabmap.sweep.engine import Engine
+
+    case = load_case(Path(__file__).parents[1] / "regression" / "cases"
+                     / "beal_pulsating_small.yaml")
+    assert case.analysis.releases_gil is not None and case.analysis.releases_gil(case.solver)
+    serial = Engine(case, jobs=1).run(tmp_path / "one.h5")
+    threaded = Engine(case, jobs=2, chunk_size=7).run(tmp_path / "two.h5")
+    assert serial.variables.keys() == threaded.variables.keys()
+    for name, value in serial.variables.items():
+        np.testing.assert_array_equal(threaded.variables[name], value, err_msg=name)

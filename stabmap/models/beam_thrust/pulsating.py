@@ -51,6 +51,7 @@ from stabmap.models.beam_thrust.loci import (
 from stabmap.models.beam_thrust.parameters import MODEL, PARAMETERS
 from stabmap.models.beam_thrust.point_stability import _outputs, evaluate_points
 from stabmap.models.beam_thrust.pulsating_options import STATUS_CODES, PulsatingOptions
+from stabmap.numerics import floquet_kernel
 
 Evaluator = Callable[[Mapping[str, np.ndarray]], dict[str, np.ndarray]]
 
@@ -248,6 +249,11 @@ def _chart_outputs(slow_name: str, table: _IntervalTable, loci: Loci, frequencie
     )
 
 
+def _releases_gil(solver: PulsatingOptions) -> bool:
+    """The Floquet route runs in the GIL-free compiled kernel (when numba is there)."""
+    return solver.method == "floquet" and floquet_kernel.ENABLED
+
+
 PULSATING = Analysis(
     model=MODEL,
     name="pulsating",
@@ -262,4 +268,5 @@ PULSATING = Analysis(
         "Part II): growth rate, Mettler region type, located edges of every unstable "
         "interval along forcing_frequency and the Mettler loci they belong to."
     ),
+    releases_gil=_releases_gil,
 )
