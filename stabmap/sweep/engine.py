@@ -10,8 +10,11 @@ number of workers or the chunk size.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
+import signal
+import threading
 import time
 from collections.abc import Callable, Iterator, Mapping
 from concurrent.futures import ThreadPoolExecutor, as_completed
@@ -39,6 +42,7 @@ from stabmap.models.base import (
     STATUS_OK,
     Analysis,
     Coordinate,
+    Finalized,
     Variable,
 )
 from stabmap.numerics.threads import allow_kernel_threads, single_thread
@@ -181,14 +185,117 @@ def evaluate_chunk(analysis: Analysis, fixed: Mapping[str, Any], solver: Any,
     return merged
 
 
+PARENT_POLL_SECONDS = 0.5  # how soon an orphaned worker notices
+_watched_parent: int | None = None
+
+
+def _exit_with_parent(parent: int) -> None:
+    """In a worker process: exit as soon as ``parent`` (the run) is gone.
+
+    Killing only the run (SIGKILL from the OOM killer, SIGTERM to its pid)
+    would otherwise leave the pool's workers, and through their pipes the
+    resource tracker, running for as long as the machine is up.  A daemon
+    thread polls the parent pid (portable; the kernel re-parents an orphan).
+    """
+    global _watched_parent
+    if parent == os.getpid() or _watched_parent == parent:  # the run itself / started
+        return
+    _watched_parent = parent
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(PARENT_POLL_SECONDS)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="stabmap-parent-watch", daemon=True).start()
+
+
+@contextlib.contextmanager
+def _workers_without_sigint() -> Iterator[None]:
+    """Block SIGINT in this thread while the pool starts its workers.
+
+    Ctrl-C reaches the whole process group; a worker still importing its
+    interpreter printed a KeyboardInterrupt traceback each (39 lines for two
+    workers).  A signal mask is inherited through fork and exec and Python
+    keeps it, so the workers never see SIGINT: the run receives it when the
+    mask is lifted here and stops the pool, as on any Ctrl-C.  Threads the
+    pool starts meanwhile inherit the mask, so later workers are spawned the
+    same way.
+    """
+    block = getattr(signal, "pthread_sigmask", None)
+    if block is None or threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    # The resource trackers' launch ends with SIG_UNBLOCK of SIGINT (Python
+    # 3.11's multiprocessing), which would lift the mask before the workers
+    # start: start them first (idempotent).
+    from multiprocessing import resource_tracker as standard_tracker
+
+    from joblib.externals.loky.backend import resource_tracker as loky_tracker
+
+    for tracker in (standard_tracker, loky_tracker):
+        with contextlib.suppress(Exception):  # a tracker is an optimisation here
+            tracker.ensure_running()  # type: ignore[attr-defined]
+    previous = block(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        yield
+    finally:
+        block(signal.SIG_SETMASK, previous)
+
+
 def _worker(analysis_key: tuple[str, str], fixed: Mapping[str, Any], solver: Any,
             points: Mapping[str, np.ndarray], descriptions: list[Variable],
-            shapes: Mapping[str, tuple[int, ...]], index: int
+            shapes: Mapping[str, tuple[int, ...]], index: int, parent: int | None = None
             ) -> tuple[int, dict[str, np.ndarray]]:
+    if parent is not None:
+        _exit_with_parent(parent)
     from stabmap.models import get_analysis
 
     analysis = get_analysis(*analysis_key)
     return index, evaluate_chunk(analysis, fixed, solver, points, descriptions, shapes)
+
+
+def finalize_ascending(analysis: Analysis, axes: dict[str, np.ndarray], fixed: Mapping[str, Any],
+                       solver: Any, grid: dict[str, np.ndarray], evaluate: Any,
+                       grid_descriptions: Mapping[str, Variable]) -> Finalized:
+    """Run ``analysis.finalize`` on ascending axes and map its outputs back.
+
+    Every finalize (edge brackets, critical curves, onsets, continuation) is
+    written for increasing abscissae; a case may give an axis descending
+    (``start > stop``, or ``values`` listed downwards).  The grid is handed
+    over on a sorted view of each axis, and every finalize variable that
+    carries a swept axis among its dimensions is put back into the case's
+    order, so the result is that of the ascending run of the same grid.
+    """
+    order = {name: np.argsort(values, kind="stable") for name, values in axes.items()}
+    order = {name: index for name, index in order.items()
+             if not np.array_equal(index, np.arange(index.size))}
+    if not order:
+        return analysis.finalize(axes, fixed, solver, grid, evaluate)  # type: ignore[misc]
+    names = list(axes)
+    sorted_axes = {name: values[order[name]] if name in order else values
+                   for name, values in axes.items()}
+    sorted_grid = dict(grid)
+    for key in grid:
+        for name, index in order.items():
+            sorted_grid[key] = np.take(sorted_grid[key], index, axis=names.index(name))
+    extra = analysis.finalize(sorted_axes, fixed, solver,  # type: ignore[misc]
+                              sorted_grid, evaluate)
+    described = {d.name: d for d in extra.descriptions}
+    for key, value in extra.variables.items():
+        description = described.get(key, grid_descriptions.get(key))
+        if description is None:
+            continue
+        dims = (tuple(names) + tuple(description.dims) if description.grid
+                else tuple(description.dims))
+        value = np.asarray(value)
+        for name, index in order.items():
+            if name in dims and value.ndim == len(dims):
+                position = dims.index(name)
+                if value.shape[position] == index.size:
+                    value = np.take(value, np.argsort(index), axis=position)
+        extra.variables[key] = value
+    return extra
 
 
 class Engine:
@@ -252,10 +359,14 @@ class Engine:
             result = self._assemble(finished, parallel=False)
         else:
             try:
-                with Parallel(n_jobs=self.jobs, return_as="generator_unordered") as parallel:
-                    stream = parallel(delayed(_worker)(key, *common, p,
-                                                       self.grid_descriptions, self.shapes, i)
-                                      for i, p in todo)
+                with contextlib.ExitStack() as stack:
+                    with _workers_without_sigint():  # entering starts the pool
+                        parallel = stack.enter_context(
+                            Parallel(n_jobs=self.jobs, return_as="generator_unordered"))
+                        stream = parallel(delayed(_worker)(key, *common, p,
+                                                           self.grid_descriptions,
+                                                           self.shapes, i, os.getpid())
+                                          for i, p in todo)
                     self._collect(stream, finished, total)
                     result = self._assemble(finished, parallel=True)
             except TerminatedWorkerError as error:
@@ -331,10 +442,11 @@ class Engine:
                                    self.grid_descriptions, self.shapes, i)
                            for i, piece in enumerate(pieces)]
             else:
-                results = list(Parallel(n_jobs=self.jobs)(
-                    delayed(_worker)(key, self.case.fixed, self.case.solver, piece,
-                                     self.grid_descriptions, self.shapes, i)
-                    for i, piece in enumerate(pieces)))
+                with _workers_without_sigint():  # the pool may start again here
+                    results = list(Parallel(n_jobs=self.jobs)(
+                        delayed(_worker)(key, self.case.fixed, self.case.solver, piece,
+                                         self.grid_descriptions, self.shapes, i, os.getpid())
+                        for i, piece in enumerate(pieces)))
             results.sort(key=lambda item: item[0])
             return {name: np.concatenate([r[1][name] for r in results])
                     for name in results[0][1] if name not in EXCEPTION_KEYS}
@@ -378,9 +490,9 @@ class Engine:
             # the workers are idle now: the points finalize evaluates in this
             # process may use the cores through the GIL-free kernels
             with allow_kernel_threads(self.jobs):
-                extra = self.analysis.finalize(dict(self.case.axes), self.case.fixed,
-                                               self.case.solver, dict(variables),
-                                               self._evaluator(parallel))
+                extra = finalize_ascending(self.analysis, dict(self.case.axes),
+                                           self.case.fixed, self.case.solver, dict(variables),
+                                           self._evaluator(parallel), descriptions)
             variables.update(extra.variables)
             descriptions.update({d.name: d for d in extra.descriptions})
             coordinates.update({c.name: c for c in extra.coordinates})

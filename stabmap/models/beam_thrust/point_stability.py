@@ -20,7 +20,7 @@ from stabmap.models.base import (
 )
 from stabmap.models.beam_thrust.basis import basis_of
 from stabmap.models.beam_thrust.matrices import constant_thrust_matrix, pulsating_thrust_matrix
-from stabmap.models.beam_thrust.pulsating_options import PulsatingOptions
+from stabmap.models.beam_thrust.pulsating_options import MAX_FREQUENCY_RATIO, PulsatingOptions
 from stabmap.numerics.floquet import (
     cosine_stiffness,
     edge_indicator,
@@ -31,7 +31,7 @@ from stabmap.numerics.floquet import (
     stability_margin,
     z_tolerance,
 )
-from stabmap.numerics.hill import hill_floquet
+from stabmap.numerics.hill import hill_floquet, hill_harmonics, hill_matrix_size
 
 
 @dataclass(frozen=True)
@@ -61,11 +61,33 @@ def at_resonance(ratio: np.ndarray, tolerance: float) -> np.ndarray:
     return (ratio > 0.5) & (np.abs(np.sin(np.pi * ratio)) < tolerance)
 
 
+def _floquet_steps(mean: np.ndarray, amplitude: np.ndarray, frequency: np.ndarray,
+                   solver: PulsatingOptions) -> np.ndarray:
+    """Half-period step counts; above ``solver.max_steps`` where over budget."""
+    with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
+        period = 2.0 * np.pi / frequency
+        norm = np.linalg.norm(mean, axis=(-2, -1)) + np.linalg.norm(amplitude, axis=(-2, -1))
+    return half_period_steps(period, norm, solver.steps_per_radian, solver.minimum_steps,
+                             limit=solver.max_steps)
+
+
+def _floquet_affordable(mean: np.ndarray, amplitude: np.ndarray, frequency: np.ndarray,
+                        solver: PulsatingOptions) -> np.ndarray:
+    return _floquet_steps(mean, amplitude, frequency, solver) <= solver.max_steps
+
+
+def _hill_affordable(mean: np.ndarray, amplitude: np.ndarray, frequency: np.ndarray,
+                     solver: PulsatingOptions) -> np.ndarray:
+    harmonics = hill_harmonics(mean, frequency, solver.extra_harmonics,
+                               limit=solver.max_matrix_size)
+    size = hill_matrix_size(harmonics + solver.check_harmonics, mean.shape[-1])
+    return size <= solver.max_matrix_size
+
+
 def _floquet_method(mean: np.ndarray, amplitude: np.ndarray, frequency: np.ndarray,
                     solver: PulsatingOptions) -> PointStability:
     period = 2.0 * np.pi / frequency
-    norm = np.linalg.norm(mean, axis=(-2, -1)) + np.linalg.norm(amplitude, axis=(-2, -1))
-    steps = half_period_steps(period, norm, solver.steps_per_radian, solver.minimum_steps)
+    steps = _floquet_steps(mean, amplitude, frequency, solver)
     stiffness = cosine_stiffness(mean, amplitude, frequency)
     result = floquet_even(stiffness, period, steps)
     z, z_error = result.z.copy(), result.z_error.copy()
@@ -75,7 +97,8 @@ def _floquet_method(mean: np.ndarray, amplitude: np.ndarray, frequency: np.ndarr
     # longitudinal resonance) are redone with twice the steps, each on its
     # own: the outcome of a point never depends on the rest of the batch
     for _ in range(solver.refinements):
-        retry = np.nonzero(~(z_error <= solver.max_z_error * (1.0 + np.abs(z).max(axis=-1))))[0]
+        retry = np.nonzero(~(z_error <= solver.max_z_error * (1.0 + np.abs(z).max(axis=-1)))
+                           & (2 * steps <= solver.max_steps))[0]
         if retry.size == 0:
             break
         steps = steps.copy()
@@ -101,6 +124,13 @@ METHODS: dict[str, Callable[..., PointStability]] = {
     "hill": _hill_method,
 }
 """Solver method name -> ``method(F, γG, Ω̄, solver) -> PointStability``."""
+
+AFFORDABLE: dict[str, Callable[..., np.ndarray]] = {
+    "floquet": _floquet_affordable,
+    "hill": _hill_affordable,
+}
+"""Solver method name -> ``affordable(F, γG, Ω̄, solver)``: True where the point
+fits the method's budget (``max_steps``, ``max_matrix_size``)."""
 
 
 def _outputs(fixed: Mapping[str, Any], axes: Mapping[str, np.ndarray],
@@ -169,21 +199,31 @@ def evaluate_points(points: Mapping[str, np.ndarray], solver: PulsatingOptions
         ratio = frequency_ratio(omega, np.asarray(points["longitudinal_frequency"])[group])
         singular = at_resonance(ratio, solver.resonance_tolerance)
         status[group[singular]] = STATUS_SINGULAR
-        index = group[~singular]
+        # G's quadrature needs ~ π σ̄ / 2 nodes: beyond the budget not computed
+        too_fast = ~singular & ~(np.abs(ratio) <= MAX_FREQUENCY_RATIO)
+        status[group[too_fast]] = STATUS_NOT_CONVERGED
+        keep = ~singular & ~too_fast
+        index = group[keep]
         if index.size == 0:
             continue
         arguments = (modes, thrust[index], np.asarray(points["control_gain"])[index],
                      np.asarray(points["sensor_station"])[index])
         mean = constant_thrust_matrix(*arguments, basis=basis)
         amplitude = np.asarray(points["thrust_ratio"], dtype=float)[index, None, None] * (
-            pulsating_thrust_matrix(*arguments, ratio[~singular], basis=basis)
+            pulsating_thrust_matrix(*arguments, ratio[keep], basis=basis)
         )
         finite = np.isfinite(amplitude).all(axis=(-2, -1)) & np.isfinite(mean).all(axis=(-2, -1))
         status[index[~finite]] = STATUS_SINGULAR
         index, mean, amplitude = index[finite], mean[finite], amplitude[finite]
+        frequency = omega[keep][finite]
+        # over the step / matrix budget: not computed, never a made-up monodromy
+        affordable = AFFORDABLE[solver.method](mean, amplitude, frequency, solver)
+        status[index[~affordable]] = STATUS_NOT_CONVERGED
+        index, mean, amplitude = index[affordable], mean[affordable], amplitude[affordable]
+        frequency = frequency[affordable]
         if index.size == 0:
             continue
-        result = method(mean, amplitude, omega[~singular][finite], solver)
+        result = method(mean, amplitude, frequency, solver)
         tolerance = z_tolerance(result.z_error, result.z)
         growth[index] = growth_rate_from_z(result.z, result.period)
         kind[index] = region_type(result.z, tolerance)
