@@ -352,10 +352,17 @@ class Engine:
         elif threaded:
             # a GIL-free kernel: threads of this process, no worker start-up;
             # one BLAS thread for the whole pool (single_thread is shared)
-            with single_thread(), ThreadPoolExecutor(max_workers=self.jobs) as pool:
-                futures = [pool.submit(_worker, key, *common, p, self.grid_descriptions,
-                                       self.shapes, i) for i, p in todo]
-                self._collect((f.result() for f in as_completed(futures)), finished, total)
+            pool = ThreadPoolExecutor(max_workers=self.jobs)
+            try:
+                with single_thread():
+                    futures = [pool.submit(_worker, key, *common, p, self.grid_descriptions,
+                                           self.shapes, i) for i, p in todo]
+                    self._collect((f.result() for f in as_completed(futures)), finished,
+                                  total)
+            finally:
+                # Ctrl-C, SIGTERM: the queued chunks are dropped, the running
+                # ones (one per thread) finish; the saved chunks stay for --resume
+                pool.shutdown(wait=True, cancel_futures=True)
             result = self._assemble(finished, parallel=False)
         else:
             try:
