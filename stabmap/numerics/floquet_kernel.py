@@ -23,6 +23,8 @@ install`` fills the cache (:func:`warm_up`), so a first run does not compile.
 
 from __future__ import annotations
 
+import importlib.util
+import threading
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from math import ceil, cos, log
@@ -31,13 +33,10 @@ import numpy as np
 
 from stabmap.numerics.threads import kernel_threads
 
-try:  # optional dependency: the numpy route is complete without it
-    import numba
-except ImportError:  # pragma: no cover - exercised where numba is absent
-    numba = None  # type: ignore[assignment]
-
-AVAILABLE = numba is not None
-"""Whether numba could be imported."""
+# optional dependency, imported on the kernel's first use (numba's import
+# costs about 0.5 s and brings modules, e.g. yaml, a model must not load)
+AVAILABLE = importlib.util.find_spec("numba") is not None
+"""Whether numba is installed."""
 
 ENABLED = AVAILABLE
 """Use the compiled kernel when available (tests set it False to run numpy)."""
@@ -208,16 +207,26 @@ def _product_python(left: np.ndarray, right: np.ndarray, out: np.ndarray, size: 
 
 
 _product: Callable[..., None] = _product_python
-_half_period_maps_compiled: Callable[..., np.ndarray] | None
-if numba is not None:
-    # error_model="numpy": a division by zero gives inf instead of a raise,
-    # which lets the lane loops vectorise (no branch per division)
-    _compile = numba.njit(cache=True, nogil=True, error_model="numpy")
-    _product = numba.njit(cache=True, nogil=True, error_model="numpy",
-                          inline="always")(_product_python)
-    _half_period_maps_compiled = _compile(_half_period_maps_python)  # type: ignore[assignment]
-else:  # pragma: no cover
-    _half_period_maps_compiled = None
+_half_period_maps_compiled: Callable[..., np.ndarray] | None = None
+_compile_lock = threading.Lock()
+
+
+def _compiled() -> Callable[..., np.ndarray]:
+    """The numba dispatcher of the kernel, made on first use (loaded from the cache)."""
+    global _product, _half_period_maps_compiled
+    with _compile_lock:
+        if _half_period_maps_compiled is None:
+            if not AVAILABLE:
+                raise RuntimeError("the compiled Floquet kernel needs numba")
+            import numba
+
+            # error_model="numpy": a division by zero gives inf instead of a
+            # raise, which lets the lane loops vectorise (no branch per division)
+            _product = numba.njit(cache=True, nogil=True, error_model="numpy",
+                                  inline="always")(_product_python)
+            _half_period_maps_compiled = numba.njit(
+                cache=True, nogil=True, error_model="numpy")(_half_period_maps_python)
+        return _half_period_maps_compiled
 
 
 def half_period_maps(mean: np.ndarray, amplitude: np.ndarray, frequency: np.ndarray,
@@ -255,8 +264,7 @@ def half_period_maps(mean: np.ndarray, amplitude: np.ndarray, frequency: np.ndar
     RuntimeError
         If numba is not available (callers check :data:`AVAILABLE`).
     """
-    if _half_period_maps_compiled is None:
-        raise RuntimeError("the compiled Floquet kernel needs numba")
+    kernel = _compiled()
     steps = np.asarray(steps, dtype=np.int64)
     # lanes of a group run as many steps as the longest: group like counts
     order = np.argsort(steps, kind="stable")
@@ -277,9 +285,9 @@ def half_period_maps(mean: np.ndarray, amplitude: np.ndarray, frequency: np.ndar
         pieces = [[np.ascontiguousarray(a[bounds[t]:bounds[t + 1]]) for a in arrays]
                   for t in range(threads)]
         sorted_maps = np.concatenate(list(_pool(threads).map(
-            lambda piece: _half_period_maps_compiled(*piece, *constants), pieces)))
+            lambda piece: kernel(*piece, *constants), pieces)))
     else:
-        sorted_maps = _half_period_maps_compiled(
+        sorted_maps = kernel(
             *(np.ascontiguousarray(a) for a in arrays), *constants)
     maps = np.empty_like(sorted_maps)
     maps[order] = sorted_maps
@@ -298,7 +306,7 @@ def _pool(threads: int) -> ThreadPoolExecutor:
 
 def warm_up() -> None:
     """Compile (or load from the cache) the kernel once; ``make install`` calls it."""
-    if _half_period_maps_compiled is None:
+    if not AVAILABLE:
         return
     eye = np.eye(2)[None]
     half_period_maps(eye, 0.1 * eye, np.ones(1), np.ones(1), np.ones(1, dtype=np.int64),

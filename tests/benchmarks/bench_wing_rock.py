@@ -1,12 +1,18 @@
-"""Wing-rock timings: MTS over a sweep, batched vs per-point simulation, continuation.
+"""Wing-rock timings: MTS over a sweep, batched vs per-point simulation, continuation,
+and the bifurcation diagram (configs/wingrock_bifurcation.yaml) split into the
+simulation per alpha0 and the continuation.
 
-Plain script (``make bench``); prints wall times and ratios against a baseline
-measured in the same run.
+Plain script (``make bench``); prints wall and CPU times and ratios against a
+baseline measured in the same run.  The machine is shared: CPU times
+(``time.process_time``) are the reliable figures.
 """
 
 from __future__ import annotations
 
+import os
+import tempfile
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -66,5 +72,37 @@ def main() -> None:
           f"({seconds / max(points, 1) * 1e3:.0f} ms per orbit)")
 
 
+def diagram() -> None:
+    """The 81-alpha0 diagram in one process: simulation per point, continuation apart."""
+    from stabmap.case import load_case
+    from stabmap.sweep.engine import Engine
+
+    case = load_case(Path(__file__).resolve().parents[2] / "configs"
+                     / "wingrock_bifurcation.yaml")
+    engine = Engine(case, jobs=1)
+    marks: dict[str, float] = {}
+    collect, assemble = engine._collect, engine._assemble
+
+    def timed(name, function):  # noqa: ANN001, ANN202
+        def run(*args, **kwargs):  # noqa: ANN002, ANN003, ANN202
+            start = time.process_time()
+            value = function(*args, **kwargs)
+            marks[name] = time.process_time() - start
+            return value
+        return run
+
+    engine._collect = timed("simulation", collect)  # type: ignore[method-assign]
+    engine._assemble = timed("continuation", assemble)  # type: ignore[method-assign]
+    start = time.perf_counter()
+    with tempfile.TemporaryDirectory() as directory:
+        engine.run(Path(directory) / "diagram.h5")
+    wall = time.perf_counter() - start
+    print(f"bifurcation diagram, {case.size} alpha0, one process (load average "
+          f"{os.getloadavg()[0]:.1f} on {os.cpu_count()} cores): wall {wall:.1f} s; CPU: "
+          f"simulation {marks['simulation']:.1f} s ({marks['simulation'] / case.size:.2f} s "
+          f"per alpha0), continuation and finalize {marks['continuation']:.1f} s")
+
+
 if __name__ == "__main__":
     main()
+    diagram()
