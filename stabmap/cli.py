@@ -10,7 +10,6 @@ terminated (SIGTERM).
 from __future__ import annotations
 
 import contextlib
-import os
 import signal
 import sys
 import traceback
@@ -143,8 +142,13 @@ class _Progress:
         return self
 
     def __exit__(self, *exc: object) -> None:
+        self.stop()
+
+    def stop(self) -> None:
+        """Take the bar off the terminal (idempotent): the sweep is over."""
         if self.bar is not None:
             self.bar.stop()
+            self.bar = None
 
     def update(self, done: int, total: int) -> None:
         if self.bar is None:
@@ -174,6 +178,12 @@ def run(
                      ] = False,
     chunk_size: Annotated[int | None, typer.Option("--chunk-size", min=1, hidden=True,
                                                    help="Grid points per chunk.")] = None,
+    backend: Annotated[str | None, typer.Option(
+        "--backend", help="loky (default: local worker processes) or dask (a local dask "
+        "cluster of --jobs workers, or the cluster of --scheduler).")] = None,
+    scheduler: Annotated[str | None, typer.Option(
+        "--scheduler", help="tcp://HOST:PORT of a dask.distributed scheduler (implies "
+        "--backend dask; needs pip install 'stabmap[dask]').")] = None,
 ) -> None:
     """Run a case: sweep, write HDF5, draw the figure."""
 
@@ -203,57 +213,48 @@ def run(
         if not no_plot:
             _refuse_non_directory_parents(figure, figure_option)
 
-        from stabmap.store import write_result
-        from stabmap.sweep.checkpoint import partial_directory
-        from stabmap.sweep.engine import Engine, default_jobs
+        from stabmap.api import execute, quiet_distributed_logs, usable_cores
 
         workers = jobs
-        cores = default_jobs()
+        cores = usable_cores()
         if workers is not None and workers > cores:
             typer.echo(f"warning: --jobs {workers}: this machine gives stabmap {cores} "
                        f"cores; using {cores} (more workers only compete for them)",
                        err=True)
             workers = cores
-        with _exclusive(target):  # one run per output at a time
-            interrupted = (partial_directory(target) / "manifest.json").is_file()
-            if target.exists() and not overwrite and not (resume and interrupted):
-                hint = ("nothing to resume (no " + str(partial_directory(target)) + "); "
-                        if resume else "")
-                raise CaseError(f"{target}: exists; {hint}expected --overwrite to replace it"
-                                + (" (or --resume to finish the interrupted run in "
-                                   f"{partial_directory(target)})" if interrupted else ""))
-            if interrupted and not (resume or overwrite):
-                raise CaseError(f"{partial_directory(target)}: holds the finished chunks of an "
-                                "interrupted run; expected --resume to finish it (or "
-                                "--overwrite to discard it)")
-            if not no_plot:  # never a result, a case file or notes; a figure: --overwrite
-                from stabmap.plots.files import check_figure_target
+        if backend is not None or scheduler is not None:
+            quiet_distributed_logs()
+        advice = f"stabmap plot {target}" + (
+            "" if figure == target.with_suffix(".png") else f" -o {figure}")
+        stages = {"sweeping": "the finished chunks are kept in {partial}; rerun with --resume",
+                  "published": f"the result {target} is complete; draw its figure with "
+                               f"`{advice}`"}
+        drawn = True
+        show = not quiet and sys.stderr.isatty()
+        with _Progress(show, case.name) as progress:
 
-                check_figure_target(figure, figure_option,
-                                    overwrite or (resume and interrupted))
-            stage.kept = (f"the finished chunks are kept in {partial_directory(target)}; "
-                          "rerun with --resume")
-            show = not quiet and sys.stderr.isatty()
-            with _Progress(show, case.name) as progress:
-                engine = Engine(case, jobs=workers, chunk_size=chunk_size,
-                                progress=progress.update)
-                result = engine.run(target, resume=resume)
-            write_result(result, target)
-            advice = f"stabmap plot {target}" + (
-                "" if figure == target.with_suffix(".png") else f" -o {figure}")
-            stage.kept = f"the result {target} is complete; draw its figure with `{advice}`"
-            engine.discard_checkpoint()
-            drawn = no_plot or _draw_after_run(target, figure, advice)
-            if not quiet:
-                where = f"{target}" + ("" if no_plot or not drawn else f", {figure}")
-                reused = (f", {result.resumed_chunks} finished chunks reused"
-                          if result.resumed_chunks else "")
-                typer.echo(f"{case.name}: {case.size} points, {result.failed} failed"
-                           f"{_failure_breakdown(result)}, {result.wall_seconds:.1f} s{reused}, "
-                           f"{where}")
-            if not drawn:
-                return EXIT_FIGURE
-            return EXIT_FAILED_POINTS if result.failed else EXIT_OK
+            def publish(result: Any) -> None:  # inside the run's lock, result written
+                nonlocal drawn
+                progress.stop()
+                drawn = no_plot or _draw_after_run(target, figure, advice)
+
+            result = execute(case, target, figure=None if no_plot else figure,
+                             figure_option=figure_option, jobs=workers, backend=backend,
+                             scheduler=scheduler, resume=resume, overwrite=overwrite,
+                             chunk_size=chunk_size, progress=progress.update,
+                             on_stage=lambda kind, partial: setattr(
+                                 stage, "kept", stages[kind].format(partial=partial)),
+                             publish=publish)
+        if not quiet:
+            where = f"{target}" + ("" if no_plot or not drawn else f", {figure}")
+            reused = (f", {result.resumed_chunks} finished chunks reused"
+                      if result.resumed_chunks else "")
+            typer.echo(f"{case.name}: {case.size} points, {result.failed} failed"
+                       f"{_failure_breakdown(result)}, {result.wall_seconds:.1f} s{reused}, "
+                       f"{where}")
+        if not drawn:
+            return EXIT_FIGURE
+        return EXIT_FAILED_POINTS if result.failed else EXIT_OK
 
     _guard(body, stage)
 
@@ -275,47 +276,6 @@ def _draw_after_run(target: Path, figure: Path, advice: str) -> bool:
     return True
 
 
-@contextlib.contextmanager
-def _exclusive(target: Path) -> Iterator[None]:
-    """Hold an advisory lock on ``target`` for a whole run.
-
-    A second run on the same output (another terminal, a re-submitted job)
-    would otherwise discard or mix the first one's checkpoint.  The kernel
-    releases the lock when its holder dies, even by SIGKILL.
-    """
-    try:
-        import fcntl
-    except ImportError:  # pragma: no cover - not POSIX: no locking
-        yield
-        return
-    target.parent.mkdir(parents=True, exist_ok=True)
-    lock_path = target.with_name(f".{target.name}.lock")
-    while True:
-        handle = open(lock_path, "a+")  # noqa: SIM115 - held for the whole run
-        try:
-            fcntl.flock(handle.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            handle.close()
-            raise CaseError(f"{target}: another stabmap run is writing it; expected one "
-                            "run per output at a time") from None
-        # The holder before us unlinks the path while it still holds the lock;
-        # a lock taken on that unlinked inode locks nothing: open again.
-        try:
-            current = os.stat(lock_path)
-        except FileNotFoundError:
-            handle.close()
-            continue
-        opened = os.fstat(handle.fileno())
-        if (current.st_dev, current.st_ino) == (opened.st_dev, opened.st_ino):
-            break
-        handle.close()
-    try:
-        yield
-    finally:
-        lock_path.unlink(missing_ok=True)  # while holding it: see the re-check above
-        handle.close()
-
-
 def _failure_breakdown(result: Any) -> str:
     """`` (2 <meaning of code 1>; 1 <meaning of code 3>)`` for the summary line."""
     status = result.variables["status"]
@@ -329,15 +289,9 @@ def _failure_breakdown(result: Any) -> str:
 
 def _draw(result_file: Path, figure: Path) -> None:
     """Draw a stored result's figure atomically, in the format of its suffix."""
-    import matplotlib
+    from stabmap.api import draw
 
-    matplotlib.use("Agg")
-    from stabmap.plots import get_plotter
-    from stabmap.plots.files import write_figure
-    from stabmap.store import read_result
-
-    result = read_result(result_file)
-    write_figure(get_plotter(result.model, result.analysis), result, figure)
+    draw(result_file, figure)
 
 
 @app.command()

@@ -99,8 +99,12 @@ def test_threaded_sweep_is_bitwise_the_serial_one(tmp_path) -> None:  # noqa: AN
     case = load_case(Path(__file__).parents[1] / "regression" / "cases"
                      / "beal_pulsating_small.yaml")
     assert case.analysis.releases_gil is not None and case.analysis.releases_gil(case.solver)
+    from stabmap.sweep.backends import ThreadExecutor
+
     serial = Engine(case, jobs=1).run(tmp_path / "one.h5")
-    threaded = Engine(case, jobs=2, chunk_size=7).run(tmp_path / "two.h5")
+    engine = Engine(case, jobs=2, chunk_size=7)
+    assert isinstance(engine._local_executor(), ThreadExecutor)
+    threaded = engine.run(tmp_path / "two.h5")
     assert serial.variables.keys() == threaded.variables.keys()
     for name, value in serial.variables.items():
         np.testing.assert_array_equal(threaded.variables[name], value, err_msg=name)
