@@ -226,11 +226,40 @@ def quartic_roots(coefficients: np.ndarray, separation: float = 1e-3, polish: in
     three roots in modulus for conditioning) splits it into
     ``y^2 -/+ s y + p/2 + m +/- q/(2 s) = 0`` with ``s = sqrt(2 m)``.
     The whole batch is a few dozen array operations, an order of magnitude
-    faster than one LAPACK call per quartic.
+    faster than one LAPACK call per quartic.  Rows whose polished roots have a
+    relative backward error ``|p(x)| / sum |c_k| |x|^k`` above 1e-10 (roots
+    of very different magnitude, where the closed form cancels the small
+    ones away) also go to the fallback.
     """
     coefficients = np.asarray(coefficients, dtype=complex)
     if coefficients.ndim == 1:
         coefficients = coefficients[None, :]
+    # overflow and NaN in the closed form are caught below (non-finite rows
+    # go to the fallback): no warnings on the user's terminal
+    with np.errstate(all="ignore"):
+        x = _ferrari(coefficients, polish)
+        residual = np.abs(evaluate(coefficients[:, None, :], x))
+        scale = sum(np.abs(coefficients[:, None, k]) * np.abs(x) ** k for k in range(5))
+        backward = np.where(scale > 0, residual / scale, 0.0).max(axis=1)
+    gap = np.full(x.shape[0], np.inf)
+    for i in range(4):
+        for k in range(i + 1, 4):
+            gap = np.minimum(gap, np.abs(x[:, i] - x[:, k]))
+    close = gap < separation * (1.0 + np.abs(x).max(axis=1))
+    # Roots of very different magnitude (a density ratio mu = 1e30: two roots
+    # ~mu, two O(1)) make Ferrari's closed form cancel the small ones away;
+    # Newton polish cannot recover them.  A polished root of a degree-4
+    # Horner sum has a relative backward error of a few eps (~1e-15); 1e-10
+    # leaves five orders of margin, while the lost roots measured 1e-3 to 1.
+    inaccurate = ~(backward <= 1e-10)
+    bad = close | inaccurate | ~np.isfinite(x).all(axis=1)
+    if bad.any():
+        x[bad] = roots(coefficients[bad]) if fallback is None else fallback(bad)
+    return x
+
+
+def _ferrari(coefficients: np.ndarray, polish: int) -> np.ndarray:
+    """Ferrari's closed form with ``polish`` Newton steps, shape (n, 4) (see quartic_roots)."""
     monic = coefficients / coefficients[:, 4:5]
     d, c, b, a = monic[:, 0], monic[:, 1], monic[:, 2], monic[:, 3]
     p = b - 3.0 * a**2 / 8.0
@@ -264,12 +293,4 @@ def quartic_roots(coefficients: np.ndarray, separation: float = 1e-3, polish: in
         with np.errstate(divide="ignore", invalid="ignore"):
             step = np.where(slope != 0, value / slope, 0.0)
         x = x - np.where(np.isfinite(step), step, 0.0)
-    gap = np.full(x.shape[0], np.inf)
-    for i in range(4):
-        for k in range(i + 1, 4):
-            gap = np.minimum(gap, np.abs(x[:, i] - x[:, k]))
-    close = gap < separation * (1.0 + np.abs(x).max(axis=1))
-    bad = close | ~np.isfinite(x).all(axis=1)
-    if bad.any():
-        x[bad] = roots(coefficients[bad]) if fallback is None else fallback(bad)
     return x

@@ -333,3 +333,37 @@ def test_wing_rock_overflowing_coefficients_are_not_ok(tmp_path: Path) -> None:
     for name in ("p1", "p1_averaged", "natural_roll_frequency"):
         value = result.variables[name]
         assert (status[~np.isfinite(value)] != STATUS_OK).all(), (name, status)
+
+
+# --------------------------------------------------------------------------
+# 5. a large density ratio: the quartic's roots are mu apart in magnitude
+# --------------------------------------------------------------------------
+
+# Found by the verification of issue 10: at mu = 1e30 .. 1e100 Ferrari's
+# closed form lost the small roots to cancellation against the ~mu ones and
+# called every point with U > 0 unstable with a growth rate ~mu (status 0),
+# while the state matrix's eigenvalues give growth 0.  The tolerance: both
+# routes agree to ~1e-12 on ordinary cases; a growth rate off by a factor
+# of mu is 40+ orders beyond any rounding.
+@pytest.mark.parametrize("mu", [1.0e30, 1.0e60, 1.0e100])
+def test_spinning_rocket_large_mu_quartic_agrees_with_eigenvalues(tmp_path: Path,
+                                                                  mu: float) -> None:
+    grid = {"start": 0.0, "stop": 1.5, "num": 4}, {"start": 0.0, "stop": 4.0, "num": 5}
+    case = rocket({"mu": mu}, *grid)
+    quartic = run_case(tmp_path, {**case, "solver": {"method": "quartic"}}, "quartic")
+    eigen = run_case(tmp_path, {**case, "solver": {"method": "eigenvalues"}}, "eigen")
+    ok = (quartic.variables["status"] == STATUS_OK) & (eigen.variables["status"] == STATUS_OK)
+    np.testing.assert_allclose(quartic.variables["growth_rate"][ok],
+                               eigen.variables["growth_rate"][ok], rtol=1e-6, atol=1e-9)
+
+
+def test_spinning_rocket_overflow_is_silent(tmp_path: Path) -> None:
+    """mu = 1e160 overflows the quartic's coefficients (the roots then come
+    from the state matrix): 14 lines of RuntimeWarning on a run that exits 0
+    told the user nothing they could act on."""
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)
+        result = run_case(tmp_path, rocket({"mu": 1.0e160}))
+    assert (result.variables["status"] == STATUS_OK).all()

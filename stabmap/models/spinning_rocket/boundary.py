@@ -64,6 +64,15 @@ def evaluate(points: Mapping[str, Any], solver: BoundarySolver) -> dict[str, np.
     """
     spin = np.asarray(points["spin"], dtype=float)
     speed = np.asarray(points["speed"], dtype=float)
+    # an extreme mu overflows products on the way (the quartic's
+    # coefficients, the rigid block's discriminant): non-finite values are
+    # handled (fallback roots, status 2), so no warnings on the terminal
+    with np.errstate(over="ignore", invalid="ignore"):
+        return _evaluate(points, solver, spin, speed)
+
+
+def _evaluate(points: Mapping[str, Any], solver: BoundarySolver, spin: np.ndarray,
+              speed: np.ndarray) -> dict[str, np.ndarray]:
     n = spin.shape[0]
     damping, stiffness = equation_matrices(points, spin, speed)
     finite = np.isfinite(damping).all(axis=(1, 2)) & np.isfinite(stiffness).all(axis=(1, 2))
