@@ -154,6 +154,26 @@ class _Progress:
         self.bar.update(self.task, completed=done, total=total)
 
 
+_HDF5_SIGNATURE = b"\x89HDF\r\n\x1a\n"
+
+
+def _refuse_foreign_output(target: Path) -> None:
+    """Refuse to replace anything but an HDF5 file (a case file, notes, a
+    figure): `-o other.yaml --overwrite` replaced another case with HDF5 bytes."""
+    head = b""
+    try:
+        regular = target.is_file()  # before open: a FIFO would block it
+        if regular:
+            with open(target, "rb") as handle:
+                head = handle.read(len(_HDF5_SIGNATURE))
+    except OSError as error:
+        raise CaseError(f"{target}: cannot be checked ({error.strerror}); expected an "
+                        "HDF5 result") from None
+    if not regular or head != _HDF5_SIGNATURE:
+        raise CaseError(f"{target}: exists and is not an HDF5 result; expected a new path "
+                        "or an earlier result (it is never replaced)")
+
+
 @app.command()
 def run(
     case_file: Annotated[Path, typer.Argument(help="The YAML case file.")],
@@ -222,6 +242,8 @@ def run(
                 raise CaseError(f"{target}: exists; {hint}expected --overwrite to replace it"
                                 + (" (or --resume to finish the interrupted run in "
                                    f"{partial_directory(target)})" if interrupted else ""))
+            if target.exists():  # what --overwrite or --resume would replace
+                _refuse_foreign_output(target)
             if interrupted and not (resume or overwrite):
                 raise CaseError(f"{partial_directory(target)}: holds the finished chunks of an "
                                 "interrupted run; expected --resume to finish it (or "
