@@ -101,7 +101,7 @@ def _draw_chart(ax: Axes, result: Result, options: FigureOptions, slow_name: str
         positions, numbers = [], []
         for index, _label in enumerate(labels):
             curve = loci[:, index]
-            visible = np.isfinite(curve) & (curve >= x[0]) & (curve <= x[-1])
+            visible = np.isfinite(curve) & (curve >= x.min()) & (curve <= x.max())
             if not visible.any():
                 continue
             resonance = index < len(kinds) and kinds[index] == 0
@@ -119,22 +119,34 @@ def _draw_chart(ax: Axes, result: Result, options: FigureOptions, slow_name: str
         ax.xaxis.set_label_position("top")
 
     critical = result.attrs.get("critical_thrust")
+    # the rows' extent in ascending terms (an axis may be swept downwards)
+    y_min, y_max = float(np.min(y)), float(np.max(y))
     if slow_name == "thrust" and critical is not None and np.isfinite(float(critical)) \
-            and y[0] <= float(critical) <= y[-1] + 0.1 * (y[-1] - y[0]):
+            and y_min <= float(critical) <= y_max + 0.1 * (y_max - y_min):
         ax.axhline(float(critical), color="#D55E00", linewidth=0.9)
         ax.annotate(rf"critical thrust (Part I) $\bar T_0 = {float(critical):.2f}$",
                     (x[-1], float(critical)), xytext=(-3, -3), textcoords="offset points",
                     ha="right", va="top", fontsize=options.style.small, color="#D55E00",
                     bbox={"facecolor": "white", "edgecolor": "none", "pad": 0.8},
                     zorder=4)
-    ax.set_xlim(x[0], x[-1])
-    half_row = 0.5 * (y[1] - y[0]) if y.size > 1 else 0.5
-    low, high = y[0] - half_row, y[-1] + half_row
+    if x.size > 1:  # one frequency: Matplotlib picks a span around it
+        ax.set_xlim(x[0], x[-1])
+    # half a row beyond the first and last rows, in the axis's own scale (a
+    # linear half-step went below zero on a log axis: no figure at all)
+    if y.size < 2:
+        low, high = (y_min / 1.5, y_max * 1.5) if slow_name in options.log_axes and y_min > 0 \
+            else (y_min - max(0.5, 0.05 * abs(y_min)), y_max + max(0.5, 0.05 * abs(y_max)))
+    elif slow_name in options.log_axes:
+        ratio = np.sqrt(np.sort(y)[1] / y_min)
+        low, high = y_min / ratio, y_max * np.sqrt(y_max / np.sort(y)[-2])
+    else:
+        half_row = 0.5 * float(np.min(np.abs(np.diff(y))))
+        low, high = y_min - half_row, y_max + half_row
     near = critical is not None and np.isfinite(float(critical)) and \
         float(critical) <= high + 0.1 * (high - low)
     if slow_name == "thrust" and near and critical is not None:
         high = max(high, float(critical) * 1.02)
-    ax.set_ylim(low, high)
+    ax.set_ylim((low, high) if y[0] <= y[-1] else (high, low))  # the sweep's direction
     if not (np.asarray(stable) == 0).any() and "unstable_lo" not in data:
         ax.text(0.5, 0.5, "no unstable grid point", transform=ax.transAxes, ha="center",
                 va="center", fontsize=options.style.small, color="0.4")
@@ -203,7 +215,7 @@ def _locus_key(figure: Figure, result: Result, columns: int, unsampled: bool) ->
     handles: list[Any] = []
     for index, label in enumerate(labels):
         curve = np.take(loci, index, axis=locus_axis)
-        if not (np.isfinite(curve) & (curve >= x[0]) & (curve <= x[-1])).any():
+        if not (np.isfinite(curve) & (curve >= x.min()) & (curve <= x.max())).any():
             continue
         handles.append(Line2D([], [], ls="none",
                               label=f"{index + 1}: $\\bar\\Omega$ = {locus_mathtext(label)}"))

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 import pytest
 from typer.testing import CliRunner, Result
 
@@ -60,3 +61,54 @@ def test_overwrite_never_replaces_a_file_that_is_not_a_result(work: Path, name: 
 def test_overwrite_replaces_an_earlier_result(work: Path) -> None:
     assert invoke("run", "case.yaml", "--no-plot").exit_code == 0
     assert invoke("run", "case.yaml", "--no-plot", "--overwrite").exit_code == 0
+
+
+def _pulsating(thrust: str, forcing: str) -> str:
+    return ("model: beam-thrust\nanalysis: pulsating\n"
+            "parameters: {modes: 2, control_gain: 1.0, sensor_station: 0.5, thrust_ratio: 0.1, "
+            "longitudinal_frequency: 100.0}\n"
+            f"sweep:\n  thrust: {thrust}\n  forcing_frequency: {forcing}\n"
+            "output: {file: results/p.h5, figure: results/p.png}\n")
+
+
+@pytest.mark.parametrize(("thrust", "forcing"), [
+    # descending log axes: the half-row margin went below zero on the log scale
+    ("{start: 30.0, stop: 0.5, num: 4, spacing: log}",
+     "{start: 7.0, stop: 0.05, num: 8, spacing: log}"),
+])
+def test_pulsating_chart_on_log_axes_is_drawn(work: Path, thrust: str, forcing: str) -> None:
+    """Found by the verification of issue 15: exit 4, 'cannot convert float
+    NaN to integer' (the log tick locator got a negative limit)."""
+    import matplotlib.image
+
+    (work / "p.yaml").write_text(_pulsating(thrust, forcing))
+    result = invoke("run", "p.yaml", "-j", "1")
+    assert result.exit_code in (0, 3), result.output  # 3: a point over the step budget
+    assert "Warning" not in result.stderr, result.stderr
+    assert matplotlib.image.imread(work / "results" / "p.png").size
+
+
+def test_pulsating_chart_descending_thrust_keeps_its_range_and_critical_line(
+        work: Path) -> None:
+    """On descending axes the chart's limits were computed as if they
+    ascended: the critical-thrust line and every locus were dropped."""
+    from stabmap import plots
+    from stabmap.store import read_result
+
+    spans, loci = {}, {}
+    for name, thrust, forcing in (
+            ("up", "{start: 20.0, stop: 30.0, num: 3}", "{start: 0.05, stop: 7.0, num: 6}"),
+            ("down", "{start: 30.0, stop: 20.0, num: 3}", "{start: 7.0, stop: 0.05, num: 6}")):
+        (work / f"{name}.yaml").write_text(
+            _pulsating(thrust, forcing).replace("results/p", name))
+        assert invoke("run", f"{name}.yaml", "-j", "1", "--no-plot").exit_code in (0, 3)
+        figure = plots.draw(read_result(work / f"{name}.h5"))
+        ax = figure.axes[0]
+        spans[name] = ax.get_ylim()
+        # the Mettler loci (dashed or dotted): none were drawn on a descending frequency axis
+        loci[name] = sum(line.get_linestyle() in ("--", ":") for line in ax.get_lines())
+        critical = float(read_result(work / f"{name}.h5").attrs["critical_thrust"])
+        assert any(np.allclose(line.get_ydata(), critical) for line in ax.get_lines()
+                   if len(line.get_ydata()) == 2), name
+    assert spans["down"] == spans["up"][::-1]
+    assert loci["down"] == loci["up"] > 0
