@@ -7,7 +7,7 @@ import numpy as np
 from stabmap.models.base import (
     STATUS_OK,
 )
-from stabmap.models.beam_thrust.basis import BASIS_FREE_FREE
+from stabmap.models.beam_thrust.basis import BASIS_FREE_FREE, Basis
 from stabmap.models.beam_thrust.events import (
     MECHANISM_COALESCENCE,
     MECHANISM_DIVERGENCE,
@@ -37,7 +37,7 @@ def stability_intervals(
     rtol: float = 1e-8,
     max_intervals: int = 8,
     max_events: int = 16,
-    basis: str = BASIS_FREE_FREE,
+    basis: Basis = BASIS_FREE_FREE,
 ) -> dict[str, np.ndarray]:
     """Critical thrust, unstable thrust intervals and spectrum events, batched.
 
@@ -156,7 +156,7 @@ def _store_intervals(out: dict[str, np.ndarray], f_row: np.ndarray, f_where: np.
 
 def _critical_omega_sq(modes: int, points: np.ndarray, thrust: np.ndarray,
                        mechanism: np.ndarray, control_gain: np.ndarray,
-                       sensor_station: np.ndarray, basis: str) -> np.ndarray:
+                       sensor_station: np.ndarray, basis: Basis) -> np.ndarray:
     """ω̄² of the root that destabilises each point just above its critical thrust:
     the real part of the pair that has just coalesced, 0 for a divergence."""
     spectrum = _signature(modes, points, thrust, control_gain, sensor_station, basis=basis)[2]

@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from stabmap.models.beam_thrust.basis import BASIS_FREE_FREE, coordinate_names
+from stabmap.models.beam_thrust.basis import BASIS_FREE_FREE, Basis, coordinate_names
 from stabmap.models.beam_thrust.pulsating_options import MAX_FREQUENCY_RATIO
 from stabmap.models.beam_thrust.spectrum import constant_thrust_spectrum
 from stabmap.numerics.brackets import Brackets, bisect_flag, find_brackets
@@ -14,7 +14,7 @@ from stabmap.numerics.brackets import Brackets, bisect_flag, find_brackets
 
 def constant_thrust_frequencies(modes: int, thrust: np.ndarray, control_gain: np.ndarray,
                                 sensor_station: np.ndarray, *,
-                                basis: str = BASIS_FREE_FREE) -> np.ndarray:
+                                basis: Basis = BASIS_FREE_FREE) -> np.ndarray:
     """ω̄(i) = sqrt of the eigenvalues of F, ascending, shape (n, m).
 
     NaN where an ω̄² is complex or negative (beyond the critical thrust).
@@ -30,7 +30,7 @@ def constant_thrust_frequencies(modes: int, thrust: np.ndarray, control_gain: np
         return np.where(real & (values.real >= 0.0), np.sqrt(np.abs(values.real)), np.nan)
 
 
-def frequency_names(modes: int, basis: str = BASIS_FREE_FREE) -> list[str]:
+def frequency_names(modes: int, basis: Basis = BASIS_FREE_FREE) -> list[str]:
     """Names of the ascending frequencies: ``["B", "1", ..., "N"]`` (``"N+1"`` added
     with ``basis="shear-enriched"``: its extra root lies above the N-th)."""
     count = len(coordinate_names(modes, basis)) - 1
@@ -59,7 +59,8 @@ class Loci:
 
 
 def mettler_loci(frequencies: np.ndarray, order: int, longitudinal_frequency: float,
-                 frequency_max: float, names: list[str]) -> Loci:
+                 frequency_max: float, names: list[str],
+                 resonances: np.ndarray | None = None) -> Loci:
     """Mettler loci Ω̄ = 2ω̄(i)/k, |ω̄(i) ± ω̄(j)|/k and resonances k ω̄L.
 
     Parameters
@@ -74,6 +75,10 @@ def mettler_loci(frequencies: np.ndarray, order: int, longitudinal_frequency: fl
         Resonance loci up to this Ω̄.
     names
         Names of the m frequencies.
+    resonances
+        Axial natural frequencies of a structure's bar (same unit as
+        ``frequencies``), drawn as resonance loci ``omega_L(n)`` up to
+        ``frequency_max`` instead of the multiples of ``longitudinal_frequency``.
 
     Notes
     -----
@@ -103,7 +108,11 @@ def mettler_loci(frequencies: np.ndarray, order: int, longitudinal_frequency: fl
                     (frequencies[:, j] + frequencies[:, i]) / k, 2)
                 add(wrap(f"omega({names[j]})-omega({names[i]})"),
                     np.abs(frequencies[:, j] - frequencies[:, i]) / k, 2)
-    if np.isfinite(longitudinal_frequency):
+    if resonances is not None:
+        for n, value in enumerate(np.asarray(resonances, dtype=float), start=1):
+            if value <= frequency_max:
+                add(f"omega_L({n})", np.full(rows, value), 0)
+    elif np.isfinite(longitudinal_frequency):
         # resonances k = σ̄ beyond MAX_FREQUENCY_RATIO lie where no point is
         # computed; the cap also keeps ω̄L = 1e-300 from asking for 1e300 loci
         with np.errstate(over="ignore", divide="ignore"):
@@ -119,7 +128,7 @@ def mettler_loci(frequencies: np.ndarray, order: int, longitudinal_frequency: fl
 
 def critical_thrust(modes: int, control_gain: float, sensor_station: float,
                     thrust_max: float = 200.0, step: float = 0.25,
-                    tolerance: float = 1e-10, basis: str = BASIS_FREE_FREE) -> float:
+                    tolerance: float = 1e-10, basis: Basis = BASIS_FREE_FREE) -> float:
     """Lowest thrust at which the constant-thrust system loses stability (Part I).
 
     Scans ``stable`` of :func:`stabmap.models.beam_thrust.constant_thrust_spectrum`
