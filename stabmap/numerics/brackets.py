@@ -65,7 +65,7 @@ def bisect_flag(
     predicate: Callable[[np.ndarray, np.ndarray], np.ndarray],
     brackets: Brackets,
     xtol: float,
-    max_iterations: int = 200,
+    max_iterations: int = 2100,
 ) -> Brackets:
     """Shrink every bracket by bisection on a boolean predicate, all at once.
 
@@ -80,12 +80,17 @@ def bisect_flag(
         Absolute width at which a bracket is considered located.
     max_iterations
         Upper bound on bisection steps (each halves every open bracket).
+        The default 2100 closes any finite float64 bracket (1e308 down to
+        the smallest subnormal is 2^2098): with 200, a grid step from 26.6
+        to 1e308 stopped at 3.1e247 and that was returned as the edge.
 
     Returns
     -------
     Brackets
         The refined brackets; the edge is at ``(lower + upper) / 2`` to
-        within ``xtol / 2``.
+        within ``xtol / 2``, or to the floating-point resolution there when
+        ``xtol`` is finer.  A bracket still open after ``max_iterations``
+        has NaN ends: an edge that was not located is never a number.
 
     Notes
     -----
@@ -96,17 +101,24 @@ def bisect_flag(
     """
     lower = brackets.lower.astype(float).copy()
     upper = brackets.upper.astype(float).copy()
+    open_ = np.zeros(lower.shape, dtype=bool)
     for _ in range(max_iterations):
-        open_ = (upper - lower) > xtol
+        middle_all = 0.5 * lower + 0.5 * upper  # halves first: no overflow near 1e308
+        # adjacent floats: located as far as float64 can tell
+        open_ = ((upper - lower) > xtol) & (middle_all > lower) & (middle_all < upper)
         if not open_.any():
             break
         index = np.nonzero(open_)[0]
-        middle = 0.5 * (lower[index] + upper[index])
+        middle = middle_all[index]
         value = np.asarray(predicate(brackets.row[index], middle), dtype=bool)
         # the middle takes the side whose flag it shares
         same_as_upper = value == brackets.rising[index]
         upper[index[same_as_upper]] = middle[same_as_upper]
         lower[index[~same_as_upper]] = middle[~same_as_upper]
+    else:
+        middle_all = 0.5 * lower + 0.5 * upper
+        open_ = ((upper - lower) > xtol) & (middle_all > lower) & (middle_all < upper)
+        lower[open_], upper[open_] = np.nan, np.nan
     return Brackets(brackets.row, lower, upper, brackets.rising)
 
 

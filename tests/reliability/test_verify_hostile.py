@@ -112,3 +112,33 @@ def test_pulsating_chart_descending_thrust_keeps_its_range_and_critical_line(
                    if len(line.get_ydata()) == 2), name
     assert spans["down"] == spans["up"][::-1]
     assert loci["down"] == loci["up"] > 0
+
+
+def test_critical_thrust_located_across_a_huge_grid_step(work: Path) -> None:
+    """A thrust axis holding 1e308 beside the critical thrust: the 200-step
+    bisection stopped at 3.1e247 and called that the critical thrust (the
+    grid's own ascending run puts it at 26.577)."""
+    import h5py
+
+    case = ("model: beam-thrust\nanalysis: constant\n"
+            "parameters: {control_gain: 1.0, sensor_station: 0.5, modes: 2}\n"
+            "sweep: {thrust: {values: [%s]}}\noutput: {file: %s.h5}\n")
+    located = {}
+    for name, values in (("ordinary", "0.0, 20.0, 40.0"), ("huge", "0.0, 20.0, 1.0e308")):
+        (work / f"{name}.yaml").write_text(case % (values, name))
+        assert invoke("run", f"{name}.yaml", "-j", "1", "--no-plot").exit_code == 0
+        with h5py.File(work / f"{name}.h5") as handle:
+            located[name] = float(np.asarray(handle["critical_thrust"]).ravel()[0])
+    # both brackets hold the same edge, located to rtol 1e-10 (finalize's own)
+    assert 20.0 < located["ordinary"] < 40.0
+    assert located["huge"] == pytest.approx(located["ordinary"], rel=1e-9)
+
+
+def test_bisection_never_returns_an_edge_it_did_not_locate() -> None:
+    from stabmap.numerics.brackets import Brackets, bisect_flag
+
+    brackets = Brackets(np.array([0]), np.array([1.0]), np.array([1.0e308]), np.array([True]))
+    refined = bisect_flag(lambda row, x: x > 2.0, brackets, xtol=1e-9, max_iterations=50)
+    assert np.isnan(refined.lower).all() and np.isnan(refined.upper).all()
+    refined = bisect_flag(lambda row, x: x > 2.0, brackets, xtol=1e-9)
+    assert abs(0.5 * (refined.lower[0] + refined.upper[0]) - 2.0) <= 1e-9
