@@ -177,7 +177,7 @@ def register() -> None:
 
     for key, attribute in KEYS.items():
         models.ANALYSES[key] = f"tests.toy_model:{attribute}"
-        plots.PLOTS[key] = "tests.toy_model:plot"
+        plots.PLOTS[key] = "tests.toy_model:plot_toy"
 
 
 def unregister() -> None:
@@ -199,13 +199,23 @@ def registered() -> Iterator[None]:
         unregister()
 
 
-def plot(result, path):
-    import matplotlib.pyplot as plt
+def draw_toy(result, options):
+    """The drawing half of the plotter contract: a bare Figure, not saved."""
+    from matplotlib.figure import Figure
 
-    figure, axis = plt.subplots()
+    figure = Figure()
+    axis = figure.subplots()
     name = "growth_rate" if "growth_rate" in result else "blas_threads"
     axis.plot(result.data[name].ravel())
-    figure.savefig(path)
-    plt.close(figure)
+    return figure
+
+
+def plot(result, path):
+    """The file half (tests replace it to make figures fail)."""
+    draw_toy(result, None).savefig(path)
+
+
+def plot_toy(result, path):
+    plot(result, path)  # looked up at call time: a test's replacement is used
 
 
