@@ -97,8 +97,10 @@ def _panel(axis: Any, result: Result, speed_scale: float, spin_scale: float,
             x = np.asarray(result.data["overlay_speed"], dtype=float) / speed_scale
             y = values / spin_scale
         axis.plot(x, y, linewidth=0.9, label=label, **styles[name])
-    axis.set_xlim(speed.min(), speed.max())
-    axis.set_ylim(spin.min(), spin.max())
+    if speed.max() > speed.min():  # one value: Matplotlib picks a span around it
+        axis.set_xlim(speed.min(), speed.max())
+    if spin.max() > spin.min():
+        axis.set_ylim(spin.min(), spin.max())
 
 
 def _overlay_styles(result: Result) -> dict[str, dict[str, Any]]:

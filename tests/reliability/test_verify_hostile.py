@@ -142,3 +142,20 @@ def test_bisection_never_returns_an_edge_it_did_not_locate() -> None:
     assert np.isnan(refined.lower).all() and np.isnan(refined.upper).all()
     refined = bisect_flag(lambda row, x: x > 2.0, brackets, xtol=1e-9)
     assert abs(0.5 * (refined.lower[0] + refined.upper[0]) - 2.0) <= 1e-9
+
+
+def test_one_point_rocket_map_draws_without_warnings(work: Path) -> None:
+    """A 1-point grid: the P-U panel set identical limits and printed four
+    lines of Matplotlib UserWarning on a run that exits 0."""
+    import warnings
+
+    from stabmap import plots
+    from stabmap.store import read_result
+
+    (work / "one.yaml").write_text(
+        "model: spinning-rocket\nanalysis: boundary\n"
+        "sweep: {spin: {values: [0.5]}, speed: {values: [0.1]}}\noutput: {file: one.h5}\n")
+    assert invoke("run", "one.yaml", "-j", "1", "--no-plot").exit_code == 0
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", UserWarning)
+        plots.draw(read_result(work / "one.h5"))
