@@ -29,7 +29,7 @@ try:
 except ImportError:  # pragma: no cover - a joblib without loky
     class TerminatedWorkerError(Exception):  # type: ignore[no-redef]
         """Never raised."""
-from threadpoolctl import threadpool_limits
+
 
 from stabmap import __version__
 from stabmap.case import Case
@@ -44,7 +44,8 @@ from stabmap.models.base import (
     Finalized,
     Variable,
 )
-from stabmap.sweep.backends import Executor, ExecutorLost, LokyExecutor
+from stabmap.numerics.threads import allow_kernel_threads, single_thread
+from stabmap.sweep.backends import Executor, ExecutorLost, LokyExecutor, ThreadExecutor
 from stabmap.sweep.checkpoint import Checkpoint
 
 # Per chunk, the raising points' offsets and exception messages (first line).
@@ -158,7 +159,7 @@ def evaluate_chunk(analysis: Analysis, fixed: Mapping[str, Any], solver: Any,
     still raises gets ``STATUS_EXCEPTION`` and fill values.
     """
     count = len(next(iter(points.values())))
-    with threadpool_limits(limits=1):
+    with single_thread():
         try:
             values = analysis.evaluate(_broadcast(analysis, fixed, points), solver)
             return _check_outputs(values, descriptions, shapes, count)
@@ -341,7 +342,7 @@ class Engine:
         self.progress(resumed, total)
         key = (self.case.model, self.analysis.name)
         common = (self.case.fixed, self.case.solver)
-        executor = self.executor or LokyExecutor(self.jobs)
+        executor = self.executor or self._local_executor()
         stream = executor.imap_unordered(
             _worker, ((key, *common, p, self.grid_descriptions, self.shapes, i)
                       for i, p in todo))
@@ -356,6 +357,13 @@ class Engine:
         result.wall_seconds = time.perf_counter() - started
         result.resumed_chunks = resumed
         return result
+
+    def _local_executor(self) -> Executor:
+        """Threads for a GIL-free evaluate (Analysis.releases_gil), else loky workers."""
+        releases_gil = self.analysis.releases_gil
+        if self.jobs > 1 and releases_gil is not None and releases_gil(self.case.solver):
+            return ThreadExecutor(self.jobs)
+        return LokyExecutor(self.jobs)
 
     def _usable(self, loaded: dict[int, dict[str, np.ndarray]]
                 ) -> dict[int, dict[str, np.ndarray]]:
@@ -415,7 +423,7 @@ class Engine:
             pieces = [{k: v[s:s + size] for k, v in points.items()}
                       for s in range(0, count, size)]
             if parallel and len(pieces) > 1:  # spread over the workers (or the cluster)
-                executor = self.executor or LokyExecutor(self.jobs)
+                executor = self.executor or self._local_executor()
                 results = list(executor.imap_unordered(
                     _worker, ((key, self.case.fixed, self.case.solver, piece,
                                self.grid_descriptions, self.shapes, i)
@@ -464,9 +472,12 @@ class Engine:
         if exceptions:
             attributes["solver_exceptions"] = json.dumps(exceptions)
         if self.analysis.finalize is not None:
-            extra = finalize_ascending(self.analysis, dict(self.case.axes), self.case.fixed,
-                                       self.case.solver, dict(variables),
-                                       self._evaluator(parallel), descriptions)
+            # the workers are idle now: the points finalize evaluates in this
+            # process may use the cores through the GIL-free kernels
+            with allow_kernel_threads(self.jobs):
+                extra = finalize_ascending(self.analysis, dict(self.case.axes),
+                                           self.case.fixed, self.case.solver, dict(variables),
+                                           self._evaluator(parallel), descriptions)
             variables.update(extra.variables)
             descriptions.update({d.name: d for d in extra.descriptions})
             coordinates.update({c.name: c for c in extra.coordinates})

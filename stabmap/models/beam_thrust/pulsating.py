@@ -58,6 +58,7 @@ from stabmap.models.beam_thrust.units import (
     structure_model,
     thrust_to_newton,
 )
+from stabmap.numerics import floquet_kernel
 
 Evaluator = Callable[[Mapping[str, np.ndarray]], dict[str, np.ndarray]]
 
@@ -299,6 +300,11 @@ def _chart_outputs(slow_name: str, table: _IntervalTable, loci: Loci, frequencie
     )
 
 
+def _releases_gil(solver: PulsatingOptions) -> bool:
+    """The Floquet route runs in the GIL-free compiled kernel (when numba is there)."""
+    return solver.method == "floquet" and floquet_kernel.ENABLED
+
+
 PULSATING = Analysis(
     model=MODEL,
     name="pulsating",
@@ -315,4 +321,5 @@ PULSATING = Analysis(
         "Part II): growth rate, Mettler region type, located edges of every unstable "
         "interval along forcing_frequency and the Mettler loci they belong to."
     ),
+    releases_gil=_releases_gil,
 )

@@ -1,0 +1,77 @@
+"""Threads: one BLAS/LAPACK thread on tiny matrices; threads for compiled kernels.
+
+``threadpoolctl.threadpool_limits`` scans the loaded libraries on every call
+(about 4 ms, paid by each of the hundreds of small batches an edge search
+evaluates); the controller here scans again only after new imports (a BLAS
+library is loaded only by one) and otherwise just switches.
+
+Compiled kernels that release the GIL (:mod:`stabmap.numerics.floquet_kernel`)
+split a large batch over :func:`kernel_threads` threads.  The sweep engine
+raises it to its job count while its workers are idle (the edge refinement of
+``finalize`` runs in the main process); in a worker it stays 1.  Kernels keep
+each point's arithmetic its own, so the count changes the speed, never a bit
+of a result.
+"""
+
+from __future__ import annotations
+
+import sys
+import threading
+from collections.abc import Iterator
+from contextlib import contextmanager
+from typing import Any
+
+from threadpoolctl import ThreadpoolController
+
+_controller: ThreadpoolController | None = None
+_scanned_modules = -1  # len(sys.modules) at the last scan
+_limiter: Any = None
+_depth = 0
+_lock = threading.Lock()
+
+
+@contextmanager
+def single_thread() -> Iterator[None]:
+    """Context manager: BLAS/LAPACK limited to one thread inside it.
+
+    Re-entrant and shared by threads: the limit is set by the outermost entry
+    and restored by the last exit, so threads evaluating chunks side by side
+    never restore it under each other.
+    """
+    global _controller, _limiter, _depth, _scanned_modules
+    with _lock:
+        if _depth == 0:
+            # a BLAS library arrives only with an import: rescan after imports
+            if _controller is None or len(sys.modules) != _scanned_modules:
+                _controller = ThreadpoolController()
+                _scanned_modules = len(sys.modules)
+            _limiter = _controller.limit(limits=1)
+        _depth += 1
+    try:
+        yield
+    finally:
+        with _lock:
+            _depth -= 1
+            if _depth == 0:
+                _limiter.restore_original_limits()
+                _limiter = None
+
+
+_kernel_threads = 1
+
+
+def kernel_threads() -> int:
+    """Threads a compiled, GIL-free kernel may use for one batch (default 1)."""
+    return _kernel_threads
+
+
+@contextmanager
+def allow_kernel_threads(count: int) -> Iterator[None]:
+    """Context manager: compiled kernels may use ``count`` threads inside it."""
+    global _kernel_threads
+    previous = _kernel_threads
+    _kernel_threads = max(1, int(count))
+    try:
+        yield
+    finally:
+        _kernel_threads = previous
