@@ -187,6 +187,13 @@ class Analysis:
         and before any work, a case whose sweep the analysis (typically its
         finalize) cannot handle; raise ``ValueError("dotted.path: message")``
         naming the case-file field (``stabmap validate`` exits 2 with it).
+    releases_gil
+        Optional ``releases_gil(solver) -> bool``: True if ``evaluate`` with
+        these options spends most of its time in code that releases the GIL
+        (a compiled kernel).  The engine then evaluates the chunks in threads
+        of its own process instead of worker processes, which saves each
+        worker's start-up (imports, loading the compiled code); results are
+        the same either way (``evaluate`` is pure and pointwise).
     """
 
     model: str
@@ -201,5 +208,6 @@ class Analysis:
     status_codes: Mapping[int, str] = field(default_factory=dict)
     description: str = ""
     check_sweep: Callable[[Mapping[str, Any], Mapping[str, np.ndarray], Any], None] | None = None
+    releases_gil: Callable[[Any], bool] | None = None
     # What finalize does, as the progress display names it ("locating edges").
     finalize_stage: str = "finalizing"

@@ -112,6 +112,47 @@ class LokyExecutor:
         """Nothing to release: loky keeps its pool for the next run in this process."""
 
 
+class ThreadExecutor:
+    """Threads of the run's own process, for analyses whose evaluate releases the GIL.
+
+    Chosen by the engine on the local backend when ``Analysis.releases_gil``
+    says so (a compiled kernel): no worker start-up (imports, loading the
+    compiled code), the same numbers (``evaluate`` is pure and pointwise).  BLAS
+    is held to one thread for the whole pool (``single_thread`` is shared by
+    the threads).  Tasks are submitted as threads free up; closing the stream
+    (Ctrl-C, an error) drops the queued ones and waits for the running ones.
+    """
+
+    name = "threads"
+
+    def __init__(self, jobs: int):
+        self.jobs = jobs
+
+    def imap_unordered(self, function: Callable[..., Any],
+                       arguments: Iterable[tuple[Any, ...]]) -> Generator[Any, None, None]:
+        from stabmap.numerics.threads import single_thread
+
+        pending = iter(arguments)
+        pool = concurrent.futures.ThreadPoolExecutor(max_workers=self.jobs)
+        try:
+            with single_thread():
+                running = {pool.submit(function, *args)
+                           for args in itertools.islice(pending, IN_FLIGHT_PER_THREAD
+                                                        * self.jobs)}
+                while running:
+                    done, running = concurrent.futures.wait(
+                        running, return_when=concurrent.futures.FIRST_COMPLETED)
+                    for args in itertools.islice(pending, len(done)):
+                        running.add(pool.submit(function, *args))
+                    for future in done:
+                        yield future.result()
+        finally:
+            pool.shutdown(wait=True, cancel_futures=True)
+
+    def close(self) -> None:
+        """Nothing to release: the pool lives for one stream."""
+
+
 def _stabmap_version_here() -> str:
     """The version a worker's ``import stabmap`` gives (run on each worker)."""
     import stabmap

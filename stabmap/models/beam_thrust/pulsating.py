@@ -58,6 +58,7 @@ from stabmap.models.beam_thrust.units import (
     structure_model,
     thrust_to_newton,
 )
+from stabmap.numerics import floquet_kernel
 
 Evaluator = Callable[[Mapping[str, np.ndarray]], dict[str, np.ndarray]]
 
@@ -307,6 +308,12 @@ LOCUS_FLAGS: dict[int, str] = {
     2: "type_2_sum_or_difference_of_frequencies",
 }
 
+
+def _releases_gil(solver: PulsatingOptions) -> bool:
+    """The Floquet route runs in the GIL-free compiled kernel (when numba is there)."""
+    return solver.method == "floquet" and floquet_kernel.ENABLED
+
+
 PULSATING = Analysis(
     model=MODEL,
     name="pulsating",
@@ -324,4 +331,5 @@ PULSATING = Analysis(
         "Part II): growth rate, Mettler region type, located edges of every unstable "
         "interval along forcing_frequency and the Mettler loci they belong to."
     ),
+    releases_gil=_releases_gil,
 )
