@@ -106,7 +106,7 @@ def test_worker_killed_mid_run_changes_nothing(two_workers: LocalDaskCluster,
 
     def progress(done: int, total: int) -> None:
         held.append(client.run_on_scheduler(lambda dask_scheduler: len(dask_scheduler.tasks)))
-        if done == 4 and not killed:
+        if done == 4 * 2 and not killed:  # progress counts points: 4 chunks of 2
             busy = [address for address, keys in client.processing().items() if keys]
             victim = next(process for process in two_workers.workers
                           if process.pid == pids[busy[0]])
@@ -208,7 +208,7 @@ def test_scheduler_lost_mid_run_keeps_the_chunks_for_resume(tmp_path: Path,
         executor = DaskExecutor(doomed.address)
 
         def progress(done: int, total: int) -> None:
-            if done == 3 and doomed.scheduler is not None:
+            if done == 3 * 2 and doomed.scheduler is not None:  # 3 chunks of 2 points
                 doomed.kill(doomed.scheduler)
 
         try:
