@@ -96,7 +96,7 @@ def case_text(case: Mapping[str, Any]) -> str:
                      allow_unicode=True)
 
 
-def load(case: str | os.PathLike[str] | Mapping[str, Any]) -> Case:
+def load(case: str | os.PathLike[str] | Mapping[str, Any], strict: bool = False) -> Case:
     """Validate a case file path or a case dict exactly as the command line does.
 
     A dict goes through the same YAML reader as a file (its text is what the
@@ -111,9 +111,9 @@ def load(case: str | os.PathLike[str] | Mapping[str, Any]) -> Case:
         text = case_text(data)
         parsed, source = load_yaml(text, DICT_SOURCE)
         source.lines.clear()  # lines of generated text mean nothing to the caller
-        return validate_case(parsed, source, text)
+        return _warned(validate_case(parsed, source, text), strict)
     if isinstance(case, (str, os.PathLike)):
-        return load_case(Path(case))
+        return _warned(load_case(Path(case)), strict)
     raise CaseError(f"case: {type(case).__name__}; expected a case file path or a dict "
                     "with the case-file schema")
 
@@ -121,6 +121,18 @@ def load(case: str | os.PathLike[str] | Mapping[str, Any]) -> Case:
 # --------------------------------------------------------------------------
 # Running
 # --------------------------------------------------------------------------
+
+
+def _warned(case: Case, strict: bool) -> Case:
+    """A case leaving a documented validity range: a ``UserWarning`` per
+    range, or (``strict``) a :class:`CaseError` naming the first."""
+    import warnings
+
+    if strict and case.warnings:
+        raise CaseError(f"{case.warnings[0]}; expected values inside it (strict=True)")
+    for message in case.warnings:
+        warnings.warn(message, UserWarning, stacklevel=3)
+    return case
 
 
 @contextlib.contextmanager
@@ -196,6 +208,7 @@ def execute(case: Case, target: Path, *, figure: Path | None = None,
             backend: str | None = None, scheduler: Any = None, resume: bool = False,
             overwrite: bool = False, chunk_size: int | None = None,
             progress: Callable[[int, int], None] | None = None,
+            progress_stage: Callable[[str, int, int | None], None] | None = None,
             on_stage: Callable[[str, Path], None] | None = None,
             publish: Callable[[SweepResult], None] | None = None) -> SweepResult:
     """Sweep a validated case into ``target`` (HDF5).
@@ -213,6 +226,11 @@ def execute(case: Case, target: Path, *, figure: Path | None = None,
         figure only with ``overwrite`` or an interrupted run's ``resume``).
     figure_option
         How messages name ``figure`` (``--output``, ``case.yaml: output.figure``).
+    progress, progress_stage
+        ``progress(points_done, points_total)`` over the grid, then
+        ``progress_stage(name, done, total)`` as each later stage starts
+        (finalize's own name, ``writing <file>``; ``done`` its steps so far,
+        ``total`` None where unknown): what a progress display shows.
     on_stage
         ``on_stage(kind, checkpoint_folder)`` as the run moves on: ``"sweeping"``
         (finished chunks are kept from here on), ``"published"`` (the result
@@ -251,7 +269,8 @@ def execute(case: Case, target: Path, *, figure: Path | None = None,
         stage = on_stage or (lambda kind, folder: None)
         stage("sweeping", partial_directory(target))
         # validated before any worker starts: bad input fails fast
-        engine = Engine(case, jobs=jobs, chunk_size=chunk_size, progress=progress)
+        engine = Engine(case, jobs=jobs, chunk_size=chunk_size, progress=progress,
+                        stage=progress_stage)
         if scheduler is None and (backend or "loky") == "loky":
             result = engine.run(target, resume=resume)  # joblib/loky
         else:
@@ -261,6 +280,8 @@ def execute(case: Case, target: Path, *, figure: Path | None = None,
                 result = engine.run(target, resume=resume)
             finally:
                 executor.close()
+        if progress_stage is not None:
+            progress_stage(f"writing {target}", 0, None)
         write_result(result, target)
         stage("published", partial_directory(target))
         engine.discard_checkpoint()
@@ -299,7 +320,8 @@ def draw(result_file: Path | Result, figure: Path) -> None:
 def run(case: str | os.PathLike[str] | Mapping[str, Any], *,
         output: str | os.PathLike[str] | None = None, jobs: int | None = None,
         scheduler: Any = None, resume: bool = False, overwrite: bool = False,
-        plot: bool = False, backend: str | None = None) -> xarray.Dataset:
+        plot: bool = False, backend: str | None = None,
+        strict: bool = False) -> xarray.Dataset:
     """Run a case and return its result as an :class:`xarray.Dataset`.
 
     Parameters
@@ -325,6 +347,9 @@ def run(case: str | os.PathLike[str] | Mapping[str, Any], *,
     backend
         ``"loky"`` (default) or ``"dask"`` (a local dask cluster of ``jobs``
         workers, unless ``scheduler`` is given).
+    strict
+        A value outside the range a model's data are documented for is a
+        :class:`CaseError` (default: a ``UserWarning``).
 
     Returns
     -------
@@ -337,7 +362,7 @@ def run(case: str | os.PathLike[str] | Mapping[str, Any], *,
     stabmap.CaseError
         Bad input: the message names the file and line, or the dict's key path.
     """
-    validated = load(case)
+    validated = load(case, strict=strict)
     if output is None:
         if resume:
             raise CaseError("resume=True: an in-memory run has no checkpoint to resume; "
@@ -373,13 +398,23 @@ def run(case: str | os.PathLike[str] | Mapping[str, Any], *,
 # --------------------------------------------------------------------------
 
 
-def open_result(path: str | os.PathLike[str]) -> xarray.Dataset:
+def open_result(path: str | os.PathLike[str], part: str | None = None) -> xarray.Dataset:
     """Read a stabmap HDF5 result into memory as an :class:`xarray.Dataset`.
 
     Values, dtypes and attributes are as stored: no masking, scaling or
-    time decoding (a ``time`` in seconds stays a float).
+    time decoding (an ``elapsed_time`` in seconds stays a float).
+
+    ``part``: None, the whole file; ``"grid"``, the variables whose dimensions
+    are exactly the sweep axes (``to_dataframe()`` gives one row per grid
+    point); ``"products"``, every other variable (per-mode or per-sample
+    arrays, located edges, loci, overlays, branches).  See docs/files.md.
     """
     import xarray
+
+    from stabmap.store import PARTS, select_part
+
+    if part is not None and part not in PARTS:
+        raise ResultError(f"part={part!r}: expected one of {', '.join(PARTS)} or None")
 
     file = Path(path)
     if not file.is_file():
@@ -395,7 +430,7 @@ def open_result(path: str | os.PathLike[str]) -> xarray.Dataset:
         if key not in loaded.attrs:
             raise ResultError(f"{file}: root attribute {key!r} missing; expected a "
                               "stabmap result")
-    return loaded
+    return select_part(loaded, part, file)
 
 
 def _attribute(value: Any) -> Any:

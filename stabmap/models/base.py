@@ -29,6 +29,9 @@ STATUS_NOT_CONVERGED = 3  # an iteration or integrator did not converge
 STATUS_SINGULAR = 4  # parameters at a singularity of the model (e.g. resonance)
 STATUS_DIVERGED = 5  # the trajectory left every bounded set (no attractor)
 
+# ``flags`` of a 0/1 ``stable`` variable (CF flag_meanings words)
+STABLE_FLAGS: dict[int, str] = {0: "unstable", 1: "stable"}
+
 ENGINE_STATUS_CODES: dict[int, str] = {
     STATUS_OK: "ok",
     STATUS_EXCEPTION: "solver raised an exception at this point",
@@ -48,6 +51,9 @@ class Parameter:
     fixed only; ``schema`` (a pydantic-compatible type) validates them.  A
     scalar whose ``default`` is None has a default that depends on other
     parameters: the analysis's ``prepare`` hook sets it when the case omits it.
+    ``minimum``/``maximum`` are hard limits (outside: bad input);
+    ``valid_minimum``/``valid_maximum`` the range the model's data are
+    documented for (outside: a warning, an error under ``--strict``).
     """
 
     name: str
@@ -62,6 +68,19 @@ class Parameter:
     allow_inf: bool = False
     sweepable: bool = True
     schema: Any = None
+    # Why this analysis refuses it as a sweep axis (with ``sweepable=False``).
+    not_sweepable_reason: str = ""
+    # Non-empty: this analysis does not use the parameter, and why; a value
+    # given for it is refused with that reason and it is not stored.
+    unused_reason: str = ""
+    # The range the model's data are documented for: a case leaving it gets a
+    # warning (an error under ``--strict``) naming ``validity_note``.
+    valid_minimum: float | None = None
+    valid_maximum: float | None = None
+    validity_note: str = ""
+    # The range holds only for some fixed values (e.g. the default aerodynamic
+    # data, not a user's own): ``validity_applies(fixed)``; None: always.
+    validity_applies: Callable[[Mapping[str, Any]], bool] | None = None
 
 
 @dataclass(frozen=True)
@@ -84,6 +103,9 @@ class Variable:
     # False: a NaN/inf at an ok point marks the point STATUS_NONFINITE.  Set
     # True where non-finite values are legitimate (padding, "none found").
     allow_nonfinite: bool = False
+    # A categorical variable: every code and its meaning (a few words), written
+    # as the CF ``flag_values``/``flag_meanings`` attributes.
+    flags: Mapping[int, str] | None = None
 
 
 @dataclass(frozen=True)
@@ -157,6 +179,9 @@ class Analysis:
         parameters (raise ``ValueError("field: message")`` on bad input).
     status_codes
         Model-specific status codes (>= 10) and their meanings.
+    finalize_stage
+        What ``finalize`` does, in a few words (``"locating edges"``,
+        ``"continuing periodic orbits"``), for the progress display.
     check_sweep
         Optional ``check_sweep(fixed, axes, solver)``: refuse, at validation
         and before any work, a case whose sweep the analysis (typically its
@@ -184,3 +209,5 @@ class Analysis:
     description: str = ""
     check_sweep: Callable[[Mapping[str, Any], Mapping[str, np.ndarray], Any], None] | None = None
     releases_gil: Callable[[Any], bool] | None = None
+    # What finalize does, as the progress display names it ("locating edges").
+    finalize_stage: str = "finalizing"

@@ -80,11 +80,14 @@ def _draw_branches(ax: Axes, result: Result) -> list[Any]:
     amplitude = np.asarray(result["branch_amplitude_deg"])
     stable = np.asarray(result["branch_stable"]).astype(bool)
     branch = np.asarray(result["branch_id"])
-    origins = dict(
-        item.split(": ", 1)
-        for item in str(result.attrs.get("branch_origins", "")).split("; ")
-        if ": " in item
-    )
+    if "branch" in result.data:  # the string coordinate of CF-1.10 files
+        origins = {str(number): str(origin) for number, origin in enumerate(result["branch"])}
+    else:  # before: a "; "-joined root attribute
+        origins = dict(
+            item.split(": ", 1)
+            for item in str(result.attrs.get("branch_origins", "")).split("; ")
+            if ": " in item
+        )
     handles = []
     for number in np.unique(branch):
         colour = _BRANCH_COLOURS[int(number) % len(_BRANCH_COLOURS)]
@@ -274,7 +277,9 @@ def draw_response(result: Result, options: FigureOptions) -> Figure:
     if len(combinations) > _MAX_RESPONSES:
         return draw_generic(result, options, "amplitude_mts_deg",
                             _title(result, "Wing rock: MTS limit-cycle amplitude"))
-    time = np.asarray(result["time"], dtype=float)
+    # "elapsed_time" since CF-1.10 files; "time" before
+    time_name = "elapsed_time" if "elapsed_time" in result.data else "time"
+    time = np.asarray(result[time_name], dtype=float)
     columns = len(combinations)
     per_row = min(columns, 4)
     blocks = int(np.ceil(columns / per_row))
@@ -286,8 +291,8 @@ def draw_response(result: Result, options: FigureOptions) -> Figure:
     def series(name: str, combination: tuple[int, ...]) -> np.ndarray:
         values = np.asarray(result[name], dtype=float)
         # a stored result names its dims; a hand-built one has the contract's order
-        dims = list(result.dims.get(name, (*axes_names, "time")))
-        order = [dims.index(a) for a in axes_names] + [dims.index("time")]
+        dims = list(result.dims.get(name, (*axes_names, time_name)))
+        order = [dims.index(a) for a in axes_names] + [dims.index(time_name)]
         return np.transpose(values, order)[combination]
 
     for column, combination in enumerate(combinations):

@@ -53,7 +53,7 @@ def test_structure_case_equals_its_nondimensional_case(tmp_path: Path) -> None:
     si = _run(tmp_path, "name: si\nmodel: spinning-rocket\nanalysis: boundary\nparameters:\n"
               + VEHICLE + "sweep:\n  spin: {values: [0.0, 10.0, 30.0]}\n"
               "  speed: {values: [50.0, 300.0, 500.0]}\n")
-    assert si["speed"][1]["units"] == "m/s" and si["spin"][1]["units"] == "rad/s"
+    assert si["speed"][1]["units"] == "m s-1" and si["spin"][1]["units"] == "rad s-1"
     omega = si["attrs"]["bending_frequency"]
     scale = si["attrs"]["speed_scale"]
     assert scale == pytest.approx(omega * 6.0, rel=1e-14)

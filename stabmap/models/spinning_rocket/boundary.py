@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from stabmap.models.base import (
+    STABLE_FLAGS,
     STATUS_NONFINITE,
     STATUS_OK,
     Analysis,
@@ -26,7 +27,8 @@ from stabmap.models.base import (
 )
 from stabmap.models.spinning_rocket import closed_forms as closed
 from stabmap.models.spinning_rocket.classification import (
-    INSTABILITY_TYPES,
+    INSTABILITY_MECHANISM_FLAGS,
+    INSTABILITY_TYPE_FLAGS,
     _weathercock,
     classify,
     contract_type,
@@ -117,18 +119,16 @@ def outputs(fixed: Mapping[str, Any], axes: Mapping[str, np.ndarray],
     return [
         Variable("growth_rate", "1",
                  "largest real part of the characteristic exponents per unit omega_B t"),
-        Variable("stable", "1", "1 if every exponent has real part <= stability_tolerance",
-                 dtype="int8", fill=-1),
+        Variable("stable", "1", "every exponent with real part <= stability_tolerance",
+                 dtype="int8", fill=-1, flags={-1: "not_computed", **STABLE_FLAGS}),
         Variable("frequency", "1",
                  "body-frame frequency Im(lambda)/omega_B of the least stable root"),
         Variable("frequency_inertial", "1",
                  "inertial-frame frequency (Im(lambda) + P)/omega_B of the least stable root"),
-        Variable("instability_type", "1",
-                 "0 none, 1 divergence, 2 flutter or whirl (contract codes)",
-                 dtype="int8", fill=-1),
-        Variable("instability_mechanism", "1",
-                 "0 none, 1 divergence, 2 flutter, 3 whirl (see docs/models)",
-                 dtype="int8", fill=-1),
+        Variable("instability_type", "1", "type of instability (contract codes)",
+                 dtype="int8", fill=-1, flags=INSTABILITY_TYPE_FLAGS),
+        Variable("instability_mechanism", "1", "mechanism of instability (docs/models)",
+                 dtype="int8", fill=-1, flags=INSTABILITY_MECHANISM_FLAGS),
     ]
 
 
@@ -211,7 +211,7 @@ def finalize(axes: Mapping[str, np.ndarray], fixed: Mapping[str, Any], solver: B
 
     # a structure case: the axes (and every edge) are in m/s and rad/s
     mode = bending_mode(params)
-    speed_unit, spin_unit = ("m/s", "rad/s") if mode is not None else ("1", "1")
+    speed_unit, spin_unit = ("m s-1", "rad s-1") if mode is not None else ("1", "1")
     speed_text, spin_text = (("U [m/s]", "P [rad/s]") if mode is not None
                              else ("U/(omega_B l)", "P/omega_B"))
     if mode is not None:
@@ -230,7 +230,7 @@ def finalize(axes: Mapping[str, np.ndarray], fixed: Mapping[str, Any], solver: B
         count = lo.shape[1]
         out.variables["unstable_lo"] = lo.reshape(shape + (count,))
         out.variables["unstable_hi"] = hi.reshape(shape + (count,))
-        out.coordinates.append(Coordinate("interval", np.arange(count), "1",
+        out.coordinates.append(Coordinate("interval", np.arange(count, dtype=np.int32), "1",
                                           "index of an unstable interval along speed"))
         dims = tuple(others) + ("interval",)
         add(Variable("unstable_lo", speed_unit,
@@ -274,7 +274,7 @@ def _overlays_si(params: Mapping[str, Any], axes: Mapping[str, np.ndarray],
             spin_axis = coordinate.name == "overlay_spin"
             out.coordinates[out.coordinates.index(coordinate)] = Coordinate(
                 coordinate.name, coordinate.values * (spin_unit if spin_axis else speed_unit),
-                "rad/s" if spin_axis else "m/s",
+                "rad s-1" if spin_axis else "m s-1",
                 "spin P of overlays" if spin_axis else "speed U of overlays")
     for index in range(first, len(out.descriptions)):
         description = out.descriptions[index]
@@ -282,7 +282,7 @@ def _overlays_si(params: Mapping[str, Any], axes: Mapping[str, np.ndarray],
         out.variables[description.name] = out.variables[description.name] * (
             speed_unit if speed_valued else spin_unit)
         out.descriptions[index] = Variable(
-            description.name, "m/s" if speed_valued else "rad/s",
+            description.name, "m s-1" if speed_valued else "rad s-1",
             description.long_name.replace("[speed U/(omega_B l)]", "[speed U, m/s]")
             .replace("[spin P/omega_B]", "[spin P, rad/s]"),
             dims=description.dims, grid=False)
@@ -343,7 +343,6 @@ def _closed_form_attributes(params: Mapping[str, Any], out: Finalized,
         "whirl_spin_eq47": 1.0,
         "spin_scale_PcrU0": 1.0,
         "speed_scale_UcrP0": exact,
-        "instability_mechanism_codes": "; ".join(f"{k} {v}" for k, v in INSTABILITY_TYPES.items()),
     })
 
 
@@ -431,6 +430,7 @@ BOUNDARY = Analysis(
     evaluate=evaluate,
     solver_options=BoundarySolver,
     finalize=finalize,
+    finalize_stage="locating edges and closed-form boundaries",
     prepare=prepare,
     status_codes=STATUS_CODES,
     description="P-U stability map of a spinning elastic rocket (Tomita 1964, Eqs. 23)",

@@ -147,7 +147,7 @@ def axis_coordinates(values: Mapping[str, Any], axes: Mapping[str, np.ndarray]
     """Unit-bearing coordinates for the speed and spin axes (structure only)."""
     if bending_mode(values) is None:
         return []
-    described = {"speed": ("m/s", "flight speed U"), "spin": ("rad/s", "spin rate P")}
+    described = {"speed": ("m s-1", "flight speed U"), "spin": ("rad s-1", "spin rate P")}
     return [Coordinate(name, np.asarray(axes[name]), *described[name])
             for name in described if name in axes]
 
