@@ -15,6 +15,7 @@ import contextlib
 import json
 import os
 import signal
+import sys
 import threading
 import time
 from collections.abc import Callable, Iterator, Mapping
@@ -233,9 +234,21 @@ def _workers_without_sigint() -> Iterator[None]:
 
     from joblib.externals.loky.backend import resource_tracker as loky_tracker
 
-    for tracker in (standard_tracker, loky_tracker):
-        with contextlib.suppress(Exception):  # a tracker is an optimisation here
-            tracker.ensure_running()  # type: ignore[attr-defined]
+    # A Ctrl-C in the pool's start-up can leave a semaphore registered; the
+    # tracker unlinks it once the run is gone and would say so in four lines
+    # of UserWarning after the run's one-line message.  The clean-up is what
+    # matters: the trackers start with their own warnings ignored (they read
+    # the -W options from sys.warnoptions when they are launched).
+    quiet = [f"ignore::UserWarning:{tracker.__name__}"
+             for tracker in (standard_tracker, loky_tracker)]
+    sys.warnoptions.extend(quiet)
+    try:
+        for tracker in (standard_tracker, loky_tracker):
+            with contextlib.suppress(Exception):  # a tracker is an optimisation here
+                tracker.ensure_running()  # type: ignore[attr-defined]
+    finally:
+        for option in quiet:
+            sys.warnoptions.remove(option)
     previous = block(signal.SIG_BLOCK, {signal.SIGINT})
     try:
         yield

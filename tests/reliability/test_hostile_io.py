@@ -735,3 +735,22 @@ def test_sigterm_handler_is_restored(work: Path) -> None:
     before = signal.getsignal(signal.SIGTERM)
     assert invoke("validate", "case.yaml").exit_code == 0
     assert signal.getsignal(signal.SIGTERM) is before
+
+
+def test_resource_tracker_cleans_a_leaked_semaphore_without_warning(tmp_path: Path) -> None:
+    """Ctrl-C in the pool's start-up can leave a semaphore registered: the
+    tracker removes it when the run is gone, and must not print 4 lines of
+    UserWarning after the one-line message (seen on CI under load)."""
+    probe = (
+        "import os\n"
+        "from stabmap.sweep.engine import _workers_without_sigint\n"
+        "with _workers_without_sigint():\n"
+        "    pass\n"
+        "from joblib.externals.loky.backend import resource_tracker as tracker\n"
+        "tracker.register('/loky-stabmap-probe-%d' % os.getpid(), 'semlock')\n"
+        "os._exit(0)  # as a killed run: nothing unregistered\n"
+    )
+    done = subprocess.run([sys.executable, "-c", probe], cwd=tmp_path, capture_output=True,
+                          text=True, timeout=60)
+    assert done.returncode == 0, done.stderr
+    assert done.stderr == "", done.stderr
