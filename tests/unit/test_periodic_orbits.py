@@ -460,3 +460,44 @@ def test_switch_to_asymmetric_branch_at_symmetry_breaking(enforce):
         u = np.exp(-exponent(theta)) * (u0 + part)
         # Newton 1e-9 and rtol 1e-10; near p = 0 w ~ sqrt(p) is well conditioned
         assert abs(state[2]) == pytest.approx(1 / np.sqrt(u), rel=1e-7)
+
+
+def test_periodic_extrema_interpolate_far_beyond_the_largest_sample():
+    """An asymmetric sum of harmonics whose extrema are known to rounding.
+
+    The exact extrema come from a root of the analytic derivative (brentq on a
+    bracket from a fine grid), independent of the interpolation under test.
+    """
+    from scipy.optimize import brentq
+
+    from stabmap.numerics.periodic_orbits.extrema import periodic_extrema
+
+    def y(t):
+        return 0.1 + 0.2 * np.sin(t) + 0.07 * np.cos(2 * t) + 0.03 * np.sin(3 * t + 0.4)
+
+    def dy(t):
+        return 0.2 * np.cos(t) - 0.14 * np.sin(2 * t) + 0.09 * np.cos(3 * t + 0.4)
+
+    fine = np.linspace(0.0, 2 * np.pi, 20001)
+    crossings = np.nonzero(np.sign(dy(fine[:-1])) != np.sign(dy(fine[1:])))[0]
+    roots = [brentq(dy, fine[i], fine[i + 1], xtol=1e-15) for i in crossings]
+    exact_max, exact_min = max(y(r) for r in roots), min(y(r) for r in roots)
+    assert exact_max - exact_min > 0.3  # a real, asymmetric oscillation
+    assert abs(exact_max + exact_min) > 0.05
+
+    count = 256
+    # an offset start so that no sample sits on an extremum
+    samples = y(0.3 + 2 * np.pi * np.arange(count) / count)
+    sampled_error = (exact_max - samples.max()) / exact_max
+    assert sampled_error > 1e-6  # the old method: visibly low
+    maximum, minimum = periodic_extrema(samples)
+    # trigonometric interpolation of a degree-3 polynomial is exact: only rounding remains
+    assert abs(maximum - exact_max) / exact_max < 1e-9
+    assert abs(minimum - exact_min) / abs(exact_min) < 1e-9
+    # batch independence: a row's answer is the same alone and in a stack
+    stack = np.vstack([samples, 2 * samples, samples[::-1]])
+    stacked_max, stacked_min = periodic_extrema(stack)
+    assert stacked_max[0] == maximum and stacked_min[0] == minimum
+    assert stacked_max[1] == pytest.approx(2 * exact_max, rel=1e-9)
+    nan_max, _ = periodic_extrema(np.full(8, np.nan))
+    assert np.isnan(nan_max)

@@ -240,6 +240,56 @@ def test_evaluate_amplitude_without_simulation_shapes_and_routes():
     np.testing.assert_allclose(out["p1_normal_form"], out["p1"], rtol=1e-5)
 
 
+def test_both_roll_amplitudes_are_stored_in_degrees_and_say_what_they_are():
+    """Half peak-to-peak and max |phi| differ by |mean| on an asymmetric cycle: both kept."""
+    from stabmap.models.wing_rock.branches import EVENT_VARIABLES, POINT_VARIABLES
+
+    options = parameters.AmplitudeOptions(simulate=False)
+    described = {v.name: v for v in wr_amplitude.AMPLITUDE.outputs(None, None, options)}
+    half = described["amplitude_simulated_deg"]
+    largest = described["roll_max_abs_simulated_deg"]
+    assert half.units == largest.units == "degree"
+    assert "half peak-to-peak" in half.long_name and "(max phi - min phi)/2" in half.long_name
+    assert "MTS" in half.long_name  # the definition the MTS amplitude A1 compares with
+    assert "max |phi|" in largest.long_name
+    tables = {name: (units, long_name) for name, units, long_name, *_ in POINT_VARIABLES}
+    tables.update({name: (units, long_name) for name, units, long_name, *_ in EVENT_VARIABLES})
+    for name, words in (
+        ("branch_amplitude_deg", "(max phi - min phi)/2"),
+        ("branch_roll_max_abs_deg", "max |phi|"),
+        ("cycle_bifurcation_amplitude_deg", "(max phi - min phi)/2"),
+        ("cycle_bifurcation_roll_max_abs_deg", "max |phi|"),
+    ):
+        assert tables[name][0] == "degree" and words in tables[name][1], name
+
+
+def test_measure_cycle_max_abs_on_an_asymmetric_signal():
+    time = np.arange(0.0, 30.0, 0.02)
+    roll = -0.05 + 0.15 * np.sin(4.1 * time)
+    measures = simulation.measure_cycle(time, roll[None], 0 * roll[None])
+    # parabola refinement: (w dt)^4 / 100 relative, as in the synthetic test above
+    assert measures.roll_amplitude[0] == pytest.approx(0.15, rel=1e-5)
+    assert measures.roll_max_abs[0] == pytest.approx(0.20, rel=1e-5)
+
+
+def test_continued_orbit_measure_interpolates_the_extrema():
+    """The branch measure on one sampled period: exact for a trigonometric polynomial."""
+    phase = 0.3 + 2 * np.pi * np.arange(256) / 256
+    roll = 0.02 + 0.2 * np.sin(phase) + 0.03 * np.cos(2 * phase)
+    fine = 0.3 + np.linspace(0.0, 2 * np.pi, 2_000_001)
+    exact = 0.02 + 0.2 * np.sin(fine) + 0.03 * np.cos(2 * fine)
+    states = np.zeros((256, 4))
+    states[:, 0] = roll
+    half, mean, largest = cycles._roll_measure(states)
+    # the fine grid is within (2 pi / 2e6)^2 / 2 * 0.32 ~ 2e-12 rad of the true extrema
+    top, bottom = exact.max(), exact.min()
+    assert half == pytest.approx(np.degrees(0.5 * (top - bottom)), rel=1e-10)
+    assert mean == pytest.approx(np.degrees(0.5 * (top + bottom)), rel=1e-9)
+    assert largest == pytest.approx(np.degrees(max(top, -bottom)), rel=1e-10)
+    # the largest sample alone is visibly low
+    assert np.degrees(0.5 * (roll.max() - roll.min())) < half * (1 - 1e-6)
+
+
 def test_divergent_points_get_the_diverged_status():
     """At 39 deg the paper's initial condition leaves every bounded set (uniform reading)."""
     options = parameters.AmplitudeOptions(

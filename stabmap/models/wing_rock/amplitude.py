@@ -81,7 +81,14 @@ AMPLITUDE_VARIABLES: tuple[Variable, ...] = (
     _v(
         "amplitude_simulated_deg",
         "degree",
-        "simulated roll amplitude (half peak-to-peak) after transients",
+        "simulated roll half peak-to-peak (max phi - min phi)/2 after transients, peaks "
+        "refined by parabolas (the MTS amplitude's definition)",
+        allow_nonfinite=True,
+    ),
+    _v(
+        "roll_max_abs_simulated_deg",
+        "degree",
+        "simulated roll max |phi| after transients, peaks refined by parabolas",
         allow_nonfinite=True,
     ),
     _v(
@@ -150,6 +157,7 @@ def evaluate_amplitude(points: dict[str, Any], solver: AmplitudeOptions) -> dict
     resonance = np.abs(model.pitch_frequency_sq - 4 * model.omega_sq) < 1e-6 * model.omega_sq
     for key in (
         "amplitude_simulated_deg",
+        "roll_max_abs_simulated_deg",
         "roll_mean_simulated_deg",
         "roll_frequency",
         "pitch_offset_simulated_deg",
@@ -163,6 +171,7 @@ def evaluate_amplitude(points: dict[str, Any], solver: AmplitudeOptions) -> dict
         run = settle_batch(exact_system(aero, vehicle, alpha0), initial, options)
         m = run.measures
         out["amplitude_simulated_deg"] = np.degrees(m.roll_amplitude)
+        out["roll_max_abs_simulated_deg"] = np.degrees(m.roll_max_abs)
         out["roll_mean_simulated_deg"] = np.degrees(m.roll_mean)
         out["roll_frequency"] = m.roll_frequency
         out["pitch_offset_simulated_deg"] = np.degrees(m.pitch_mean)

@@ -21,8 +21,16 @@ POINT_VARIABLES: tuple[tuple[str, str, str, str, str], ...] = (
     (
         "branch_amplitude_deg",
         "degree",
-        "roll half peak-to-peak of the continued orbit",
+        "roll half peak-to-peak (max phi - min phi)/2 of the continued orbit, extrema "
+        "interpolated (the MTS amplitude's definition)",
         "amp",
+        "float64",
+    ),
+    (
+        "branch_roll_max_abs_deg",
+        "degree",
+        "roll max |phi| of the continued orbit, extrema interpolated",
+        "max_abs",
         "float64",
     ),
     ("branch_roll_mean_deg", "degree", "roll mean of the continued orbit", "mean", "float64"),
@@ -54,8 +62,16 @@ EVENT_VARIABLES: tuple[tuple[str, str, str, str, str], ...] = (
     (
         "cycle_bifurcation_amplitude_deg",
         "degree",
-        "roll amplitude at the bifurcation",
+        "roll half peak-to-peak (max phi - min phi)/2 at the bifurcation, "
+        "interpolated along its branch",
         "amp",
+        "float64",
+    ),
+    (
+        "cycle_bifurcation_roll_max_abs_deg",
+        "degree",
+        "roll max |phi| at the bifurcation, interpolated along its branch",
+        "max_abs",
         "float64",
     ),
     (
@@ -125,13 +141,15 @@ def _branch_attributes(hopf: Any) -> dict[str, Any]:
 def _branch_points(branches: Sequence[Any]) -> dict[str, list]:
     """The columns of the point table: every orbit of every branch, in branch order."""
     rows: dict[str, list] = {
-        k: [] for k in ("alpha", "amp", "mean", "period", "stable", "branch", "multiplier")
+        k: []
+        for k in ("alpha", "amp", "max_abs", "mean", "period", "stable", "branch", "multiplier")
     }
     for number, branch in enumerate(branches):
         amplitude = np.asarray(branch.amplitude)
         rows["alpha"].extend(branch.parameter)
         rows["amp"].extend(amplitude[:, 0])
         rows["mean"].extend(amplitude[:, 1])
+        rows["max_abs"].extend(amplitude[:, 2])
         rows["period"].extend(branch.period)
         rows["stable"].extend(np.asarray(branch.stable, dtype=int))
         rows["branch"].extend([number] * len(branch.parameter))
@@ -147,6 +165,7 @@ def _cycle_bifurcations(hopf: Any, branches: Sequence[Any]) -> dict[str, list]:
     events: dict[str, list] = {
         "alpha": [hopf.parameter],
         "amp": [0.0],
+        "max_abs": [0.0],
         "kind": [BIFURCATION_KINDS["hopf"]],
         "located": [int(hopf.status == 0)],
         "branch": [0],
@@ -156,9 +175,12 @@ def _cycle_bifurcations(hopf: Any, branches: Sequence[Any]) -> dict[str, list]:
         order = np.argsort(branch.parameter)
         for event in branch.bifurcations:
             events["alpha"].append(event.parameter)
-            events["amp"].append(
-                float(np.interp(event.parameter, branch.parameter[order], amplitude[order, 0]))
-            )
+            for column, key in ((0, "amp"), (2, "max_abs")):
+                events[key].append(
+                    float(
+                        np.interp(event.parameter, branch.parameter[order], amplitude[order, column])
+                    )
+                )
             events["kind"].append(BIFURCATION_KINDS.get(event.kind, -1))
             events["located"].append(int(event.located))
             events["branch"].append(number)

@@ -231,9 +231,20 @@ MIRROR = np.diag([-1.0, -1.0, 1.0, 1.0])  # (φ, φ̇, θ, θ̇) -> (−φ, −�
 
 
 def _roll_measure(states: np.ndarray) -> np.ndarray:
-    """Roll half peak-to-peak and mean [deg] of one sampled period (samples, 4)."""
-    roll = states[:, 0]
-    return np.degrees([0.5 * (roll.max() - roll.min()), 0.5 * (roll.max() + roll.min())])
+    """Roll half peak-to-peak, mean and max |φ| [deg] of one sampled period (samples, 4).
+
+    The extrema of φ are those of the trigonometric interpolant of the samples
+    (:func:`~stabmap.numerics.periodic_orbits.extrema.periodic_extrema`), not
+    the extreme samples: those are low by ~1e-4 relative at 256 samples.
+    Half peak-to-peak (max φ − min φ)/2 is what the MTS amplitude A1 (Eq. 50)
+    approximates; max |φ| exceeds it on an asymmetric cycle.
+    """
+    from stabmap.numerics.periodic_orbits.extrema import periodic_extrema
+
+    maximum, minimum = periodic_extrema(states[:, 0])
+    return np.degrees(
+        [0.5 * (maximum - minimum), 0.5 * (maximum + minimum), max(abs(maximum), abs(minimum))]
+    )
 
 
 def continue_cycles(

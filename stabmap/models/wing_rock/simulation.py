@@ -142,7 +142,11 @@ class CycleMeasures:
     Attributes
     ----------
     roll_amplitude, roll_mean
-        Half peak-to-peak and mean of φ [rad].
+        Half peak-to-peak (max φ − min φ)/2 and mean (max φ + min φ)/2 of φ
+        [rad], max and min averaged over the window's parabola-refined peaks.
+    roll_max_abs
+        max |φ| = max(|max φ|, |min φ|) [rad], the same extrema; larger than
+        ``roll_amplitude`` by |``roll_mean``| on an asymmetric cycle.
     roll_frequency
         From the upward crossings of the mean of φ [rad/s].
     pitch_mean, pitch_first_harmonic, pitch_second_harmonic
@@ -152,6 +156,7 @@ class CycleMeasures:
 
     roll_amplitude: np.ndarray
     roll_mean: np.ndarray
+    roll_max_abs: np.ndarray
     roll_frequency: np.ndarray
     pitch_mean: np.ndarray
     pitch_first_harmonic: np.ndarray
@@ -191,6 +196,7 @@ def measure_cycle(time: np.ndarray, roll: np.ndarray, pitch: np.ndarray) -> Cycl
     return CycleMeasures(
         roll_amplitude=zero_or(amplitude),
         roll_mean=zero_or(mean),
+        roll_max_abs=zero_or(np.maximum(np.abs(maxima), np.abs(minima))),
         roll_frequency=np.where(small, np.nan, frequency),
         pitch_mean=np.where(small, np.mean(pitch, axis=1), fit[:, 0]),
         pitch_first_harmonic=zero_or(np.hypot(fit[:, 1], fit[:, 2])),
