@@ -674,3 +674,31 @@ def test_simulated_outputs_are_bitwise_independent_of_the_batch():
         for key, values in batch.items():
             assert np.array_equal(alone[key][0], values[i], equal_nan=True), (key, a)
             assert np.array_equal(reverse[key][-1 - i], values[i], equal_nan=True), (key, a)
+
+
+def test_branch_tables_carry_both_amplitudes_of_each_orbit():
+    """store_branches writes column 0 (half peak-to-peak) and 2 (max |phi|) of the measure."""
+    from types import SimpleNamespace
+
+    from stabmap.models.base import Finalized
+    from stabmap.models.wing_rock.branches import store_branches
+
+    branch = SimpleNamespace(
+        parameter=np.array([30.0, 31.0, 32.0]),
+        period=np.array([1.5, 1.5, 1.6]),
+        # (half peak-to-peak, mean, max |phi|) [deg], as cycles._roll_measure returns
+        amplitude=np.array([[5.0, 0.0, 5.0], [6.0, 1.0, 7.0], [7.0, -2.0, 9.0]]),
+        multipliers=np.full((3, 3), 0.5),
+        stable=np.array([True, True, False]),
+        bifurcations=[SimpleNamespace(parameter=31.5, kind="period_doubling", located=True)],
+    )
+    hopf = SimpleNamespace(parameter=27.3, status=1)
+    finalized = Finalized(attributes={})
+    store_branches(finalized, {"hopf": hopf, "branches": [branch], "origins": ["hopf"]})
+    variables = finalized.variables
+    np.testing.assert_array_equal(variables["branch_amplitude_deg"], [5.0, 6.0, 7.0])
+    np.testing.assert_array_equal(variables["branch_roll_max_abs_deg"], [5.0, 7.0, 9.0])
+    np.testing.assert_array_equal(variables["branch_roll_mean_deg"], [0.0, 1.0, -2.0])
+    # the Hopf point (zero amplitude) first, then the doubling interpolated halfway
+    np.testing.assert_array_equal(variables["cycle_bifurcation_amplitude_deg"], [0.0, 6.5])
+    np.testing.assert_array_equal(variables["cycle_bifurcation_roll_max_abs_deg"], [0.0, 8.0])

@@ -173,14 +173,12 @@ def _cycle_bifurcations(hopf: Any, branches: Sequence[Any]) -> dict[str, list]:
     for number, branch in enumerate(branches):
         amplitude = np.asarray(branch.amplitude)
         order = np.argsort(branch.parameter)
+        along = branch.parameter[order]
         for event in branch.bifurcations:
             events["alpha"].append(event.parameter)
             for column, key in ((0, "amp"), (2, "max_abs")):
-                events[key].append(
-                    float(
-                        np.interp(event.parameter, branch.parameter[order], amplitude[order, column])
-                    )
-                )
+                value = np.interp(event.parameter, along, amplitude[order, column])
+                events[key].append(float(value))
             events["kind"].append(BIFURCATION_KINDS.get(event.kind, -1))
             events["located"].append(int(event.located))
             events["branch"].append(number)
