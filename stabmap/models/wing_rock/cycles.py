@@ -234,12 +234,12 @@ def _roll_measure(states: np.ndarray) -> np.ndarray:
     """Roll half peak-to-peak, mean and max |φ| [deg] of one sampled period (samples, 4).
 
     The extrema of φ are those of the trigonometric interpolant of the samples
-    (:func:`~stabmap.numerics.periodic_orbits.extrema.periodic_extrema`), not
+    (:func:`~stabmap.numerics.periodic_orbits.periodic_extrema`), not
     the extreme samples: those are low by ~1e-4 relative at 256 samples.
     Half peak-to-peak (max φ − min φ)/2 is what the MTS amplitude A1 (Eq. 50)
     approximates; max |φ| exceeds it on an asymmetric cycle.
     """
-    from stabmap.numerics.periodic_orbits.extrema import periodic_extrema
+    from stabmap.numerics.periodic_orbits import periodic_extrema
 
     maximum, minimum = periodic_extrema(states[:, 0])
     return np.degrees(

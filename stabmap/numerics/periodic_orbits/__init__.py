@@ -118,6 +118,7 @@ systems", Phys. Rev. Lett. 52 (1984) 705.
 from __future__ import annotations
 
 from stabmap.numerics.periodic_orbits.continuation import continue_periodic_orbits
+from stabmap.numerics.periodic_orbits.extrema import periodic_extrema
 from stabmap.numerics.periodic_orbits.flow import (
     INTEGRATORS,
     JacobianFunction,
@@ -145,6 +146,7 @@ __all__ = [
     "Measure",
     "Rhs",
     "sample_orbit",
+    "periodic_extrema",
     "BIFURCATION_KINDS",
     "BRANCH_STATUS",
     "CONTINUATION_METHODS",
