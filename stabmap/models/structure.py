@@ -23,6 +23,7 @@ Pure: no file I/O, no case loader.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 from functools import cached_property, lru_cache
 from typing import Annotated, Any
@@ -765,3 +766,11 @@ class StructureBasis:
     def projection(self, modes: int) -> ThrustProjection:
         """The Galerkin arrays with ``modes`` of the structure's own free-free modes."""
         return _thrust_projection(self.text, int(modes), self.elements, self.enriched)
+
+
+def structure_of(values: Mapping[str, Any]) -> Structure | None:
+    """The case's structure (or None), also from a broadcast object array of it."""
+    structure = values.get("structure")
+    if isinstance(structure, np.ndarray):  # a batch filled by broadcasting the fixed value
+        structure = structure.flat[0] if structure.size else None
+    return structure if isinstance(structure, Structure) else None

@@ -15,15 +15,7 @@ from typing import Any
 import numpy as np
 
 from stabmap.models.base import Coordinate
-from stabmap.models.structure import Structure, StructureModel, build
-
-
-def structure_of(values: Mapping[str, Any]) -> Structure | None:
-    """The case's structure (or None), also from a broadcast object array of it."""
-    structure = values.get("structure")
-    if isinstance(structure, np.ndarray):  # a batch filled by broadcasting the fixed value
-        structure = structure.flat[0] if structure.size else None
-    return structure if isinstance(structure, Structure) else None
+from stabmap.models.structure import StructureModel, build, structure_of
 
 
 def structure_model(values: Mapping[str, Any]) -> StructureModel | None:

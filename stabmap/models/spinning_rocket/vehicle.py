@@ -26,9 +26,9 @@ from stabmap.models.structure import (
     MAX_STATIONS,
     MAX_VALUE,
     BendingMode,
-    Structure,
     density_ratio,
     first_bending_mode,
+    structure_of,
     tomita_station_sums,
 )
 
@@ -62,16 +62,9 @@ class Aerodynamics(pydantic.BaseModel):
     stations: list[AerodynamicStation] = pydantic.Field(min_length=1, max_length=MAX_STATIONS)
 
 
-def _structure_of(values: Mapping[str, Any]) -> Structure | None:
-    structure = values.get("structure")
-    if isinstance(structure, np.ndarray):  # a batch filled by broadcasting the fixed value
-        structure = structure.flat[0] if structure.size else None
-    return structure if isinstance(structure, Structure) else None
-
-
 def bending_mode(values: Mapping[str, Any]) -> BendingMode | None:
     """The case's first bending mode (cached per structure), or None without one."""
-    structure = _structure_of(values)
+    structure = structure_of(values)
     return first_bending_mode(structure) if structure is not None else None
 
 
@@ -87,7 +80,7 @@ def prepare_vehicle(fixed: dict[str, Any], defaults: Mapping[str, Any]) -> dict[
     paper's nondimensional description) is refused with them; every derived
     parameter must be left out (neither set nor swept).  Errors name the path.
     """
-    structure = _structure_of(fixed)
+    structure = structure_of(fixed)
     aerodynamics = fixed.get("aerodynamics")
     if structure is None and aerodynamics is None:
         return fixed
