@@ -15,6 +15,9 @@ $(STAMP): pyproject.toml
 	# compile the numba kernels into their cache now, so that the first run
 	# does not pay the compilation (docs/performance.md)
 	$(PY) -c "from stabmap.numerics import floquet_kernel; floquet_kernel.warm_up()"
+	# byte-compile stabmap as a wheel install does: with PYTHONDONTWRITEBYTECODE
+	# set, an editable install compiled its modules again on every run (0.1 s)
+	$(PY) -m compileall -q stabmap
 	touch $(STAMP)
 
 install: $(STAMP)

@@ -5,15 +5,14 @@ From Python: :func:`stabmap.run`, :func:`stabmap.open_result` and
 so that ``import stabmap`` (and ``stabmap --version``) stays fast.
 """
 
-from importlib.metadata import PackageNotFoundError, version
 from typing import Any
 
 from stabmap.errors import CaseError, ResultError, SolverError, StabmapError
 
-try:
-    __version__ = version("stabmap")
-except PackageNotFoundError:  # running from a source tree without install
-    __version__ = "0.1.0"
+# The one place the version is written (pyproject.toml reads it from here):
+# importlib.metadata would cost every run about 50 ms of imports and a scan
+# of sys.path for the distribution.
+__version__ = "0.1.0"
 
 __all__ = ["CaseError", "ResultError", "SolverError", "StabmapError", "__version__",
            "open_result", "plot", "run"]

@@ -10,6 +10,7 @@ terminated (SIGTERM).
 from __future__ import annotations
 
 import contextlib
+import os
 import signal
 import sys
 import traceback
@@ -44,6 +45,9 @@ def main(version: Annotated[bool, typer.Option("--version", metavar="", callback
                                                 help="Print the version and exit.")] = False
          ) -> None:
     """stabmap: dynamic-stability maps from YAML case files."""
+    # pydantic looks for third-party plugins (importlib.metadata entry points,
+    # about 20 ms) when the case schema is built; a command-line run has none
+    os.environ.setdefault("PYDANTIC_DISABLE_PLUGINS", "__all__")
 
 
 class _Terminated(KeyboardInterrupt):

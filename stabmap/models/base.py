@@ -131,7 +131,8 @@ class Finalized:
 class NoSolverOptions(pydantic.BaseModel):
     """Solver options of an analysis that has none."""
 
-    model_config = pydantic.ConfigDict(extra="forbid", frozen=True)
+    # built on first validation: most analyses have options of their own
+    model_config = pydantic.ConfigDict(extra="forbid", frozen=True, defer_build=True)
 
 
 Evaluator = Callable[[Mapping[str, np.ndarray]], dict[str, np.ndarray]]

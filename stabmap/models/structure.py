@@ -82,7 +82,9 @@ MAX_VALUE = 1.0e30
 class PointMass(pydantic.BaseModel):
     """A concentrated mass on the axis: engine, payload, tank, ballast."""
 
-    model_config = pydantic.ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+    # validators built on first use (a few ms each): most cases give no structure
+    model_config = pydantic.ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False,
+                                       defer_build=True)
 
     station: float
     mass: float = pydantic.Field(ge=0.0, le=MAX_VALUE)
@@ -115,7 +117,8 @@ class Structure(pydantic.BaseModel):
         Concentrated masses on [0, l].
     """
 
-    model_config = pydantic.ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+    model_config = pydantic.ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False,
+                                       defer_build=True)
 
     length: float = pydantic.Field(gt=0.0, le=MAX_VALUE)
     stations: list[float] = pydantic.Field(min_length=2, max_length=MAX_STATIONS)

@@ -82,9 +82,12 @@ class LokyExecutor:
         if self.jobs == 1:
             yield from (function(*args) for args in arguments)
             return
+        # joblib (and loky) cost a run about 0.1 s of imports: only here, where
+        # worker processes are started
         from joblib import Parallel, delayed
+        from joblib.externals.loky.process_executor import TerminatedWorkerError
 
-        from stabmap.sweep.engine import TerminatedWorkerError, _workers_without_sigint
+        from stabmap.sweep.engine import _workers_without_sigint
 
         try:
             with contextlib.ExitStack() as stack:

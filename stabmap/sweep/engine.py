@@ -25,13 +25,6 @@ from typing import Any
 
 import numpy as np
 
-try:
-    from joblib.externals.loky.process_executor import TerminatedWorkerError
-except ImportError:  # pragma: no cover - a joblib without loky
-    class TerminatedWorkerError(Exception):  # type: ignore[no-redef]
-        """Never raised."""
-
-
 from stabmap import __version__
 from stabmap.case import Case
 from stabmap.errors import CaseError, SolverError

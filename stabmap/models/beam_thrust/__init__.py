@@ -45,12 +45,27 @@ package only the analyses below are imported.
 
 from __future__ import annotations
 
-from stabmap.models.beam_thrust.constant import CONSTANT
-from stabmap.models.beam_thrust.critical import CRITICAL
-from stabmap.models.beam_thrust.pulsating import PULSATING
+import importlib
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from stabmap.models.beam_thrust.constant import CONSTANT
+    from stabmap.models.beam_thrust.critical import CRITICAL
+    from stabmap.models.beam_thrust.pulsating import PULSATING
 
 __all__ = [
     "CONSTANT",
     "CRITICAL",
     "PULSATING",
 ]
+
+# Each analysis is imported on first access: a pulsating run does not pay
+# for the Part I modules (constant, critical, events, intervals).
+_ANALYSIS_MODULES = {"CONSTANT": "constant", "CRITICAL": "critical", "PULSATING": "pulsating"}
+
+
+def __getattr__(name: str) -> Any:
+    if name in _ANALYSIS_MODULES:
+        module = importlib.import_module(f"{__name__}.{_ANALYSIS_MODULES[name]}")
+        return getattr(module, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
