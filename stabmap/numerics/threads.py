@@ -7,8 +7,9 @@ library is loaded only by one) and otherwise just switches.
 
 Compiled kernels that release the GIL (:mod:`stabmap.numerics.floquet_kernel`)
 split a large batch over :func:`kernel_threads` threads.  The sweep engine
-raises it to its job count while its workers are idle (the edge refinement of
-``finalize`` runs in the main process); in a worker it stays 1.  Kernels keep
+raises it to its job count in its own thread while its workers are idle (the
+edge refinement of ``finalize`` runs in the main process); in a worker, process
+or thread, it stays 1.  Kernels keep
 each point's arithmetic its own, so the count changes the speed, never a bit
 of a result.
 """
@@ -57,21 +58,24 @@ def single_thread() -> Iterator[None]:
                 _limiter = None
 
 
-_kernel_threads = 1
+# per thread: the thread that raised it (the run's main thread in finalize)
+# splits its batches; worker threads, each already given a share of the
+# points, keep 1 and never start threads of their own on top
+_kernel_threads = threading.local()
 
 
 def kernel_threads() -> int:
-    """Threads a compiled, GIL-free kernel may use for one batch (default 1)."""
-    return _kernel_threads
+    """Threads a compiled, GIL-free kernel may use for one batch in this thread (default 1)."""
+    return int(getattr(_kernel_threads, "count", 1))
 
 
 @contextmanager
 def allow_kernel_threads(count: int) -> Iterator[None]:
-    """Context manager: compiled kernels may use ``count`` threads inside it."""
-    global _kernel_threads
-    previous = _kernel_threads
-    _kernel_threads = max(1, int(count))
+    """Context manager: compiled kernels called from this thread may use
+    ``count`` threads inside it (other threads keep their own setting)."""
+    previous = kernel_threads()
+    _kernel_threads.count = max(1, int(count))
     try:
         yield
     finally:
-        _kernel_threads = previous
+        _kernel_threads.count = previous

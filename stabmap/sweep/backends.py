@@ -122,21 +122,28 @@ class ThreadExecutor:
     says so (a compiled kernel): no worker start-up (imports, loading the
     compiled code), the same numbers (``evaluate`` is pure and pointwise).  BLAS
     is held to one thread for the whole pool (``single_thread`` is shared by
-    the threads).  Tasks are submitted as threads free up; closing the stream
-    (Ctrl-C, an error) drops the queued ones and waits for the running ones.
+    the threads).  Tasks are submitted as threads free up; closing a stream
+    (Ctrl-C, an error) drops its queued tasks and waits for its running ones.
+    The threads are started once and serve every stream (the grid, then each
+    round of finalize's probes) until :meth:`close`.
     """
 
     name = "threads"
 
     def __init__(self, jobs: int):
         self.jobs = jobs
+        self._pool: concurrent.futures.ThreadPoolExecutor | None = None
 
     def imap_unordered(self, function: Callable[..., Any],
                        arguments: Iterable[tuple[Any, ...]]) -> Generator[Any, None, None]:
         from stabmap.numerics.threads import single_thread
 
+        if self._pool is None:
+            self._pool = concurrent.futures.ThreadPoolExecutor(
+                max_workers=self.jobs, thread_name_prefix="stabmap-chunk")
+        pool = self._pool
         pending = iter(arguments)
-        pool = concurrent.futures.ThreadPoolExecutor(max_workers=self.jobs)
+        running: set[concurrent.futures.Future[Any]] = set()
         try:
             with single_thread():
                 running = {pool.submit(function, *args)
@@ -150,10 +157,15 @@ class ThreadExecutor:
                     for future in done:
                         yield future.result()
         finally:
-            pool.shutdown(wait=True, cancel_futures=True)
+            for future in running:
+                future.cancel()
+            concurrent.futures.wait(running)  # the running ones finish first
 
     def close(self) -> None:
-        """Nothing to release: the pool lives for one stream."""
+        """Stop the threads (idempotent)."""
+        if self._pool is not None:
+            self._pool.shutdown(wait=True, cancel_futures=True)
+            self._pool = None
 
 
 def _stabmap_version_here() -> str:

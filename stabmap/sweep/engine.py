@@ -49,6 +49,10 @@ EXCEPTION_CHARS = 200
 # finalize batches larger than this are spread over the workers; below it a
 # dispatch (~10 ms) costs more than it saves
 FINALIZE_PIECE_POINTS = 2048
+# With worker threads (a GIL-free evaluate), a smaller finalize batch is
+# shared between the threads when each gets at least this many points: the
+# edge search is dozens of sequential rounds of a few hundred points each
+THREAD_SHARE_POINTS = 128
 DEFAULT_CHUNK_POINTS = 2048  # batched models amortise Python overhead over this
 MIN_CHUNKS_PER_JOB = 4  # enough chunks for the progress bar and load balance
 
@@ -321,6 +325,7 @@ class Engine:
         self.progress = progress or (lambda done, total: None)
         self.stage = stage or (lambda name, done, total: None)
         self._finalize_points = 0
+        self._run_executor: Executor | None = None  # while run() runs
         axes = {name: values for name, values in case.axes.items()}
         try:  # a model refusing this combination of inputs: bad input, not a crash
             self.descriptions = self.analysis.outputs(case.fixed, axes, case.solver)
@@ -354,7 +359,10 @@ class Engine:
         self.progress(sum(len(values["status"]) for values in finished.values()), total)
         key = (self.case.model, self.analysis.name)
         common = (self.case.fixed, self.case.solver)
-        executor = self.executor or self._local_executor()
+        local = None if self.executor is not None else self._local_executor()
+        executor = self.executor or local
+        assert executor is not None
+        self._run_executor = executor
         stream = executor.imap_unordered(
             _worker, ((key, *common, p, self.grid_descriptions, self.shapes, i)
                       for i, p in todo))
@@ -366,6 +374,9 @@ class Engine:
                               f"{self._checkpoint.directory}: rerun with --resume") from None
         finally:
             stream.close()  # a local pool stops here, also on Ctrl-C
+            if local is not None:
+                local.close()
+            self._run_executor = None
         result.wall_seconds = time.perf_counter() - started
         result.resumed_chunks = resumed
         return result
@@ -436,10 +447,14 @@ class Engine:
             # the split depends on the batch alone, never on --jobs or the
             # chunk size, so finalize results are the same whatever those are
             size = FINALIZE_PIECE_POINTS
+            executor = self._run_executor if parallel else None
+            if (isinstance(executor, ThreadExecutor) and count <= size
+                    and count >= 2 * THREAD_SHARE_POINTS):
+                return self._shared(executor, points, count)
             pieces = [{k: v[s:s + size] for k, v in points.items()}
                       for s in range(0, count, size)]
             if parallel and len(pieces) > 1:  # spread over the workers (or the cluster)
-                executor = self.executor or self._local_executor()
+                executor = executor or self.executor or self._local_executor()
                 results = list(executor.imap_unordered(
                     _worker, ((key, self.case.fixed, self.case.solver, piece,
                                self.grid_descriptions, self.shapes, i)
@@ -453,6 +468,28 @@ class Engine:
                     for name in results[0][1] if name not in EXCEPTION_KEYS}
 
         return evaluate
+
+    def _shared(self, executor: ThreadExecutor, points: Mapping[str, np.ndarray],
+                count: int) -> dict[str, np.ndarray]:
+        """A finalize batch shared between the worker threads, every
+        ``shares``-th point to one thread (neighbouring points cost alike).
+        A point's result does not depend on its batch, so the bits are those
+        of the whole batch in one call."""
+        key = (self.case.model, self.analysis.name)
+        shares = min(executor.jobs, count // THREAD_SHARE_POINTS)
+        picks = [np.arange(share, count, shares) for share in range(shares)]
+        results = dict(executor.imap_unordered(
+            _worker, ((key, self.case.fixed, self.case.solver,
+                       {k: v[pick] for k, v in points.items()}, self.grid_descriptions,
+                       self.shapes, share) for share, pick in enumerate(picks))))
+        merged: dict[str, np.ndarray] = {}
+        for name, first in results[0].items():
+            if name in EXCEPTION_KEYS:
+                continue
+            merged[name] = np.empty((count, *first.shape[1:]), dtype=first.dtype)
+            for share, pick in enumerate(picks):
+                merged[name][pick] = results[share][name]
+        return merged
 
     def _exceptions(self, finished: dict[int, dict[str, np.ndarray]], order: list[int]
                     ) -> list[dict[str, Any]]:
@@ -490,7 +527,8 @@ class Engine:
         if self.analysis.finalize is not None:
             self.stage(self.analysis.finalize_stage, 0, None)
             # the workers are idle now: the points finalize evaluates in this
-            # process may use the cores through the GIL-free kernels
+            # thread may use the cores through the GIL-free kernels (batches
+            # shared between worker threads keep one kernel thread each)
             with allow_kernel_threads(self.jobs):
                 extra = finalize_ascending(self.analysis, dict(self.case.axes),
                                            self.case.fixed, self.case.solver, dict(variables),

@@ -290,3 +290,41 @@ def test_finalize_evaluate_takes_structured_parameters_from_the_case(tmp_path: P
     result = Engine(_case(), jobs=1).run(tmp_path / "out.h5")
     assert seen["status"].tolist() == [0, 0]
     np.testing.assert_array_equal(seen["growth_rate"], result.variables["growth_rate"][:2, 0])
+
+
+def test_finalize_batch_shared_between_threads_is_bitwise_one_call() -> None:
+    """With worker threads, a finalize batch is split between them (every
+    second point to one thread); a point's result does not depend on its
+    batch, so the outputs are those of one call with the whole batch."""
+    from stabmap.case import load_case
+    from stabmap.sweep.backends import ThreadExecutor
+    from stabmap.sweep.engine import THREAD_SHARE_POINTS, Engine
+
+    case = load_case(Path(__file__).parents[1] / "regression" / "cases"
+                     / "beal_pulsating_small.yaml")
+    rng = np.random.default_rng(3)
+    count = 2 * THREAD_SHARE_POINTS + 33  # uneven shares
+    points = {"thrust": rng.uniform(0.5, 26.5, count),
+              "forcing_frequency": rng.uniform(0.05, 7.0, count)}
+    points = {name: values for name, values in points.items() if name in case.axes}
+    assert len(points) == 2
+    engine = Engine(case, jobs=2)
+    alone = engine._evaluator(parallel=False)(points)
+    executor = ThreadExecutor(2)
+    calls: list[int] = []
+    stream = executor.imap_unordered
+
+    def counted(function, arguments):  # noqa: ANN001, ANN202
+        calls.append(1)
+        return stream(function, arguments)
+
+    executor.imap_unordered = counted  # type: ignore[method-assign]
+    engine._run_executor = executor
+    try:
+        shared = engine._evaluator(parallel=True)(points)
+    finally:
+        executor.close()
+    assert calls == [1]
+    assert shared.keys() == alone.keys()
+    for name, values in alone.items():
+        np.testing.assert_array_equal(shared[name], values, err_msg=name)
