@@ -72,6 +72,11 @@ def _baseline_tree(directory: Path) -> Path | None:
         return None
     with tarfile.open(archive) as tar:
         tar.extractall(directory / "baseline", filter="data")
+    # byte-compiled as make install compiles this tree: with
+    # PYTHONDONTWRITEBYTECODE set, either would otherwise compile every module
+    # from source on every run (0.1 s)
+    subprocess.run([sys.executable, "-m", "compileall", "-q", str(directory / "baseline")],
+                   check=True, capture_output=True)
     return directory / "baseline"
 
 
@@ -94,6 +99,26 @@ def _run(case_file: Path, jobs: int, output: Path, tree: Path | None,
         raise RuntimeError(f"stabmap run failed ({done.returncode}): {done.stderr[-500:]}")
     cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
     return wall, cpu
+
+
+def start_up(directory: Path, tree: Path | None) -> None:
+    """A one-point chart: interpreter, imports, validation, loading the kernel,
+    writing the file; what every run pays before (and after) its grid."""
+    case = dict(CHART_12K, name="one_point",
+                sweep={"thrust": {"values": [10.0]}, "forcing_frequency": {"values": [1.0]}})
+    case_file = directory / "one_point.yaml"
+    case_file.write_text(yaml.safe_dump(case))
+    runs: dict[str, list[tuple[float, float]]] = {"this tree": [], "baseline": []}
+    for _ in range(REPEAT + 2):
+        runs["this tree"].append(_run(case_file, 1, directory / "one.h5", None))
+        if tree is not None:
+            runs["baseline"].append(_run(case_file, 1, directory / "one_base.h5", tree))
+    line = "start-up (a one-point run, jobs 1): "
+    for label, values in runs.items():
+        if values:
+            line += (f"{label} wall {min(v[0] for v in values):.2f} s, "
+                     f"CPU {min(v[1] for v in values):.2f} s; ")
+    print(line.rstrip("; "))
 
 
 def whole_runs(directory: Path, tree: Path | None) -> None:
@@ -238,6 +263,7 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as name:
         directory = Path(name)
         tree = _baseline_tree(directory)
+        start_up(directory, tree)
         whole_runs(directory, tree)
         split(directory)
         cold_start(directory)
