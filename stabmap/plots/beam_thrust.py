@@ -35,6 +35,7 @@ from stabmap.plots.common import (
     slice_title,
     style_context,
     two_lines,
+    with_si_prefixes,
 )
 from stabmap.result import Result
 
@@ -284,6 +285,7 @@ def _draw_without_thrust(result: Result, options: FigureOptions) -> Figure:
     return figure
 
 
+@with_si_prefixes
 def draw_constant(result: Result, options: FigureOptions) -> Figure:
     """Frequency ω̄ = ω/ω1 of the ``constant`` analysis.
 
@@ -311,6 +313,7 @@ _MARKERS = {0: "x", 1: "o", 2: "s"}
 _MECHANISMS = {0: "none found", 1: "coalescence", 2: "frequency through zero"}
 
 
+@with_si_prefixes
 def draw_critical(result: Result, options: FigureOptions) -> Figure:
     """Critical thrust against N (or the fastest axis), one line per other value.
 

@@ -32,10 +32,12 @@ from stabmap.plots.common import (
     parameter_text,
     place_labels,
     set_scale,
+    si_value_text,
     slice_result,
     slice_title,
     style_context,
     two_lines,
+    with_si_prefixes,
 )
 from stabmap.result import Result
 
@@ -138,7 +140,7 @@ def _draw_chart(ax: Axes, result: Result, options: FigureOptions, slow_name: str
             and y_min <= float(critical) <= y_max + 0.1 * (y_max - y_min):
         ax.axhline(float(critical), color="#D55E00", linewidth=0.9)
         # a structure case states it in N (docs/models/structure.md)
-        text = (rf"critical thrust (Part I) $T_0 = {float(critical):.4g}$ N"
+        text = (rf"critical thrust (Part I) $T_0$ = {si_value_text(float(critical), 'N')}"
                 if "reference_thrust" in result.attrs
                 else rf"critical thrust (Part I) $\bar T_0 = {float(critical):.2f}$")
         ax.annotate(text,
@@ -260,6 +262,7 @@ def _title(result: Result) -> str:
                      ", ".join(p for p in (details, extra) if p))
 
 
+@with_si_prefixes
 def draw_pulsating(result: Result, options: FigureOptions) -> Figure:
     """Draw the chart: Ω̄ across, the other axis up, regions from located edges.
 

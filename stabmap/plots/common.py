@@ -13,6 +13,7 @@ Nothing here changes matplotlib's global state: styles apply through
 from __future__ import annotations
 
 import contextlib
+import functools
 import itertools
 import re
 from collections.abc import Callable, Iterator, Sequence
@@ -22,6 +23,7 @@ from typing import Any
 import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
+from matplotlib.ticker import ScalarFormatter
 
 from stabmap.result import Result
 
@@ -253,6 +255,8 @@ def parameter_text(name: str, value: Any, result: Result | None = None) -> str:
         units = units_text(result.variable_attrs.get(name, {}).get("units"))
     if name.endswith("_deg"):
         return f"{symbol(name, result)} = {value_text(value)}°"
+    if units in _PREFIXABLE and isinstance(value, (float, np.floating)) and np.isfinite(value):
+        return f"{symbol(name, result)} = {si_value_text(float(value), units)}"
     return f"{symbol(name, result)} = {value_text(value)}" + (f" {units}" if units else "")
 
 
@@ -601,3 +605,77 @@ def slice_title(result: Result) -> str:
 def two_lines(what: str, details: str) -> str:
     """A title: what is drawn, then the fixed parameters on a line of their own."""
     return f"{what}\n{details}" if details else what
+
+
+# ----------------------------------------------------------------------------
+# SI prefixes on dimensional axes (a structure case: thrust in N, 1e5-1e6)
+
+# units that take a prefix as a whole; compound units (m s-1) keep their own
+_PREFIXABLE = ("N", "Hz", "Pa", "N m", "W", "J")
+_PREFIXES = {-6: "µ", -3: "m", 3: "k", 6: "M", 9: "G"}
+_UNIT_IN_LABEL = re.compile(r"\[(" + "|".join(re.escape(u) for u in _PREFIXABLE) + r")\]$")
+
+
+def prefix_exponent(largest: float) -> int:
+    """The multiple of 3 that puts ``largest`` (> 0) into [1, 1000): 1.1e6 -> 6.
+
+    Limited to the prefixes µ to G; 0 (no prefix) for values from 1 to 999
+    and for a non-positive or non-finite ``largest``.
+    """
+    if not np.isfinite(largest) or largest <= 0.0:
+        return 0
+    exponent = 3 * int(np.floor(np.log10(largest) / 3.0))
+    return exponent if exponent in _PREFIXES else 0
+
+
+def si_value_text(value: float, units: str) -> str:
+    """``1.187e6, "N"`` -> ``1.187 MN``: a value with the prefix that suits it."""
+    exponent = prefix_exponent(abs(float(value))) if units in _PREFIXABLE else 0
+    prefix = _PREFIXES.get(exponent, "")
+    return f"{float(value) / 10.0 ** exponent:.4g} {prefix}{units}"
+
+
+class _ScaledFormatter(ScalarFormatter):
+    """Tick labels of ``value / scale``, with neither offset nor ``1e6`` factor."""
+
+    def __init__(self, scale: float) -> None:
+        super().__init__(useOffset=False)
+        self.set_scientific(False)
+        self.scale = scale
+
+    def set_locs(self, locs: Any) -> None:
+        super().set_locs([float(loc) / self.scale for loc in locs])
+
+    def __call__(self, x: float, pos: int | None = None) -> str:
+        return super().__call__(x / self.scale, pos)
+
+
+def si_prefixes(figure: Figure) -> Figure:
+    """Give each linear axis labelled ``[N]``, ``[Hz]``... the prefix its range needs.
+
+    Matplotlib would print ``1e6`` above a thrust axis in newtons; a report
+    wants ``thrust [MN]`` with ticks 0.2 ... 1.2.  Log axes keep their decades.
+    """
+    for ax in figure.axes:
+        for axis, scale in ((ax.xaxis, ax.get_xscale()), (ax.yaxis, ax.get_yscale())):
+            match = _UNIT_IN_LABEL.search(axis.get_label_text())
+            if match is None or scale != "linear":
+                continue
+            exponent = prefix_exponent(float(np.max(np.abs(axis.get_view_interval()))))
+            if exponent == 0:
+                continue
+            unit = match.group(1)
+            axis.set_label_text(axis.get_label_text()[:match.start()]
+                                + f"[{_PREFIXES[exponent]}{unit}]")
+            axis.set_major_formatter(_ScaledFormatter(10.0 ** exponent))
+    return figure
+
+
+def with_si_prefixes(draw: Callable[..., Figure]) -> Callable[..., Figure]:
+    """Decorator of a ``draw_*`` function: :func:`si_prefixes` on its figure."""
+
+    @functools.wraps(draw)
+    def drawn(*args: Any, **kwargs: Any) -> Figure:
+        return si_prefixes(draw(*args, **kwargs))
+
+    return drawn

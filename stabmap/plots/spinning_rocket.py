@@ -39,6 +39,7 @@ from stabmap.plots.common import (
     slice_title,
     style_context,
     two_lines,
+    with_si_prefixes,
 )
 from stabmap.result import Result
 
@@ -276,6 +277,7 @@ def _generic(result: Result, options: FigureOptions) -> Figure:
     return figure
 
 
+@with_si_prefixes
 def draw_boundary(result: Result, options: FigureOptions) -> Figure:
     """Draw the P-U chart of a ``boundary`` result (see the module docstring).
 

@@ -31,6 +31,7 @@ from stabmap.plots.common import (
     slice_title,
     style_context,
     two_lines,
+    with_si_prefixes,
 )
 from stabmap.result import Result
 
@@ -209,6 +210,7 @@ def _draw_amplitude_axis(top: Axes, bottom: Axes, result: Result, x_name: str,
     return handles, lower
 
 
+@with_si_prefixes
 def draw_amplitude(result: Result, options: FigureOptions) -> Figure:
     """Bifurcation diagram (top) and μ̃, p̃1 (bottom, paper Fig. 5) over the swept axis.
 
@@ -260,6 +262,7 @@ def _window(time: np.ndarray, frequency: float) -> np.ndarray:
     return time >= time[-1] - span
 
 
+@with_si_prefixes
 def draw_response(result: Result, options: FigureOptions) -> Figure:
     """Roll and pitch time histories per grid point: numerical and MTS.
 

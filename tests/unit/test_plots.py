@@ -33,6 +33,7 @@ from stabmap.plots.common import (  # noqa: E402
     axis_label,
     figure_options,
     is_geometric,
+    si_value_text,
     units_text,
 )
 from stabmap.result import Result  # noqa: E402
@@ -324,3 +325,32 @@ def test_plotting_changes_no_global_style(results: dict[str, Result],
     before: dict[str, Any] = dict(matplotlib.rcParams)
     draw(_result(results, "constant-thrust", CASES["constant-thrust"], root))
     assert dict(matplotlib.rcParams) == before
+
+
+def test_dimensional_axes_carry_si_prefixes_not_a_power_of_ten(
+        tmp_path_factory: pytest.TempPathFactory) -> None:
+    """A structure chart in N is labelled [MN] with ticks 0.2 ... 1.2 (no ``1e6``
+    above the axis) and the Part-I critical thrust reads ``... MN``; the Hz axis
+    (0.5-45 Hz) keeps its unit."""
+    root = tmp_path_factory.mktemp("si")
+    text = (Path(__file__).parents[1] / "files" / "cases"
+            / "beam_thrust_pulsating_structure.yaml").read_text()
+    result = _result({}, "structure-chart", text.replace("num: 12", "num: 6"), root)
+    figure = draw(result)
+    figure.canvas.draw()
+    chart = next(ax for ax in figure.axes if "thrust" in ax.get_ylabel())
+    assert chart.get_ylabel().endswith("[MN]"), chart.get_ylabel()
+    assert chart.xaxis.get_label_text().endswith("[Hz]")
+    assert chart.yaxis.get_offset_text().get_text() == ""
+    ticks = [t.get_text() for t in chart.get_yticklabels() if t.get_text()]
+    values = [float(re.sub(r"[^0-9.\-]", "", t.replace("\u2212", "-"))) for t in ticks]
+    assert ticks and not any("e" in t for t in ticks) and max(values) < 2.0, ticks
+    annotations = [t.get_text() for t in _texts(figure) if "critical thrust" in t.get_text()]
+    assert annotations and all(re.search(r"= \d\.\d+ MN$", a) for a in annotations), annotations
+
+
+@pytest.mark.parametrize(("value", "units", "expected"), [
+    (1.187e6, "N", "1.187 MN"), (45.0, "Hz", "45 Hz"), (2.5e-4, "N", "250 µN"),
+    (12.0, "m s-1", "12 m s-1"), (0.0, "N", "0 N")])
+def test_si_value_text(value: float, units: str, expected: str) -> None:
+    assert si_value_text(value, units) == expected
