@@ -13,12 +13,13 @@ import contextlib
 import signal
 import sys
 import traceback
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import Annotated, Any
 
 import numpy as np
 import typer
+from typer.core import TyperGroup
 
 from stabmap import __version__
 from stabmap.errors import CaseError, ResultError, StabmapError
@@ -27,7 +28,47 @@ EXIT_OK, EXIT_INTERNAL, EXIT_INPUT, EXIT_FAILED_POINTS = 0, 1, 2, 3
 EXIT_FIGURE = 4  # the result is complete and published; only its figure failed
 EXIT_INTERRUPTED, EXIT_TERMINATED = 130, 128 + 15  # as a shell reports SIGINT, SIGTERM
 
-app = typer.Typer(add_completion=False, no_args_is_help=True,
+
+# typer's own copy of click's UsageError (typer 0.29 vendors click): the base
+# of every malformed-command-line error
+_USAGE_ERROR: type[Exception] = typer.BadParameter.__mro__[1]
+
+
+class _OneLineUsageErrors(TyperGroup):
+    """The command group, with click's usage errors as one ``error:`` line.
+
+    click prints a usage box of five to seven lines for ``--jobs 0`` or an
+    unknown option; every other refusal of stabmap is one line with exit 2.
+    """
+
+    def main(self, args: Sequence[str] | None = None, prog_name: str | None = None,
+             complete_var: str | None = None, standalone_mode: bool = True,
+             windows_expand_args: bool = True, **extra: Any) -> Any:
+        try:
+            code = super().main(args, prog_name, complete_var, standalone_mode=False,
+                                windows_expand_args=windows_expand_args, **extra)
+        except _USAGE_ERROR as error:
+            if not standalone_mode:
+                raise
+            if type(error).__name__ == "NoArgsIsHelpError":  # bare `stabmap`: the help
+                error.show()  # type: ignore[attr-defined]
+                sys.exit(error.exit_code)  # type: ignore[attr-defined]
+            context = getattr(error, "ctx", None)
+            command = context.command_path if context is not None else "stabmap"
+            message = " ".join(error.format_message().split()).rstrip(".")  # type: ignore[attr-defined]
+            typer.echo(f"error: {message}; see '{command} --help'", err=True)
+            sys.exit(EXIT_INPUT)
+        except typer.Abort:
+            if not standalone_mode:
+                raise
+            typer.echo("interrupted", err=True)
+            sys.exit(EXIT_INTERRUPTED)
+        if not standalone_mode:
+            return code
+        sys.exit(code if isinstance(code, int) else 0)
+
+
+app = typer.Typer(add_completion=False, no_args_is_help=True, cls=_OneLineUsageErrors,
                   help="Batch generator of dynamic-stability maps for flight vehicles.",
                   pretty_exceptions_enable=False)
 

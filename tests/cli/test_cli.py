@@ -505,3 +505,24 @@ def test_progress_lines_into_a_closed_stderr_do_not_stop_the_run(
     progress.update(5, 10)
     progress.stage("writing out.h5")
     assert progress.mode == "off"
+
+
+@pytest.mark.parametrize(("arguments", "named"), [
+    (("run", "clean.yaml", "--jobs", "0"), "--jobs"),
+    (("run", "clean.yaml", "--jobs", "two"), "--jobs"),
+    (("run", "clean.yaml", "--bogus"), "--bogus"),
+    (("run",), "CASE_FILE"),
+    (("plot",), "RESULT"),
+    (("frobnicate",), "frobnicate"),
+])
+def test_malformed_options_are_one_line_exit_2(work: Path, arguments: tuple[str, ...],
+                                               named: str) -> None:
+    """A bad option value, an unknown option or a missing argument is one line
+    naming it and what was expected (not click's usage box), exit 2, no output."""
+    result = invoke(*arguments)
+    assert result.exit_code == 2, result.output
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1, result.stderr
+    assert lines[0].startswith("error: ") and named.lower() in lines[0].lower(), lines[0]
+    assert "--help" in lines[0]
+    assert not (work / "results").exists()
