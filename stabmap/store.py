@@ -78,7 +78,7 @@ def _dataset(group: h5py.Group, name: str, values: np.ndarray) -> h5py.Dataset:
 
 
 def _write_coordinate(handle: h5py.File, name: str, values: np.ndarray, units: str,
-                      long_name: str) -> None:
+                      long_name: str) -> h5py.Dataset:
     values = np.asarray(values)
     if values.dtype.kind in "iub":
         values = values.astype(INDEX_DTYPE)
@@ -87,6 +87,7 @@ def _write_coordinate(handle: h5py.File, name: str, values: np.ndarray, units: s
         dataset.attrs["units"] = units
     dataset.attrs["long_name"] = long_name
     dataset.make_scale(name)
+    return dataset
 
 
 def _dims_of(result: SweepResult, name: str) -> tuple[str, ...]:
@@ -120,6 +121,10 @@ def _remove_stale_temporaries(path: Path) -> None:
 
 def _fill(handle: h5py.File, result: SweepResult) -> None:
     case = result.case
+    # the coordinates written, by name: an h5py lookup by name costs about
+    # 0.2 ms, and every variable looks up each of its dims twice
+    scales: dict[str, h5py.Dataset] = {}
+    lengths: dict[str, int] = {}
     for parameter in case.analysis.parameters:
         if parameter.name in case.axes:
             # an analysis may restate an axis in the case's units (a structure's
@@ -127,12 +132,13 @@ def _fill(handle: h5py.File, result: SweepResult) -> None:
             restated = result.coordinates.get(parameter.name)
             units, long_name = ((restated.units, restated.long_name) if restated is not None
                                 else (parameter.units, parameter.long_name))
-            _write_coordinate(handle, parameter.name, case.axes[parameter.name], units,
-                              long_name)
+            scales[parameter.name] = _write_coordinate(
+                handle, parameter.name, case.axes[parameter.name], units, long_name)
     for coordinate in result.coordinates.values():
-        if coordinate.name not in handle:
-            _write_coordinate(handle, coordinate.name, coordinate.values, coordinate.units,
-                              coordinate.long_name)
+        if coordinate.name not in scales and coordinate.name not in handle:
+            scales[coordinate.name] = _write_coordinate(
+                handle, coordinate.name, coordinate.values, coordinate.units,
+                coordinate.long_name)
     for name, values in result.variables.items():
         dims = _dims_of(result, name)
         values = np.asarray(values)
@@ -140,11 +146,17 @@ def _fill(handle: h5py.File, result: SweepResult) -> None:
             raise ResultError(f"variable {name!r} has shape {values.shape}; expected "
                               f"dims {dims}")
         for dim, length in zip(dims, values.shape, strict=True):
-            if dim not in handle:  # an index dimension without a coordinate
-                _write_coordinate(handle, dim, np.arange(length), "1", f"{dim} index")
-            if handle[dim].shape[0] != length:
+            if dim not in scales:
+                if dim in handle:  # written as a variable before
+                    scales[dim] = handle[dim]
+                else:  # an index dimension without a coordinate
+                    scales[dim] = _write_coordinate(handle, dim, np.arange(length), "1",
+                                                    f"{dim} index")
+            if dim not in lengths:  # .shape asks the HDF5 library each time
+                lengths[dim] = scales[dim].shape[0]
+            if lengths[dim] != length:
                 raise ResultError(f"variable {name!r} dim {dim!r} has length {length}; "
-                                  f"the coordinate has {handle[dim].shape[0]}")
+                                  f"the coordinate has {lengths[dim]}")
         dataset = _dataset(handle, name, values)
         description = result.descriptions.get(name)
         if description is None:
@@ -159,7 +171,7 @@ def _fill(handle: h5py.File, result: SweepResult) -> None:
                 for key, value in flag_attributes(description.flags, values.dtype).items():
                     dataset.attrs[key] = value
         for index, dim in enumerate(dims):
-            dataset.dims[index].attach_scale(handle[dim])
+            dataset.dims[index].attach_scale(scales[dim])
     created = _datetime.datetime.now(_datetime.UTC).isoformat(timespec="seconds")
     attributes = {
         "Conventions": CONVENTIONS,
