@@ -25,10 +25,26 @@ from typing import Any
 from threadpoolctl import ThreadpoolController
 
 _controller: ThreadpoolController | None = None
+_limited: set[str] = set()  # files of the libraries held to one thread now
 _scanned_modules = -1  # len(sys.modules) at the last scan
-_limiter: Any = None
+_limiters: list[Any] = []
 _depth = 0
 _lock = threading.Lock()
+
+
+def _limit_new_libraries() -> None:
+    """Hold to one thread every loaded BLAS/OpenMP library not held yet."""
+    global _controller, _scanned_modules
+    if _controller is None or len(sys.modules) != _scanned_modules:
+        _controller = ThreadpoolController()
+        _scanned_modules = len(sys.modules)
+    new = [library.filepath for library in _controller.lib_controllers
+           if library.filepath not in _limited]
+    if new:
+        selected = (_controller if len(new) == len(_controller.lib_controllers)
+                    else _controller.select(filepath=new))
+        _limiters.append(selected.limit(limits=1))
+        _limited.update(new)
 
 
 @contextmanager
@@ -37,16 +53,14 @@ def single_thread() -> Iterator[None]:
 
     Re-entrant and shared by threads: the limit is set by the outermost entry
     and restored by the last exit, so threads evaluating chunks side by side
-    never restore it under each other.
+    never restore it under each other.  A library loaded meanwhile (an
+    import: numba brings scipy's own OpenBLAS) is held to one thread at the
+    next entry, nested or not, without touching those already held.
     """
-    global _controller, _limiter, _depth, _scanned_modules
+    global _depth
     with _lock:
-        if _depth == 0:
-            # a BLAS library arrives only with an import: rescan after imports
-            if _controller is None or len(sys.modules) != _scanned_modules:
-                _controller = ThreadpoolController()
-                _scanned_modules = len(sys.modules)
-            _limiter = _controller.limit(limits=1)
+        if _depth == 0 or len(sys.modules) != _scanned_modules:
+            _limit_new_libraries()
         _depth += 1
     try:
         yield
@@ -54,8 +68,9 @@ def single_thread() -> Iterator[None]:
         with _lock:
             _depth -= 1
             if _depth == 0:
-                _limiter.restore_original_limits()
-                _limiter = None
+                while _limiters:  # the last held first
+                    _limiters.pop().restore_original_limits()
+                _limited.clear()
 
 
 # per thread: the thread that raised it (the run's main thread in finalize)

@@ -367,8 +367,11 @@ class Engine:
             _worker, ((key, *common, p, self.grid_descriptions, self.shapes, i)
                       for i, p in todo))
         try:
-            self._collect(stream, finished, total)
-            result = self._assemble(finished, parallel=True)
+            # one BLAS limit for the whole run: set and restored per chunk and
+            # per finalize batch it cost 0.2 ms each, 28 ms on a 12,000-point chart
+            with single_thread():
+                self._collect(stream, finished, total)
+                result = self._assemble(finished, parallel=True)
         except ExecutorLost as error:
             raise SolverError(f"{error}; the {len(finished)} finished chunks are kept in "
                               f"{self._checkpoint.directory}: rerun with --resume") from None
