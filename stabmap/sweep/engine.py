@@ -447,8 +447,10 @@ class Engine:
             if any(len(v) != count for v in points.values()):
                 raise SolverError(f"{self.case.model}/{self.analysis.name} finalize: "
                                   "evaluate() points of unequal lengths")
-            # the split depends on the batch alone, never on --jobs or the
-            # chunk size, so finalize results are the same whatever those are
+            # the split into pieces depends on the batch alone, never on
+            # --jobs or the chunk size; the share between threads does depend
+            # on --jobs, which is safe because a point's result does not
+            # depend on its batch (tests/unit/test_engine.py)
             size = FINALIZE_PIECE_POINTS
             executor = self._run_executor if parallel else None
             if (isinstance(executor, ThreadExecutor) and count <= size
