@@ -8,13 +8,13 @@ CONFIGS := $(wildcard configs/*.yaml)
 
 .PHONY: install figures test bench lint update-reference clean
 
-$(STAMP): pyproject.toml
+$(STAMP): pyproject.toml setup.py $(wildcard stabmap/*/*.c)
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet -e '.[test]'
-	# compile the numba kernels into their cache now, so that the first run
-	# does not pay the compilation (docs/performance.md)
-	$(PY) -c "from stabmap.numerics import floquet_kernel; floquet_kernel.warm_up()"
+	# the C kernels are optional extensions: say so when one was not built
+	@$(PY) -c "from stabmap.numerics import floquet_kernel as k; k.AVAILABLE or print( \
+	  'WARNING: the compiled Floquet kernel was not built (no C compiler?): the numpy route is 5x slower')"
 	touch $(STAMP)
 
 install: $(STAMP)

@@ -14,9 +14,9 @@ from stabmap.numerics.hill import set_distance
 
 @pytest.fixture(autouse=True, params=["compiled", "numpy"])
 def kernel_route(request: pytest.FixtureRequest, monkeypatch: pytest.MonkeyPatch) -> str:
-    """Every test here on both routes: the numba kernel and the numpy fallback."""
+    """Every test here on both routes: the compiled kernel and the numpy fallback."""
     if request.param == "compiled" and not floquet_kernel.AVAILABLE:
-        pytest.skip("numba not installed")
+        pytest.skip("compiled kernel not built")
     monkeypatch.setattr(floquet_kernel, "ENABLED", request.param == "compiled")
     return str(request.param)
 

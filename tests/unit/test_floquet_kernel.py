@@ -8,6 +8,11 @@ batch), which the chunking and determinism promises rest on.
 
 from __future__ import annotations
 
+import ctypes
+import os
+import shutil
+import sysconfig
+
 import numpy as np
 import pytest
 
@@ -15,7 +20,8 @@ from stabmap.models.beam_thrust import point_stability, pulsating_options
 from stabmap.numerics import floquet as fl
 from stabmap.numerics import floquet_kernel
 
-pytestmark = pytest.mark.skipif(not floquet_kernel.AVAILABLE, reason="numba not installed")
+needs_kernel = pytest.mark.skipif(not floquet_kernel.AVAILABLE,
+                                  reason="compiled kernel not built (no C compiler at install)")
 
 
 def _system(count: int, modes: int, seed: int) -> tuple[np.ndarray, ...]:
@@ -36,6 +42,7 @@ def _maps(enabled: bool, mean: np.ndarray, amplitude: np.ndarray, frequency: np.
     return fl.propagate(stiffness, np.arange(span.size), span, steps)
 
 
+@needs_kernel
 @pytest.mark.parametrize("modes", [1, 2, 3, 6])
 def test_kernel_matches_numpy_route(modes: int, monkeypatch: pytest.MonkeyPatch) -> None:
     system = _system(150, modes, seed=modes)
@@ -48,6 +55,7 @@ def test_kernel_matches_numpy_route(modes: int, monkeypatch: pytest.MonkeyPatch)
     assert np.all(np.abs(compiled - reference) <= 1e-12 * scale)
 
 
+@needs_kernel
 def test_kernel_point_does_not_depend_on_its_batch(monkeypatch: pytest.MonkeyPatch) -> None:
     mean, amplitude, frequency, span, steps = _system(200, 3, seed=11)
     together = _maps(True, mean, amplitude, frequency, span, steps, monkeypatch)
@@ -57,6 +65,7 @@ def test_kernel_point_does_not_depend_on_its_batch(monkeypatch: pytest.MonkeyPat
         np.testing.assert_array_equal(alone, together[pick])
 
 
+@needs_kernel
 def test_beam_thrust_points_agree_on_both_routes(monkeypatch: pytest.MonkeyPatch) -> None:
     """Fig. 7 parameters: every output the same to round-off, flags identical."""
     rng = np.random.default_rng(4)
@@ -79,6 +88,7 @@ def test_beam_thrust_points_agree_on_both_routes(monkeypatch: pytest.MonkeyPatch
             np.testing.assert_array_equal(compiled[name], value, err_msg=name)
 
 
+@needs_kernel
 def test_kernel_threads_change_no_bit(monkeypatch: pytest.MonkeyPatch) -> None:
     from stabmap.numerics.threads import allow_kernel_threads
 
@@ -89,6 +99,7 @@ def test_kernel_threads_change_no_bit(monkeypatch: pytest.MonkeyPatch) -> None:
     np.testing.assert_array_equal(one, two)
 
 
+@needs_kernel
 def test_threaded_sweep_is_bitwise_the_serial_one(tmp_path) -> None:  # noqa: ANN001
     """jobs 2 runs the kernel in threads (no worker processes): same bits as jobs 1."""
     from pathlib import Path
@@ -108,3 +119,38 @@ def test_threaded_sweep_is_bitwise_the_serial_one(tmp_path) -> None:  # noqa: AN
     assert serial.variables.keys() == threaded.variables.keys()
     for name, value in serial.variables.items():
         np.testing.assert_array_equal(threaded.variables[name], value, err_msg=name)
+
+
+def _compiler_present() -> bool:
+    """Whether the C compiler Python was built with (setuptools' default) is on PATH."""
+    compiler = (sysconfig.get_config_var("CC") or "cc").split()[0]
+    return shutil.which(compiler) is not None
+
+
+@pytest.mark.skipif(not (os.environ.get("CI") or _compiler_present()),
+                    reason="no C compiler here and not in CI: the numpy route is expected")
+def test_kernel_was_built_where_it_can_be() -> None:
+    """An optional extension fails silently at install: without it runs are 5x slower."""
+    assert floquet_kernel.AVAILABLE, (
+        "stabmap/numerics/_floquet_kernel.c was not built although a C compiler is "
+        "available (or CI is set): see the output of pip install -e . for the error")
+
+
+@needs_kernel
+@pytest.mark.skipif(floquet_kernel._AVX2_LIBRARY_FILE is None, reason="no AVX2 build")
+def test_avx2_build_gives_the_bits_of_the_portable_one(monkeypatch: pytest.MonkeyPatch
+                                                       ) -> None:
+    """No fused multiply-adds: 2 or 4 lanes per vector, the same IEEE operations."""
+    portable = ctypes.CDLL(floquet_kernel._LIBRARY_FILE)
+    if not portable.stabmap_cpu_has_avx2():
+        pytest.skip("this processor has no AVX2")
+    system = _system(100, 3, seed=8)
+    wide = _maps(True, *system, monkeypatch)
+    assert floquet_kernel.lanes() == 4
+    function = portable.stabmap_half_period_maps
+    function.restype = ctypes.c_int
+    function.argtypes = floquet_kernel._load().stabmap_half_period_maps.argtypes
+    portable.stabmap_lanes.restype = ctypes.c_int
+    monkeypatch.setattr(floquet_kernel, "_library", portable)
+    assert floquet_kernel.lanes() == 2
+    np.testing.assert_array_equal(_maps(True, *system, monkeypatch), wide)

@@ -310,7 +310,7 @@ LOCUS_FLAGS: dict[int, str] = {
 
 
 def _releases_gil(solver: PulsatingOptions) -> bool:
-    """The Floquet route runs in the GIL-free compiled kernel (when numba is there)."""
+    """The Floquet route runs in the GIL-free compiled kernel (when it was built)."""
     return solver.method == "floquet" and floquet_kernel.ENABLED
 
 
