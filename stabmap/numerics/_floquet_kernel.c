@@ -273,6 +273,338 @@ EXPORT int stabmap_half_period_maps(int64_t n, int64_t m, const int64_t *order,
     return 0;
 }
 
+/* M11 = (W^-1)_11 W_11 - (W^-1)_12 W_21 of every map W (n, 2m x 2m, row-major)
+ * into blocks (n, m x m): the upper-left block of the monodromy S W^-1 S W
+ * (stabmap.numerics.floquet.monodromy_block).  W^-1 by LU with partial (row)
+ * pivoting, as LAPACK's getrf/getri that numpy uses; a zero pivot gives inf or
+ * NaN, never an error.  Returns 0, or -1 if out of memory. */
+EXPORT int stabmap_monodromy_blocks(int64_t n, int64_t m, const double *maps, double *blocks)
+{
+    const int64_t size = 2 * m;
+    double *lu = malloc((size_t)(2 * size * size) * sizeof(double));
+    int64_t *pivot = malloc((size_t)size * sizeof(int64_t));
+    if (lu == NULL || pivot == NULL) {
+        free(lu);
+        free(pivot);
+        return -1;
+    }
+    double *inverse = lu + size * size;
+    for (int64_t p = 0; p < n; ++p) {
+        const double *w = maps + p * size * size;
+        memcpy(lu, w, (size_t)(size * size) * sizeof(double));
+        /* P W = L U, column by column (getf2) */
+        for (int64_t k = 0; k < size; ++k) {
+            int64_t best = k;
+            for (int64_t i = k + 1; i < size; ++i)
+                if (fabs(lu[i * size + k]) > fabs(lu[best * size + k]))
+                    best = i;
+            pivot[k] = best;
+            if (best != k)
+                for (int64_t j = 0; j < size; ++j) {
+                    const double t = lu[k * size + j];
+                    lu[k * size + j] = lu[best * size + j];
+                    lu[best * size + j] = t;
+                }
+            const double reciprocal = 1.0 / lu[k * size + k];
+            for (int64_t i = k + 1; i < size; ++i) {
+                const double factor = lu[i * size + k] * reciprocal;
+                lu[i * size + k] = factor;
+                for (int64_t j = k + 1; j < size; ++j)
+                    lu[i * size + j] -= factor * lu[k * size + j];
+            }
+        }
+        /* W X = I: X = U^-1 L^-1 P, the columns solved side by side */
+        for (int64_t i = 0; i < size * size; ++i)
+            inverse[i] = 0.0;
+        for (int64_t i = 0; i < size; ++i)
+            inverse[i * size + i] = 1.0;
+        for (int64_t k = 0; k < size; ++k)
+            if (pivot[k] != k)
+                for (int64_t j = 0; j < size; ++j) {
+                    const double t = inverse[k * size + j];
+                    inverse[k * size + j] = inverse[pivot[k] * size + j];
+                    inverse[pivot[k] * size + j] = t;
+                }
+        for (int64_t i = 1; i < size; ++i)
+            for (int64_t q = 0; q < i; ++q)
+                for (int64_t j = 0; j < size; ++j)
+                    inverse[i * size + j] -= lu[i * size + q] * inverse[q * size + j];
+        for (int64_t i = size - 1; i >= 0; --i) {
+            for (int64_t q = i + 1; q < size; ++q)
+                for (int64_t j = 0; j < size; ++j)
+                    inverse[i * size + j] -= lu[i * size + q] * inverse[q * size + j];
+            for (int64_t j = 0; j < size; ++j)
+                inverse[i * size + j] /= lu[i * size + i];
+        }
+        /* M11 = X11 W11 - X12 W21, each product summed in q order */
+        double *out = blocks + p * m * m;
+        for (int64_t i = 0; i < m; ++i)
+            for (int64_t j = 0; j < m; ++j) {
+                double first = inverse[i * size] * w[j];
+                for (int64_t q = 1; q < m; ++q)
+                    first += inverse[i * size + q] * w[q * size + j];
+                double second = inverse[i * size + m] * w[m * size + j];
+                for (int64_t q = 1; q < m; ++q)
+                    second += inverse[i * size + m + q] * w[(m + q) * size + j];
+                out[i * m + j] = first - second;
+            }
+    }
+    free(lu);
+    free(pivot);
+    return 0;
+}
+
+/* Eigenvalues of a real n x n matrix (1-based a[i * (n + 1) + j], destroyed):
+ * balancing by powers of 2, reduction to Hessenberg form by stabilised
+ * elementary similarity transforms, Francis double-shift QR (the EISPACK
+ * balanc, elmhes and hqr of Wilkinson & Reinsch 1971, as in Press et al.,
+ * Numerical Recipes, 2nd ed., section 11.5-11.6).  Complex pairs come as
+ * (+imag, -imag), the order of LAPACK's geev.  Returns 0, or -1 (and NaN
+ * values) if the QR iteration did not converge in 30 sweeps per root. */
+#define ENTRY(i, j) a[(i) * (n + 1) + (j)]
+static int eigenvalues(double *a, const int64_t n, double *wr, double *wi)
+{
+    /* balance: rows and columns scaled by powers of 2 (exact) */
+    int done = 0;
+    while (!done) {
+        done = 1;
+        for (int64_t i = 1; i <= n; ++i) {
+            double r = 0.0, c = 0.0;
+            for (int64_t j = 1; j <= n; ++j)
+                if (j != i) {
+                    c += fabs(ENTRY(j, i));
+                    r += fabs(ENTRY(i, j));
+                }
+            if (c != 0.0 && r != 0.0) {
+                double g = r / 2.0, f = 1.0;
+                const double total = c + r;
+                while (c < g) {
+                    f *= 2.0;
+                    c *= 4.0;
+                }
+                g = r * 2.0;
+                while (c > g) {
+                    f /= 2.0;
+                    c /= 4.0;
+                }
+                if ((c + r) / f < 0.95 * total) {
+                    done = 0;
+                    g = 1.0 / f;
+                    for (int64_t j = 1; j <= n; ++j)
+                        ENTRY(i, j) *= g;
+                    for (int64_t j = 1; j <= n; ++j)
+                        ENTRY(j, i) *= f;
+                }
+            }
+        }
+    }
+    /* Hessenberg form, pivoting on the largest subdiagonal entry */
+    for (int64_t m = 2; m < n; ++m) {
+        double x = 0.0;
+        int64_t i = m;
+        for (int64_t j = m; j <= n; ++j)
+            if (fabs(ENTRY(j, m - 1)) > fabs(x)) {
+                x = ENTRY(j, m - 1);
+                i = j;
+            }
+        if (i != m) {
+            for (int64_t j = m - 1; j <= n; ++j) {
+                const double t = ENTRY(i, j);
+                ENTRY(i, j) = ENTRY(m, j);
+                ENTRY(m, j) = t;
+            }
+            for (int64_t j = 1; j <= n; ++j) {
+                const double t = ENTRY(j, i);
+                ENTRY(j, i) = ENTRY(j, m);
+                ENTRY(j, m) = t;
+            }
+        }
+        if (x != 0.0)
+            for (i = m + 1; i <= n; ++i) {
+                double y = ENTRY(i, m - 1);
+                if (y != 0.0) {
+                    y /= x;
+                    ENTRY(i, m - 1) = y;
+                    for (int64_t j = m; j <= n; ++j)
+                        ENTRY(i, j) -= y * ENTRY(m, j);
+                    for (int64_t j = 1; j <= n; ++j)
+                        ENTRY(j, m) += y * ENTRY(j, i);
+                }
+            }
+    }
+    for (int64_t i = 3; i <= n; ++i)  /* the multipliers left below the subdiagonal */
+        for (int64_t j = 1; j <= i - 2; ++j)
+            ENTRY(i, j) = 0.0;
+    /* Francis double-shift QR on the Hessenberg matrix */
+    double anorm = 0.0;
+    for (int64_t i = 1; i <= n; ++i)
+        for (int64_t j = (i > 1 ? i - 1 : 1); j <= n; ++j)
+            anorm += fabs(ENTRY(i, j));
+    int64_t nn = n, l = 1;
+    double t = 0.0, p = 0.0, q = 0.0, r = 0.0, x, y, z, w, u, v, s;
+    while (nn >= 1) {
+        int its = 0;
+        do {
+            for (l = nn; l >= 2; --l) {
+                s = fabs(ENTRY(l - 1, l - 1)) + fabs(ENTRY(l, l));
+                if (s == 0.0)
+                    s = anorm;
+                if (fabs(ENTRY(l, l - 1)) + s == s) {
+                    ENTRY(l, l - 1) = 0.0;
+                    break;
+                }
+            }
+            x = ENTRY(nn, nn);
+            if (l == nn) {  /* one root found */
+                wr[nn] = x + t;
+                wi[nn--] = 0.0;
+            } else {
+                y = ENTRY(nn - 1, nn - 1);
+                w = ENTRY(nn, nn - 1) * ENTRY(nn - 1, nn);
+                if (l == nn - 1) {  /* two roots found */
+                    p = 0.5 * (y - x);
+                    q = p * p + w;
+                    z = sqrt(fabs(q));
+                    x += t;
+                    if (q >= 0.0) {
+                        z = p + (p >= 0.0 ? z : -z);
+                        wr[nn - 1] = wr[nn] = x + z;
+                        if (z != 0.0)
+                            wr[nn] = x - w / z;
+                        wi[nn - 1] = wi[nn] = 0.0;
+                    } else {
+                        wr[nn - 1] = wr[nn] = x + p;
+                        wi[nn - 1] = z;
+                        wi[nn] = -z;
+                    }
+                    nn -= 2;
+                } else {
+                    if (its == 30) {
+                        for (int64_t i = 1; i <= n; ++i)
+                            wr[i] = wi[i] = NAN;
+                        return -1;
+                    }
+                    if (its == 10 || its == 20) {  /* exceptional shift */
+                        t += x;
+                        for (int64_t i = 1; i <= nn; ++i)
+                            ENTRY(i, i) -= x;
+                        s = fabs(ENTRY(nn, nn - 1)) + fabs(ENTRY(nn - 1, nn - 2));
+                        y = x = 0.75 * s;
+                        w = -0.4375 * s * s;
+                    }
+                    ++its;
+                    int64_t m;
+                    for (m = nn - 2; m >= l; --m) {
+                        z = ENTRY(m, m);
+                        r = x - z;
+                        s = y - z;
+                        p = (r * s - w) / ENTRY(m + 1, m) + ENTRY(m, m + 1);
+                        q = ENTRY(m + 1, m + 1) - z - r - s;
+                        r = ENTRY(m + 2, m + 1);
+                        s = fabs(p) + fabs(q) + fabs(r);
+                        p /= s;
+                        q /= s;
+                        r /= s;
+                        if (m == l)
+                            break;
+                        u = fabs(ENTRY(m, m - 1)) * (fabs(q) + fabs(r));
+                        v = fabs(p) * (fabs(ENTRY(m - 1, m - 1)) + fabs(z)
+                                       + fabs(ENTRY(m + 1, m + 1)));
+                        if (u + v == v)
+                            break;
+                    }
+                    for (int64_t i = m + 2; i <= nn; ++i) {
+                        ENTRY(i, i - 2) = 0.0;
+                        if (i != m + 2)
+                            ENTRY(i, i - 3) = 0.0;
+                    }
+                    for (int64_t k = m; k <= nn - 1; ++k) {
+                        if (k != m) {
+                            p = ENTRY(k, k - 1);
+                            q = ENTRY(k + 1, k - 1);
+                            r = 0.0;
+                            if (k != nn - 1)
+                                r = ENTRY(k + 2, k - 1);
+                            if ((x = fabs(p) + fabs(q) + fabs(r)) != 0.0) {
+                                p /= x;
+                                q /= x;
+                                r /= x;
+                            }
+                        }
+                        s = sqrt(p * p + q * q + r * r);
+                        if (p < 0.0)
+                            s = -s;
+                        if (s != 0.0) {
+                            if (k == m) {
+                                if (l != m)
+                                    ENTRY(k, k - 1) = -ENTRY(k, k - 1);
+                            } else
+                                ENTRY(k, k - 1) = -s * x;
+                            p += s;
+                            x = p / s;
+                            y = q / s;
+                            z = r / s;
+                            q /= p;
+                            r /= p;
+                            for (int64_t j = k; j <= nn; ++j) {
+                                p = ENTRY(k, j) + q * ENTRY(k + 1, j);
+                                if (k != nn - 1) {
+                                    p += r * ENTRY(k + 2, j);
+                                    ENTRY(k + 2, j) -= p * z;
+                                }
+                                ENTRY(k + 1, j) -= p * y;
+                                ENTRY(k, j) -= p * x;
+                            }
+                            const int64_t last = nn < k + 3 ? nn : k + 3;
+                            for (int64_t i = l; i <= last; ++i) {
+                                p = x * ENTRY(i, k) + y * ENTRY(i, k + 1);
+                                if (k != nn - 1) {
+                                    p += z * ENTRY(i, k + 2);
+                                    ENTRY(i, k + 2) -= p * r;
+                                }
+                                ENTRY(i, k + 1) -= p * q;
+                                ENTRY(i, k) -= p;
+                            }
+                        }
+                    }
+                }
+            }
+        } while (l < nn - 1);
+    }
+    return 0;
+}
+#undef ENTRY
+
+/* Eigenvalues of every matrix of blocks (count, m x m, row-major) into
+ * values (count, m) of (real, imaginary) pairs.  Returns the number of
+ * matrices whose iteration did not converge (their values NaN), or -1 if
+ * out of memory. */
+EXPORT int64_t stabmap_eigenvalues(int64_t count, int64_t m, const double *blocks,
+                                   double *values)
+{
+    const int64_t n = m;
+    double *a = malloc((size_t)((n + 1) * (n + 1) + 2 * (n + 1)) * sizeof(double));
+    if (a == NULL)
+        return -1;
+    double *wr = a + (n + 1) * (n + 1), *wi = wr + (n + 1);
+    int64_t failed = 0;
+    for (int64_t p = 0; p < count; ++p) {
+        const double *block = blocks + p * m * m;
+        for (int64_t i = 0; i < m; ++i)
+            for (int64_t j = 0; j < m; ++j)
+                a[(i + 1) * (n + 1) + j + 1] = block[i * m + j];
+        if (eigenvalues(a, n, wr, wi) != 0)
+            ++failed;
+        double *out = values + 2 * p * m;
+        for (int64_t i = 0; i < m; ++i) {
+            out[2 * i] = wr[i + 1];
+            out[2 * i + 1] = wi[i + 1];
+        }
+    }
+    free(a);
+    return failed;
+}
+
 /* The lane count this file was compiled with (the wrapper groups by it). */
 EXPORT int stabmap_lanes(void) { return LANES; }
 

@@ -317,6 +317,9 @@ def monodromy_block(half_period_map: np.ndarray) -> np.ndarray:
         ``M11`` with ``M = S W^-1 S W``, shape (n, m, m); its eigenvalues are
         the ``Z = cos 2 pi alpha`` of the system.
     """
+    if floquet_kernel.ENABLED and half_period_map.shape[0]:
+        # the same arithmetic compiled (numpy's batched inverse costs 1.6 us a map)
+        return floquet_kernel.monodromy_blocks(half_period_map)
     m = half_period_map.shape[-1] // 2
     inverse = np.linalg.inv(half_period_map)
     # (S W^-1 S)_11 = X11, (S W^-1 S)_12 = -X12
@@ -361,8 +364,12 @@ def growth_rate_from_z(z: np.ndarray, period: np.ndarray) -> np.ndarray:
     numpy.ndarray
         Shape (n,) [per unit time]; 0 for a neutrally stable system.
     """
-    modulus = np.abs(multipliers_from_z(z))
-    return np.log(modulus.max(axis=-1)) / period
+    return _growth_rate(multipliers_from_z(z), period)
+
+
+def _growth_rate(multipliers: np.ndarray, period: np.ndarray) -> np.ndarray:
+    """``max ln|rho| / T`` from the multipliers (:func:`growth_rate_from_z`)."""
+    return np.log(np.abs(multipliers).max(axis=-1)) / period
 
 
 def instability_distance(z: np.ndarray) -> np.ndarray:
@@ -552,14 +559,19 @@ def floquet_even(
             difference = block - coarse
             block_error = np.abs(difference).max(axis=(-2, -1)) / (2.0**ORDER - 1.0)
             block = block + difference / (2.0**ORDER - 1.0)
-        # complex even when LAPACK finds every root real (it then returns floats)
-        z = np.linalg.eigvals(block).astype(complex)
+        if floquet_kernel.ENABLED and n:
+            # the same QR algorithm compiled (eigvals costs 1.1 us a 3 x 3 matrix)
+            z = floquet_kernel.eigenvalues(block)
+        else:
+            # complex even when LAPACK finds every root real (it then returns floats)
+            z = np.linalg.eigvals(block).astype(complex)
     # sort roots by real part so neighbouring points list them alike
     z = np.take_along_axis(z, np.argsort(z.real, axis=-1), axis=-1)
+    multipliers = multipliers_from_z(z)
     return FloquetResult(
         z=z,
-        multipliers=multipliers_from_z(z),
-        growth_rate=growth_rate_from_z(z, period),
+        multipliers=multipliers,
+        growth_rate=_growth_rate(multipliers, period),
         z_error=block_error,
         period=period,
         steps=steps,

@@ -71,6 +71,12 @@ def _load() -> ctypes.CDLL:
             function.argtypes = [ctypes.c_int64, ctypes.c_int64, *[_POINTER] * 9,
                                  ctypes.c_int64, ctypes.c_double, _POINTER]
             library.stabmap_lanes.restype = ctypes.c_int
+            blocks = library.stabmap_monodromy_blocks
+            blocks.restype = ctypes.c_int
+            blocks.argtypes = [ctypes.c_int64, ctypes.c_int64, _POINTER, _POINTER]
+            roots = library.stabmap_eigenvalues
+            roots.restype = ctypes.c_int64
+            roots.argtypes = [ctypes.c_int64, ctypes.c_int64, _POINTER, _POINTER]
             _library = library
         return _library
 
@@ -163,6 +169,61 @@ def half_period_maps(mean: np.ndarray, amplitude: np.ndarray, frequency: np.ndar
     if any(codes):
         raise MemoryError("half_period_maps: the kernel could not allocate its scratch arrays")
     return maps
+
+
+def monodromy_blocks(half_period_maps: np.ndarray) -> np.ndarray:
+    """``M11`` of ``M = S W^-1 S W`` for every ``W``, compiled.
+
+    The same as :func:`stabmap.numerics.floquet.monodromy_block` (there with
+    numpy's batched inverse, whose per-matrix overhead was 1.6 us per 6 x 6
+    map): ``W^-1`` by LU with partial pivoting, then ``X11 W11 - X12 W21``.
+
+    Parameters
+    ----------
+    half_period_maps
+        ``W = Phi(T/2)``, shape (n, 2m, 2m).
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape (n, m, m).
+    """
+    maps = np.ascontiguousarray(half_period_maps, dtype=np.float64)
+    n, size = maps.shape[0], maps.shape[-1]
+    m = size // 2
+    blocks = np.empty((n, m, m))
+    if _load().stabmap_monodromy_blocks(n, m, maps.ctypes.data, blocks.ctypes.data):
+        raise MemoryError("monodromy_blocks: could not allocate the scratch arrays")
+    return blocks
+
+
+def eigenvalues(matrices: np.ndarray) -> np.ndarray:
+    """Eigenvalues of real square matrices, compiled (numpy's ``eigvals`` replaced).
+
+    Balancing, Hessenberg reduction and Francis double-shift QR (EISPACK
+    ``balanc``, ``elmhes``, ``hqr``; Wilkinson & Reinsch 1971), backward
+    stable like LAPACK's ``geev`` that :func:`numpy.linalg.eigvals` calls,
+    without its per-matrix overhead (1.1 us per 3 x 3 matrix there).
+
+    Parameters
+    ----------
+    matrices
+        Shape (n, m, m), real.
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape (n, m), complex, in the order of the QR deflation (complex pairs
+        with the positive imaginary part first, as LAPACK's); NaN where the
+        iteration did not converge (30 sweeps per root), where ``eigvals``
+        would raise.
+    """
+    blocks = np.ascontiguousarray(matrices, dtype=np.float64)
+    n, m = blocks.shape[0], blocks.shape[-1]
+    values = np.empty((n, m), dtype=np.complex128)
+    if _load().stabmap_eigenvalues(n, m, blocks.ctypes.data, values.ctypes.data) < 0:
+        raise MemoryError("eigenvalues: could not allocate the scratch arrays")
+    return values
 
 
 _pools: dict[int, ThreadPoolExecutor] = {}

@@ -154,3 +154,36 @@ def test_avx2_build_gives_the_bits_of_the_portable_one(monkeypatch: pytest.Monke
     monkeypatch.setattr(floquet_kernel, "_library", portable)
     assert floquet_kernel.lanes() == 2
     np.testing.assert_array_equal(_maps(True, *system, monkeypatch), wide)
+
+
+@needs_kernel
+@pytest.mark.parametrize("modes", [1, 2, 3, 6, 25])
+def test_compiled_monodromy_block_matches_numpy(modes: int, monkeypatch: pytest.MonkeyPatch
+                                                ) -> None:
+    """LU with partial pivoting against LAPACK's inverse: round-off times cond(W)."""
+    mean, amplitude, frequency, span, steps = _system(60, modes, seed=20 + modes)
+    maps = _maps(False, mean, amplitude, frequency, span, steps, monkeypatch)
+    compiled = floquet_kernel.monodromy_blocks(maps)
+    reference = fl.monodromy_block(maps)  # ENABLED is False here: numpy's inverse
+    condition = np.linalg.cond(maps)[:, None, None]
+    scale = np.abs(maps).max(axis=(-2, -1), keepdims=True) ** 2
+    # 1e-15 per unit of cond(W) ||W||^2: the backward error of either inverse
+    assert np.all(np.abs(compiled - reference) <= 1e-15 * condition * scale)
+
+
+@needs_kernel
+@pytest.mark.parametrize("modes", [1, 2, 3, 4, 10, 25])
+def test_compiled_eigenvalues_match_lapack(modes: int) -> None:
+    """Francis QR against LAPACK's geev on matrices scaled over 10 decades."""
+    rng = np.random.default_rng(modes)
+    matrices = rng.standard_normal((300, modes, modes)) * np.exp(
+        rng.uniform(-11.5, 11.5, (300, 1, 1)))
+    compiled = np.sort_complex(floquet_kernel.eigenvalues(matrices))
+    reference = np.sort_complex(np.linalg.eigvals(matrices).astype(complex))
+    scale = np.abs(reference).max(axis=-1, keepdims=True)
+    # random matrices have well-separated roots: a few hundred eps of the largest
+    assert np.all(np.abs(compiled - reference) <= 1e-13 * scale)
+    # conjugate pairs in LAPACK's order (positive imaginary part first)
+    pair = floquet_kernel.eigenvalues(np.array([[[0.0, 1.0, 0.0], [-1.0, 0.0, 0.0],
+                                                 [0.0, 0.0, 2.0]]]))
+    np.testing.assert_array_equal(pair, [[1j, -1j, 2.0]])

@@ -44,6 +44,7 @@ class PointStability:
     z: np.ndarray
     z_error: np.ndarray
     period: np.ndarray
+    growth_rate: np.ndarray | None = None  # max ln|rho| / T when the method has it
 
 
 def frequency_ratio(forcing_frequency: np.ndarray, longitudinal_frequency: np.ndarray
@@ -93,7 +94,7 @@ def _floquet_method(mean: np.ndarray, amplitude: np.ndarray, frequency: np.ndarr
     steps = _floquet_steps(mean, amplitude, frequency, solver)
     stiffness = cosine_stiffness(mean, amplitude, frequency)
     result = floquet_even(stiffness, period, steps)
-    z, z_error = result.z.copy(), result.z_error.copy()
+    z, z_error, growth = result.z.copy(), result.z_error.copy(), result.growth_rate.copy()
     block = result.block
     assert block is not None  # floquet_even always returns it
     # points whose error estimate is too large (strong modulation near a
@@ -109,10 +110,10 @@ def _floquet_method(mean: np.ndarray, amplitude: np.ndarray, frequency: np.ndarr
         # the retry's coarse integration (the old steps) is the last fine one
         again = floquet_even(stiffness.subset(retry), period[retry], steps[retry],
                              coarse_block=block[retry])
-        z[retry], z_error[retry] = again.z, again.z_error
+        z[retry], z_error[retry], growth[retry] = again.z, again.z_error, again.growth_rate
         block = block.copy()
         block[retry] = again.block
-    return PointStability(z, z_error, period)
+    return PointStability(z, z_error, period, growth)
 
 
 def _hill_method(mean: np.ndarray, amplitude: np.ndarray, frequency: np.ndarray,
@@ -242,7 +243,9 @@ def evaluate_points(points: Mapping[str, np.ndarray], solver: PulsatingOptions
             continue
         result = method(mean, amplitude, frequency, solver)
         tolerance = z_tolerance(result.z_error, result.z)
-        growth[index] = growth_rate_from_z(result.z, result.period)
+        # the same function of the same z as growth_rate_from_z, computed once
+        growth[index] = (result.growth_rate if result.growth_rate is not None
+                         else growth_rate_from_z(result.z, result.period))
         kind[index] = region_type(result.z, tolerance)
         stable[index] = kind[index] == 0
         margin[index] = stability_margin(result.z, tolerance)
