@@ -1,25 +1,31 @@
-"""Benchmark: pulsating (Floquet) charts, whole runs against the previous release.
+"""Benchmark: pulsating (Floquet) charts, whole runs against earlier versions.
 
 Plain script (``make bench``).  Each chart is run as ``stabmap run`` in a
-subprocess (start-up included), with this tree and with the previous release
-(``git archive`` of ``STABMAP_BASELINE_REF``, default the main branch before
-the speed work, run from a temporary folder on the same interpreter), each
-``REPEAT`` times in alternation; the minimum is kept.  Printed per run: wall
-time, CPU time of the process and its workers (``getrusage`` of the
-children: the machine is shared, wall clock is only a guide), microseconds
-per grid point per core, and the ratio to the baseline measured in the same
-run.  Then, in-process: the grid evaluation alone per point on both routes
-(numba kernel, numpy), against a naive per-point ``solve_ivp`` monodromy, with
-the largest difference in Z; the split of one run into grid and edges; and
-the cold start (empty numba cache) against the warm one.
+subprocess (start-up included), with this tree and with two baselines, each
+``git archive`` of a commit run from a temporary folder on the same
+interpreter: the previous release (``STABMAP_BASELINE_REF``, main before the
+speed work) and main with the numba kernel (``STABMAP_NUMBA_REF``, main
+before the C kernel; it runs its numpy route where numba is not installed,
+and says so).  Each ``REPEAT`` times in alternation; the minimum is kept.
+Printed per run: wall time, CPU time of the process and its workers
+(``getrusage`` of the children: the machine is shared, wall clock is only a
+guide), microseconds per grid point per core, and the ratios to the
+baselines measured in the same run.  Then: the grid evaluation alone per
+point (2048 random Fig. 7 points, one core, in subprocesses alternating with
+the numba baseline; here on both routes, C kernel and numpy), against a naive
+per-point ``solve_ivp`` monodromy, with the largest difference in Z; the
+split of one run into grid and edges; and the cold start (the first run after
+install, before Python has cached the package's byte code) against a warm one.
 
     .venv/bin/python tests/benchmarks/bench_floquet.py
 """
 
 from __future__ import annotations
 
+import json
 import os
 import resource
+import shutil
 import subprocess
 import sys
 import tarfile
@@ -40,6 +46,8 @@ from stabmap.numerics.threads import single_thread
 ROOT = Path(__file__).resolve().parents[2]
 # main before the speed work (issue 13); override to compare with another release
 BASELINE_REF = os.environ.get("STABMAP_BASELINE_REF", "1eb291e")
+# main with the numba kernel, just before the C kernel replaced it
+NUMBA_REF = os.environ.get("STABMAP_NUMBA_REF", "0ad4d61")
 REPEAT = int(os.environ.get("STABMAP_BENCH_REPEAT", "3"))
 SAMPLE = 40
 
@@ -62,17 +70,18 @@ def _fig7(loci_order: int) -> dict:
     return case
 
 
-def _baseline_tree(directory: Path) -> Path | None:
-    """The previous release's ``stabmap`` package, unpacked into ``directory``."""
-    archive = directory / "baseline.tar"
+def _baseline_tree(directory: Path, ref: str = BASELINE_REF, name: str = "baseline"
+                   ) -> Path | None:
+    """The ``stabmap`` package of commit ``ref``, unpacked into ``directory / name``."""
+    archive = directory / f"{name}.tar"
     done = subprocess.run(["git", "-C", str(ROOT), "archive", "-o", str(archive),
-                           BASELINE_REF, "stabmap"], capture_output=True)
+                           ref, "stabmap"], capture_output=True)
     if done.returncode != 0:
-        print(f"  (no baseline: git archive {BASELINE_REF} failed)")
+        print(f"  (no baseline: git archive {ref} failed)")
         return None
     with tarfile.open(archive) as tar:
-        tar.extractall(directory / "baseline", filter="data")
-    return directory / "baseline"
+        tar.extractall(directory / name, filter="data")
+    return directory / name
 
 
 def _run(case_file: Path, jobs: int, output: Path, tree: Path | None,
@@ -96,7 +105,7 @@ def _run(case_file: Path, jobs: int, output: Path, tree: Path | None,
     return wall, cpu
 
 
-def whole_runs(directory: Path, tree: Path | None) -> None:
+def whole_runs(directory: Path, baselines: dict[str, Path]) -> None:
     charts = [("12,000-point chart", CHART_12K), ("Fig. 7, loci_order 1", _fig7(1)),
               ("Fig. 7, shipped loci_order 2", _fig7(2))]
     for label, case in charts:
@@ -106,22 +115,22 @@ def whole_runs(directory: Path, tree: Path | None) -> None:
         print(f"{label}: {size} points")
         ours: dict[int, tuple[float, float]] = {}
         for jobs in (1, 2):
-            runs: dict[str, list[tuple[float, float]]] = {"this tree": [], "baseline": []}
+            runs: dict[str, list[tuple[float, float]]] = {"this tree": []}
+            runs.update({name: [] for name in baselines})
             for _ in range(REPEAT):
                 runs["this tree"].append(_run(case_file, jobs, directory / "ours.h5", None))
-                if tree is not None:
-                    runs["baseline"].append(_run(case_file, jobs, directory / "base.h5", tree))
+                for name, tree in baselines.items():
+                    runs[name].append(_run(case_file, jobs, directory / "base.h5", tree))
             wall = min(r[0] for r in runs["this tree"])
             cpu = min(r[1] for r in runs["this tree"])
             ours[jobs] = (wall, cpu)
-            line = (f"  jobs {jobs}: wall {wall:.2f} s ({wall * jobs / size * 1e6:.0f} us per "
-                    f"point per core), CPU {cpu:.2f} s ({cpu / size * 1e6:.0f} us per point)")
-            if runs["baseline"]:
-                base_wall = min(r[0] for r in runs["baseline"])
-                base_cpu = min(r[1] for r in runs["baseline"])
-                line += (f"; baseline wall {base_wall:.2f} s, CPU {base_cpu:.2f} s: "
-                         f"x{base_wall / wall:.1f} wall, x{base_cpu / cpu:.1f} CPU")
-            print(line)
+            print(f"  jobs {jobs}: wall {wall:.2f} s ({wall * jobs / size * 1e6:.0f} us per "
+                  f"point per core), CPU {cpu:.2f} s ({cpu / size * 1e6:.0f} us per point)")
+            for name in baselines:
+                base_wall = min(r[0] for r in runs[name])
+                base_cpu = min(r[1] for r in runs[name])
+                print(f"    {name}: wall {base_wall:.2f} s, CPU {base_cpu:.2f} s: this tree "
+                      f"x{base_wall / wall:.1f} wall, x{base_cpu / cpu:.1f} CPU")
         print(f"  2-job speed-up (wall, noisy under load): x{ours[1][0] / ours[2][0]:.2f}")
 
 
@@ -154,20 +163,67 @@ def naive_z(thrust: float, frequency: float) -> tuple[np.ndarray, float]:
     return np.linalg.eigvals(monodromy[:m, :m]).astype(complex), elapsed
 
 
-def grid_alone() -> None:
+# evaluate_points on 2048 random Fig. 7 points, one core: CPU per point, the
+# minimum of REPEAT; run in a subprocess from a tree (this one or a baseline)
+GRID_SNIPPET = """
+import json, sys, time
+import numpy as np
+from stabmap.models.beam_thrust import point_stability, pulsating_options
+from stabmap.numerics import floquet_kernel
+from stabmap.numerics.threads import single_thread
+rng = np.random.default_rng(0)
+n, repeat = 2048, int(sys.argv[1])
+points = {name: np.full(n, value) for name, value in json.loads(sys.argv[2]).items()}
+points["thrust"] = rng.uniform(0.5, 26.5, n)
+points["forcing_frequency"] = rng.uniform(0.05, 7.0, n)
+options = pulsating_options.PulsatingOptions()
+with single_thread():
+    point_stability.evaluate_points(points, options)  # load the kernel, warm caches
+    best = np.inf
+    for _ in range(repeat):
+        start = time.process_time()
+        point_stability.evaluate_points(points, options)
+        best = min(best, time.process_time() - start)
+print(json.dumps({"per_point": best / n, "compiled": bool(floquet_kernel.AVAILABLE)}))
+"""
+
+
+def _grid_in(tree: Path | None) -> tuple[float, bool]:
+    """(CPU per point, whether the compiled kernel ran) of GRID_SNIPPET from ``tree``."""
+    env = dict(os.environ)
+    if tree is not None:
+        env["PYTHONPATH"] = str(tree)
+    done = subprocess.run([sys.executable, "-c", GRID_SNIPPET, str(REPEAT), json.dumps(FIXED)],
+                          env=env, capture_output=True, text=True, cwd=tree or ROOT, check=True)
+    answer = json.loads(done.stdout.strip().splitlines()[-1])
+    return float(answer["per_point"]), bool(answer["compiled"])
+
+
+def grid_alone(numba_tree: Path | None) -> None:
     options = pulsating_options.PulsatingOptions()
     points = _points(2048)
     per_point = {}
+    # this tree's compiled route and main's numba kernel, alternating subprocesses
+    runs: dict[str, list[float]] = {"C kernel": [], "main (numba)": []}
+    numba_ran = False
+    for _ in range(REPEAT):
+        runs["C kernel"].append(_grid_in(None)[0])
+        if numba_tree is not None:
+            value, numba_ran = _grid_in(numba_tree)
+            runs["main (numba)"].append(value)
+    per_point["C kernel"] = min(runs["C kernel"])
+    if runs["main (numba)"]:
+        label = "main (numba)" if numba_ran else "main (numba not installed: its numpy route)"
+        per_point[label] = min(runs["main (numba)"])
     with single_thread():
-        for route in ("numba kernel", "numpy"):
-            floquet_kernel.ENABLED = route == "numba kernel" and floquet_kernel.AVAILABLE
-            point_stability.evaluate_points(points, options)  # load / warm caches
-            best = np.inf
-            for _ in range(REPEAT):
-                start = time.process_time()
-                point_stability.evaluate_points(points, options)
-                best = min(best, time.process_time() - start)
-            per_point[route] = best / 2048
+        floquet_kernel.ENABLED = False
+        point_stability.evaluate_points(points, options)  # warm caches
+        best = np.inf
+        for _ in range(REPEAT):
+            start = time.process_time()
+            point_stability.evaluate_points(points, options)
+            best = min(best, time.process_time() - start)
+        per_point["numpy route"] = best / 2048
         floquet_kernel.ENABLED = floquet_kernel.AVAILABLE
         sample = _points(SAMPLE, seed=1)
         ours = point_stability.evaluate_points(sample, options)
@@ -222,26 +278,46 @@ def split(directory: Path) -> None:
 
 
 def cold_start(directory: Path) -> None:
+    """First run after install (no byte code cached for stabmap) against a warm run.
+
+    An editable install compiles nothing: the first run compiles stabmap's
+    modules to byte code and loads the C kernel from disk.  A fresh copy of
+    this tree's package with the built libraries beside it has exactly that
+    state; its second run is warm.
+    """
     case_file = directory / "chart_12k.yaml"
-    warm = min(_run(case_file, 1, directory / "warm.h5", None)[0] for _ in range(2))
-    cold_cache = tempfile.mkdtemp(dir=directory)
-    cold = _run(case_file, 1, directory / "cold.h5", None, {"NUMBA_CACHE_DIR": cold_cache})[0]
-    print(f"cold start (empty numba cache, i.e. without make install's warm-up): {cold:.2f} s"
-          f" wall vs warm {warm:.2f} s; make install fills the cache, so a first run is warm")
+    fresh = directory / "fresh"
+    shutil.copytree(ROOT / "stabmap", fresh / "stabmap",
+                    ignore=shutil.ignore_patterns("__pycache__"))
+    cold = _run(case_file, 1, directory / "cold.h5", fresh)
+    warm = min((_run(case_file, 1, directory / "warm.h5", fresh) for _ in range(REPEAT)),
+               key=lambda run: run[0])
+    print(f"cold start (first run after install, no byte code yet): wall {cold[0]:.2f} s, "
+          f"CPU {cold[1]:.2f} s, against warm wall {warm[0]:.2f} s, CPU {warm[1]:.2f} s "
+          f"(12,000-point chart, jobs 1)")
 
 
 def main() -> None:
     load = os.getloadavg()[0]
+    kernel = (f"C kernel {Path(floquet_kernel.library_file()).name}, "
+              f"{floquet_kernel.lanes()} lanes" if floquet_kernel.AVAILABLE
+              else "C kernel not built (numpy route)")
     print(f"load average {load:.1f} on {os.cpu_count()} cores (CPU times are the reliable "
-          f"figures; wall times scale with the load); numba kernel "
-          f"{'on' if floquet_kernel.AVAILABLE else 'not installed'}; baseline {BASELINE_REF}")
+          f"figures; wall times scale with the load); {kernel}; baselines: previous "
+          f"release {BASELINE_REF}, main with numba {NUMBA_REF}")
     with tempfile.TemporaryDirectory() as name:
         directory = Path(name)
-        tree = _baseline_tree(directory)
-        whole_runs(directory, tree)
+        baselines = {}
+        release = _baseline_tree(directory, BASELINE_REF, "release")
+        if release is not None:
+            baselines["previous release"] = release
+        numba_tree = _baseline_tree(directory, NUMBA_REF, "numba")
+        if numba_tree is not None:
+            baselines["main (numba)"] = numba_tree
+        whole_runs(directory, baselines)
         split(directory)
         cold_start(directory)
-    grid_alone()
+        grid_alone(numba_tree)
 
 
 if __name__ == "__main__":
