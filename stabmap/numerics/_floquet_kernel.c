@@ -4,7 +4,10 @@
  * exact frozen flows of stabmap/numerics/floquet.py (frozen_flow): truncated
  * cosine and sine series evaluated Paterson-Stockmeyer style, scaling and
  * squaring.  Called through ctypes (stabmap/numerics/floquet_kernel.py),
- * which releases the GIL for the call.
+ * which releases the GIL for the call.  Also here: the monodromy block
+ * M11 from the half-period map (stabmap_monodromy_blocks) and the
+ * eigenvalues of real matrices (stabmap_eigenvalues), the rest of a point's
+ * Floquet arithmetic.
  *
  * LANES points are integrated side by side: every matrix entry is a vector of
  * LANES doubles (GCC/Clang vector extensions), so each arithmetic operation

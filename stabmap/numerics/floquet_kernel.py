@@ -16,10 +16,16 @@ not bitwise the same (numpy's batched products sum in their own order): the
 two agree to round-off (tests/unit/test_floquet_kernel.py).  Each point's
 arithmetic depends on that point alone, so results do not depend on the batch.
 
-The library is loaded with :mod:`ctypes` (a few milliseconds, on first use),
-whose calls release the GIL, so threads can share a batch.  Without it (no C
-compiler at install, or with :data:`ENABLED` set to False, as the tests do to
-run both routes) :func:`stabmap.numerics.floquet.propagate` uses numpy.
+The same library does the rest of a point's Floquet arithmetic that numpy
+spent its per-matrix overhead on: the monodromy block from the half-period
+map (:func:`monodromy_blocks`, an LU inverse) and its eigenvalues
+(:func:`eigenvalues`, Francis QR), used by :mod:`stabmap.numerics.floquet`
+on the compiled route.
+
+The library is loaded with :mod:`ctypes` on first use (0.4 ms), whose calls
+release the GIL, so threads can share a batch.  Without it (no C compiler at
+install, or with :data:`ENABLED` set to False, as the tests do to run both
+routes) :mod:`stabmap.numerics.floquet` uses numpy throughout.
 """
 
 from __future__ import annotations
