@@ -281,76 +281,97 @@ EXPORT int stabmap_half_period_maps(int64_t n, int64_t m, const int64_t *order,
  * (stabmap.numerics.floquet.monodromy_block).  W^-1 by LU with partial (row)
  * pivoting, as LAPACK's getrf/getri that numpy uses; a zero pivot gives inf or
  * NaN, never an error.  Returns 0, or -1 if out of memory. */
-EXPORT int stabmap_monodromy_blocks(int64_t n, int64_t m, const double *maps, double *blocks)
+static inline __attribute__((always_inline)) void monodromy_block(
+    const int m, const double *restrict w, double *restrict out, double *restrict lu,
+    int *restrict pivot)
 {
-    const int64_t size = 2 * m;
-    double *lu = malloc((size_t)(2 * size * size) * sizeof(double));
-    int64_t *pivot = malloc((size_t)size * sizeof(int64_t));
-    if (lu == NULL || pivot == NULL) {
-        free(lu);
-        free(pivot);
-        return -1;
-    }
-    double *inverse = lu + size * size;
-    for (int64_t p = 0; p < n; ++p) {
-        const double *w = maps + p * size * size;
+    const int size = 2 * m;
+    double *restrict inverse = lu + size * size;
+    {
         memcpy(lu, w, (size_t)(size * size) * sizeof(double));
         /* P W = L U, column by column (getf2) */
-        for (int64_t k = 0; k < size; ++k) {
-            int64_t best = k;
-            for (int64_t i = k + 1; i < size; ++i)
+        for (int k = 0; k < size; ++k) {
+            int best = k;
+            for (int i = k + 1; i < size; ++i)
                 if (fabs(lu[i * size + k]) > fabs(lu[best * size + k]))
                     best = i;
             pivot[k] = best;
             if (best != k)
-                for (int64_t j = 0; j < size; ++j) {
+                for (int j = 0; j < size; ++j) {
                     const double t = lu[k * size + j];
                     lu[k * size + j] = lu[best * size + j];
                     lu[best * size + j] = t;
                 }
             const double reciprocal = 1.0 / lu[k * size + k];
-            for (int64_t i = k + 1; i < size; ++i) {
+            for (int i = k + 1; i < size; ++i) {
                 const double factor = lu[i * size + k] * reciprocal;
                 lu[i * size + k] = factor;
-                for (int64_t j = k + 1; j < size; ++j)
+                for (int j = k + 1; j < size; ++j)
                     lu[i * size + j] -= factor * lu[k * size + j];
             }
         }
         /* W X = I: X = U^-1 L^-1 P, the columns solved side by side */
-        for (int64_t i = 0; i < size * size; ++i)
+        for (int i = 0; i < size * size; ++i)
             inverse[i] = 0.0;
-        for (int64_t i = 0; i < size; ++i)
+        for (int i = 0; i < size; ++i)
             inverse[i * size + i] = 1.0;
-        for (int64_t k = 0; k < size; ++k)
+        for (int k = 0; k < size; ++k)
             if (pivot[k] != k)
-                for (int64_t j = 0; j < size; ++j) {
+                for (int j = 0; j < size; ++j) {
                     const double t = inverse[k * size + j];
                     inverse[k * size + j] = inverse[pivot[k] * size + j];
                     inverse[pivot[k] * size + j] = t;
                 }
-        for (int64_t i = 1; i < size; ++i)
-            for (int64_t q = 0; q < i; ++q)
-                for (int64_t j = 0; j < size; ++j)
+        for (int i = 1; i < size; ++i)
+            for (int q = 0; q < i; ++q)
+                for (int j = 0; j < size; ++j)
                     inverse[i * size + j] -= lu[i * size + q] * inverse[q * size + j];
-        for (int64_t i = size - 1; i >= 0; --i) {
-            for (int64_t q = i + 1; q < size; ++q)
-                for (int64_t j = 0; j < size; ++j)
+        for (int i = size - 1; i >= 0; --i) {
+            for (int q = i + 1; q < size; ++q)
+                for (int j = 0; j < size; ++j)
                     inverse[i * size + j] -= lu[i * size + q] * inverse[q * size + j];
-            for (int64_t j = 0; j < size; ++j)
+            for (int j = 0; j < size; ++j)
                 inverse[i * size + j] /= lu[i * size + i];
         }
         /* M11 = X11 W11 - X12 W21, each product summed in q order */
-        double *out = blocks + p * m * m;
-        for (int64_t i = 0; i < m; ++i)
-            for (int64_t j = 0; j < m; ++j) {
+        for (int i = 0; i < m; ++i)
+            for (int j = 0; j < m; ++j) {
                 double first = inverse[i * size] * w[j];
-                for (int64_t q = 1; q < m; ++q)
+                for (int q = 1; q < m; ++q)
                     first += inverse[i * size + q] * w[q * size + j];
                 double second = inverse[i * size + m] * w[m * size + j];
-                for (int64_t q = 1; q < m; ++q)
+                for (int q = 1; q < m; ++q)
                     second += inverse[i * size + m + q] * w[(m + q) * size + j];
                 out[i * m + j] = first - second;
             }
+    }
+}
+
+#define BLOCK_CASE(M)                                                                      \
+    case M:                                                                                \
+        for (int64_t p = 0; p < n; ++p)                                                    \
+            monodromy_block(M, maps + p * 4 * M * M, blocks + p * M * M, lu, pivot);       \
+        break;
+
+EXPORT int stabmap_monodromy_blocks(int64_t n, int64_t m, const double *maps, double *blocks)
+{
+    const int64_t size = 2 * m;
+    double *lu = malloc((size_t)(2 * size * size) * sizeof(double));
+    int *pivot = malloc((size_t)size * sizeof(int));
+    if (lu == NULL || pivot == NULL) {
+        free(lu);
+        free(pivot);
+        return -1;
+    }
+    /* m a constant in the common cases: the loops unroll */
+    switch (m) {
+        BLOCK_CASE(1)
+        BLOCK_CASE(2)
+        BLOCK_CASE(3)
+        BLOCK_CASE(4)
+    default:
+        for (int64_t p = 0; p < n; ++p)
+            monodromy_block((int)m, maps + p * size * size, blocks + p * m * m, lu, pivot);
     }
     free(lu);
     free(pivot);
