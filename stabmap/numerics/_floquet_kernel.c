@@ -1,0 +1,651 @@
+/* Half-period maps of q'' + (mean + cos(frequency t) amplitude) q = 0, in C.
+ *
+ * The commutator-free Magnus step of order 4 (Blanes & Moan 2006) with the
+ * exact frozen flows of stabmap/numerics/floquet.py (frozen_flow): truncated
+ * cosine and sine series evaluated Paterson-Stockmeyer style, scaling and
+ * squaring.  Called through ctypes (stabmap/numerics/floquet_kernel.py),
+ * which releases the GIL for the call.  Also here: the monodromy block
+ * M11 from the half-period map (stabmap_monodromy_blocks) and the
+ * eigenvalues of real matrices (stabmap_eigenvalues), the rest of a point's
+ * Floquet arithmetic.
+ *
+ * LANES points are integrated side by side: every matrix entry is a vector of
+ * LANES doubles (GCC/Clang vector extensions), so each arithmetic operation
+ * is one operation on every lane alike.  A lane whose point has taken all its
+ * steps (or squarings) keeps its values by selection, never by arithmetic, and
+ * the lanes of a partial group hold copies of a real point: a point's result
+ * is the same in whatever group, batch or thread it falls.
+ *
+ * Only C11 and libm; no -ffast-math and no contraction into fused
+ * multiply-adds (-ffp-contract=off): every lane does the same IEEE operations
+ * in the same order, so the builds for different vector widths give the same
+ * bits, and the results agree with the numpy route to round-off.
+ */
+#include <math.h>
+#include <stdint.h>
+#include <stdlib.h>
+#include <string.h>
+
+/* One lane vector fills one SIMD register: 2 doubles (SSE2, the x86-64
+ * baseline) or 4 (AVX, the _floquet_kernel_avx2 build of this file).  Wider
+ * vectors than the registers measured 2-4x slower (spills). */
+#ifndef LANES
+#if defined(__AVX__)
+#define LANES 4
+#else
+#define LANES 2
+#endif
+#endif
+
+#if defined(_WIN32)
+#define EXPORT __declspec(dllexport)
+#else
+#define EXPORT __attribute__((visibility("default")))
+#endif
+
+typedef double lane __attribute__((vector_size(LANES * sizeof(double))));
+typedef int64_t lane_mask __attribute__((vector_size(LANES * sizeof(int64_t))));
+
+/* out = left @ right on size x size matrices of lanes, summed in q order. */
+static inline __attribute__((always_inline)) void product(const lane *restrict left,
+                                                          const lane *restrict right,
+                                                          lane *restrict out, const int size)
+{
+    for (int i = 0; i < size; ++i) {
+        for (int j = 0; j < size; ++j) {
+            lane sum = left[i * size] * right[j];
+            for (int q = 1; q < size; ++q)
+                sum += left[i * size + q] * right[q * size + j];
+            out[i * size + j] = sum;
+        }
+    }
+}
+
+/* target = mask ? source : target, lane by lane (a selection, no arithmetic). */
+static inline __attribute__((always_inline)) void select_lanes(lane *restrict target,
+                                                               const lane *restrict source,
+                                                               const lane_mask *mask,
+                                                               const int count)
+{
+    for (int e = 0; e < count; ++e) {
+        lane_mask s = (lane_mask)source[e], t = (lane_mask)target[e];
+        target[e] = (lane)((s & *mask) | (t & ~*mask));
+    }
+}
+
+struct scratch {
+    lane *phi, *product, *flow;              /* size x size */
+    lane *mean, *amplitude, *x, *x2, *cube;  /* m x m */
+    lane *series, *temporary;                /* 2 (m x m), m x m */
+};
+
+/* One group of LANES points; m is a constant in the specialised copies. */
+static inline __attribute__((always_inline)) void group(
+    const int m, const int64_t *restrict points, const int width, const double *restrict mean,
+    const double *restrict amplitude, const double *restrict frequency,
+    const double *restrict span, const int64_t *restrict steps, const double *restrict nodes,
+    const double *restrict weights, const double *restrict coefficients, const int blocks,
+    const double scaled_norm, double *restrict result, struct scratch *restrict s)
+{
+    const int size = 2 * m, mm = m * m, square = size * size;
+    lane *phi = s->phi, *prod = s->product, *flow = s->flow;
+    lane *x = s->x, *x2 = s->x2, *cube = s->cube, *temporary = s->temporary;
+    lane *cosine = s->series, *sine = s->series + mm;
+    lane h, omega, step, weight, norm, scale2;
+    int64_t count[LANES], squarings[LANES];
+    int64_t most = 0, least = INT64_MAX;
+    for (int l = 0; l < LANES; ++l) {
+        /* lanes beyond width repeat the last point: valid numbers, discarded */
+        const int64_t p = points[l < width ? l : width - 1];
+        count[l] = steps[p];
+        h[l] = span[p] / (double)steps[p];
+        omega[l] = frequency[p];
+        for (int e = 0; e < mm; ++e) {
+            s->mean[e][l] = mean[p * mm + e];
+            s->amplitude[e][l] = amplitude[p * mm + e];
+        }
+        if (count[l] > most)
+            most = count[l];
+        if (count[l] < least)
+            least = count[l];
+    }
+    for (int e = 0; e < square; ++e)
+        phi[e] = (lane){0};
+    for (int i = 0; i < size; ++i)
+        phi[i * size + i] += 1.0;
+    for (int64_t k = 0; k < most; ++k) {
+        double c1[LANES], c2[LANES];
+        for (int l = 0; l < LANES; ++l) {
+            const double t0 = (double)k * h[l];
+            c1[l] = cos(omega[l] * (t0 + nodes[0] * h[l]));
+            c2[l] = cos(omega[l] * (t0 + nodes[1] * h[l]));
+        }
+        for (int stage = 0; stage < 2; ++stage) {
+            /* Q = mean + 2 (a c1 + b c2) amplitude: first (a2, a1), then (a1, a2) */
+            const double a = weights[stage == 0 ? 1 : 0], b = weights[stage == 0 ? 0 : 1];
+            for (int l = 0; l < LANES; ++l)
+                weight[l] = 2.0 * (a * c1[l] + b * c2[l]);
+            step = 0.5 * h;
+            /* X = step^2 Q and its infinity norm (row sums in j order) */
+            norm = (lane){0};
+            for (int i = 0; i < m; ++i) {
+                lane row = (lane){0};
+                for (int j = 0; j < m; ++j) {
+                    const int e = i * m + j;
+                    x[e] = (step * step) * (s->mean[e] + weight * s->amplitude[e]);
+                    for (int l = 0; l < LANES; ++l)
+                        row[l] += fabs(x[e][l]);
+                }
+                for (int l = 0; l < LANES; ++l)
+                    norm[l] = row[l] > norm[l] ? row[l] : norm[l];
+            }
+            int64_t deepest = 0;
+            for (int l = 0; l < LANES; ++l) {
+                squarings[l] = 0;
+                if (norm[l] > scaled_norm) {
+                    const double levels = ceil(log(norm[l] / scaled_norm) / log(4.0));
+                    squarings[l] = levels > 0.0 ? (int64_t)levels : 0;
+                }
+                if (squarings[l] > deepest)
+                    deepest = squarings[l];
+            }
+            if (deepest > 0) {
+                /* halve the step s times (X / 4^s); lanes with s = 0 scale by 1 */
+                for (int l = 0; l < LANES; ++l) {
+                    const double factor = ldexp(1.0, -(int)squarings[l]);
+                    step[l] = step[l] * factor;
+                    scale2[l] = factor * factor;
+                }
+                for (int e = 0; e < mm; ++e)
+                    x[e] = x[e] * scale2;
+            }
+            product(x, x, x2, m);
+            product(x2, x, cube, m);
+            /* Paterson-Stockmeyer: p = B0 + Y (B1 + Y B2), Y = X^3, B_j quadratic */
+            for (int kind = 0; kind < 2; ++kind) {
+                lane *series = s->series + kind * mm;
+                const double *c = coefficients + 3 * (kind * blocks + blocks - 1);
+                for (int i = 0; i < m; ++i)
+                    for (int j = 0; j < m; ++j) {
+                        const int e = i * m + j;
+                        series[e] = c[0] * (i == j ? 1.0 : 0.0) + c[1] * x[e] + c[2] * x2[e];
+                    }
+                for (int block = blocks - 2; block >= 0; --block) {
+                    c = coefficients + 3 * (kind * blocks + block);
+                    product(cube, series, temporary, m);
+                    for (int i = 0; i < m; ++i)
+                        for (int j = 0; j < m; ++j) {
+                            const int e = i * m + j;
+                            series[e] = c[0] * (i == j ? 1.0 : 0.0) + c[1] * x[e]
+                                        + c[2] * x2[e] + temporary[e];
+                        }
+                }
+            }
+            /* flow = [[C, step S], [-(X S) / step, C]] */
+            product(x, sine, temporary, m);
+            for (int i = 0; i < m; ++i)
+                for (int j = 0; j < m; ++j) {
+                    const int e = i * m + j;
+                    flow[i * size + j] = cosine[e];
+                    flow[(m + i) * size + m + j] = cosine[e];
+                    flow[i * size + m + j] = step * sine[e];
+                    flow[(m + i) * size + j] = -temporary[e] / step;
+                }
+            for (int64_t level = 0; level < deepest; ++level) {
+                product(flow, flow, prod, size);
+                lane_mask active;
+                for (int l = 0; l < LANES; ++l)
+                    active[l] = squarings[l] > level ? -1 : 0;
+                select_lanes(flow, prod, &active, square);
+            }
+            /* Phi <- flow Phi, for the lanes that still step */
+            product(flow, phi, prod, size);
+            if (k < least) {
+                lane *swap = phi;  /* every lane steps: take the product whole */
+                phi = prod;
+                prod = swap;
+            } else {
+                lane_mask active;
+                for (int l = 0; l < LANES; ++l)
+                    active[l] = k < count[l] ? -1 : 0;
+                select_lanes(phi, prod, &active, square);
+            }
+        }
+    }
+    for (int l = 0; l < width; ++l) {
+        double *out = result + points[l] * square;
+        for (int e = 0; e < square; ++e)
+            out[e] = phi[e][l];
+    }
+    /* the swaps may have exchanged the two buffers */
+    s->phi = phi;
+    s->product = prod;
+}
+
+#define GROUP_CASE(M)                                                                      \
+    case M:                                                                                \
+        group(M, points + first, width, mean, amplitude, frequency, span, steps, nodes,    \
+              weights, coefficients, blocks, scaled_norm, result, &s);                     \
+        break;
+
+/* Fundamental matrices Phi(span) of the points order[0..n), written to
+ * result[order[p]] (row-major 2m x 2m).  The arrays are indexed by point:
+ * mean, amplitude (n_all, m, m), frequency, span, steps (n_all).  order
+ * should list points of like step counts together (lanes run as many steps
+ * as the longest of their group).  Returns 0, or -1 if out of memory. */
+EXPORT int stabmap_half_period_maps(int64_t n, int64_t m, const int64_t *order,
+                                    const double *mean, const double *amplitude,
+                                    const double *frequency, const double *span,
+                                    const int64_t *steps, const double *nodes,
+                                    const double *weights, const double *coefficients,
+                                    int64_t blocks, double scaled_norm, double *result)
+{
+    const int64_t size = 2 * m, square = size * size, mm = m * m;
+    const int64_t entries = 3 * square + 8 * mm;
+    const size_t bytes = (size_t)entries * sizeof(lane);
+    lane *buffer = aligned_alloc(sizeof(lane), bytes);
+    if (buffer == NULL)
+        return -1;
+    struct scratch s;
+    s.phi = buffer;
+    s.product = s.phi + square;
+    s.flow = s.product + square;
+    s.mean = s.flow + square;
+    s.amplitude = s.mean + mm;
+    s.x = s.amplitude + mm;
+    s.x2 = s.x + mm;
+    s.cube = s.x2 + mm;
+    s.series = s.cube + mm;
+    s.temporary = s.series + 2 * mm;
+    const int64_t *points = order;
+    for (int64_t first = 0; first < n; first += LANES) {
+        const int width = (int)(n - first < LANES ? n - first : LANES);
+        switch (m) {
+            GROUP_CASE(1)
+            GROUP_CASE(2)
+            GROUP_CASE(3)
+            GROUP_CASE(4)
+            GROUP_CASE(5)
+            GROUP_CASE(6)
+        default:
+            group((int)m, points + first, width, mean, amplitude, frequency, span, steps,
+                  nodes, weights, coefficients, (int)blocks, scaled_norm, result, &s);
+        }
+    }
+    free(buffer);
+    return 0;
+}
+
+/* M11 = (W^-1)_11 W_11 - (W^-1)_12 W_21 of every map W (n, 2m x 2m, row-major)
+ * into blocks (n, m x m): the upper-left block of the monodromy S W^-1 S W
+ * (stabmap.numerics.floquet.monodromy_block).  W^-1 by LU with partial (row)
+ * pivoting, as LAPACK's getrf/getri that numpy uses; a zero pivot gives inf or
+ * NaN, never an error.  Returns 0, or -1 if out of memory. */
+static inline __attribute__((always_inline)) void monodromy_block(
+    const int m, const double *restrict w, double *restrict out, double *restrict lu,
+    int *restrict pivot)
+{
+    const int size = 2 * m;
+    double *restrict inverse = lu + size * size;
+    {
+        memcpy(lu, w, (size_t)(size * size) * sizeof(double));
+        /* P W = L U, column by column (getf2) */
+        for (int k = 0; k < size; ++k) {
+            int best = k;
+            for (int i = k + 1; i < size; ++i)
+                if (fabs(lu[i * size + k]) > fabs(lu[best * size + k]))
+                    best = i;
+            pivot[k] = best;
+            if (best != k)
+                for (int j = 0; j < size; ++j) {
+                    const double t = lu[k * size + j];
+                    lu[k * size + j] = lu[best * size + j];
+                    lu[best * size + j] = t;
+                }
+            const double reciprocal = 1.0 / lu[k * size + k];
+            for (int i = k + 1; i < size; ++i) {
+                const double factor = lu[i * size + k] * reciprocal;
+                lu[i * size + k] = factor;
+                for (int j = k + 1; j < size; ++j)
+                    lu[i * size + j] -= factor * lu[k * size + j];
+            }
+        }
+        /* W X = I: X = U^-1 L^-1 P, the columns solved side by side */
+        for (int i = 0; i < size * size; ++i)
+            inverse[i] = 0.0;
+        for (int i = 0; i < size; ++i)
+            inverse[i * size + i] = 1.0;
+        for (int k = 0; k < size; ++k)
+            if (pivot[k] != k)
+                for (int j = 0; j < size; ++j) {
+                    const double t = inverse[k * size + j];
+                    inverse[k * size + j] = inverse[pivot[k] * size + j];
+                    inverse[pivot[k] * size + j] = t;
+                }
+        for (int i = 1; i < size; ++i)
+            for (int q = 0; q < i; ++q)
+                for (int j = 0; j < size; ++j)
+                    inverse[i * size + j] -= lu[i * size + q] * inverse[q * size + j];
+        for (int i = size - 1; i >= 0; --i) {
+            for (int q = i + 1; q < size; ++q)
+                for (int j = 0; j < size; ++j)
+                    inverse[i * size + j] -= lu[i * size + q] * inverse[q * size + j];
+            for (int j = 0; j < size; ++j)
+                inverse[i * size + j] /= lu[i * size + i];
+        }
+        /* M11 = X11 W11 - X12 W21, each product summed in q order */
+        for (int i = 0; i < m; ++i)
+            for (int j = 0; j < m; ++j) {
+                double first = inverse[i * size] * w[j];
+                for (int q = 1; q < m; ++q)
+                    first += inverse[i * size + q] * w[q * size + j];
+                double second = inverse[i * size + m] * w[m * size + j];
+                for (int q = 1; q < m; ++q)
+                    second += inverse[i * size + m + q] * w[(m + q) * size + j];
+                out[i * m + j] = first - second;
+            }
+    }
+}
+
+#define BLOCK_CASE(M)                                                                      \
+    case M:                                                                                \
+        for (int64_t p = 0; p < n; ++p)                                                    \
+            monodromy_block(M, maps + p * 4 * M * M, blocks + p * M * M, lu, pivot);       \
+        break;
+
+EXPORT int stabmap_monodromy_blocks(int64_t n, int64_t m, const double *maps, double *blocks)
+{
+    const int64_t size = 2 * m;
+    double *lu = malloc((size_t)(2 * size * size) * sizeof(double));
+    int *pivot = malloc((size_t)size * sizeof(int));
+    if (lu == NULL || pivot == NULL) {
+        free(lu);
+        free(pivot);
+        return -1;
+    }
+    /* m a constant in the common cases: the loops unroll */
+    switch (m) {
+        BLOCK_CASE(1)
+        BLOCK_CASE(2)
+        BLOCK_CASE(3)
+        BLOCK_CASE(4)
+    default:
+        for (int64_t p = 0; p < n; ++p)
+            monodromy_block((int)m, maps + p * size * size, blocks + p * m * m, lu, pivot);
+    }
+    free(lu);
+    free(pivot);
+    return 0;
+}
+
+/* Eigenvalues of a real n x n matrix (1-based a[i * (n + 1) + j], destroyed):
+ * balancing by powers of 2, reduction to Hessenberg form by stabilised
+ * elementary similarity transforms, Francis double-shift QR (the EISPACK
+ * balanc, elmhes and hqr of Wilkinson & Reinsch 1971, as in Press et al.,
+ * Numerical Recipes, 2nd ed., section 11.5-11.6).  Complex pairs come as
+ * (+imag, -imag), the order of LAPACK's geev.  Returns 0, or -1 (and NaN
+ * values) if the QR iteration did not converge in 30 sweeps per root. */
+#define ENTRY(i, j) a[(i) * (n + 1) + (j)]
+static int eigenvalues(double *a, const int64_t n, double *wr, double *wi)
+{
+    /* balance: rows and columns scaled by powers of 2 (exact) */
+    int done = 0;
+    while (!done) {
+        done = 1;
+        for (int64_t i = 1; i <= n; ++i) {
+            double r = 0.0, c = 0.0;
+            for (int64_t j = 1; j <= n; ++j)
+                if (j != i) {
+                    c += fabs(ENTRY(j, i));
+                    r += fabs(ENTRY(i, j));
+                }
+            if (c != 0.0 && r != 0.0) {
+                double g = r / 2.0, f = 1.0;
+                const double total = c + r;
+                while (c < g) {
+                    f *= 2.0;
+                    c *= 4.0;
+                }
+                g = r * 2.0;
+                while (c > g) {
+                    f /= 2.0;
+                    c /= 4.0;
+                }
+                if ((c + r) / f < 0.95 * total) {
+                    done = 0;
+                    g = 1.0 / f;
+                    for (int64_t j = 1; j <= n; ++j)
+                        ENTRY(i, j) *= g;
+                    for (int64_t j = 1; j <= n; ++j)
+                        ENTRY(j, i) *= f;
+                }
+            }
+        }
+    }
+    /* Hessenberg form, pivoting on the largest subdiagonal entry */
+    for (int64_t m = 2; m < n; ++m) {
+        double x = 0.0;
+        int64_t i = m;
+        for (int64_t j = m; j <= n; ++j)
+            if (fabs(ENTRY(j, m - 1)) > fabs(x)) {
+                x = ENTRY(j, m - 1);
+                i = j;
+            }
+        if (i != m) {
+            for (int64_t j = m - 1; j <= n; ++j) {
+                const double t = ENTRY(i, j);
+                ENTRY(i, j) = ENTRY(m, j);
+                ENTRY(m, j) = t;
+            }
+            for (int64_t j = 1; j <= n; ++j) {
+                const double t = ENTRY(j, i);
+                ENTRY(j, i) = ENTRY(j, m);
+                ENTRY(j, m) = t;
+            }
+        }
+        if (x != 0.0)
+            for (i = m + 1; i <= n; ++i) {
+                double y = ENTRY(i, m - 1);
+                if (y != 0.0) {
+                    y /= x;
+                    ENTRY(i, m - 1) = y;
+                    for (int64_t j = m; j <= n; ++j)
+                        ENTRY(i, j) -= y * ENTRY(m, j);
+                    for (int64_t j = 1; j <= n; ++j)
+                        ENTRY(j, m) += y * ENTRY(j, i);
+                }
+            }
+    }
+    for (int64_t i = 3; i <= n; ++i)  /* the multipliers left below the subdiagonal */
+        for (int64_t j = 1; j <= i - 2; ++j)
+            ENTRY(i, j) = 0.0;
+    /* Francis double-shift QR on the Hessenberg matrix */
+    double anorm = 0.0;
+    for (int64_t i = 1; i <= n; ++i)
+        for (int64_t j = (i > 1 ? i - 1 : 1); j <= n; ++j)
+            anorm += fabs(ENTRY(i, j));
+    int64_t nn = n, l = 1;
+    double t = 0.0, p = 0.0, q = 0.0, r = 0.0, x, y, z, w, u, v, s;
+    while (nn >= 1) {
+        int its = 0;
+        do {
+            for (l = nn; l >= 2; --l) {
+                s = fabs(ENTRY(l - 1, l - 1)) + fabs(ENTRY(l, l));
+                if (s == 0.0)
+                    s = anorm;
+                if (fabs(ENTRY(l, l - 1)) + s == s) {
+                    ENTRY(l, l - 1) = 0.0;
+                    break;
+                }
+            }
+            x = ENTRY(nn, nn);
+            if (l == nn) {  /* one root found */
+                wr[nn] = x + t;
+                wi[nn--] = 0.0;
+            } else {
+                y = ENTRY(nn - 1, nn - 1);
+                w = ENTRY(nn, nn - 1) * ENTRY(nn - 1, nn);
+                if (l == nn - 1) {  /* two roots found */
+                    p = 0.5 * (y - x);
+                    q = p * p + w;
+                    z = sqrt(fabs(q));
+                    x += t;
+                    if (q >= 0.0) {
+                        z = p + (p >= 0.0 ? z : -z);
+                        wr[nn - 1] = wr[nn] = x + z;
+                        if (z != 0.0)
+                            wr[nn] = x - w / z;
+                        wi[nn - 1] = wi[nn] = 0.0;
+                    } else {
+                        wr[nn - 1] = wr[nn] = x + p;
+                        wi[nn - 1] = z;
+                        wi[nn] = -z;
+                    }
+                    nn -= 2;
+                } else {
+                    if (its == 30) {
+                        for (int64_t i = 1; i <= n; ++i)
+                            wr[i] = wi[i] = NAN;
+                        return -1;
+                    }
+                    if (its == 10 || its == 20) {  /* exceptional shift */
+                        t += x;
+                        for (int64_t i = 1; i <= nn; ++i)
+                            ENTRY(i, i) -= x;
+                        s = fabs(ENTRY(nn, nn - 1)) + fabs(ENTRY(nn - 1, nn - 2));
+                        y = x = 0.75 * s;
+                        w = -0.4375 * s * s;
+                    }
+                    ++its;
+                    int64_t m;
+                    for (m = nn - 2; m >= l; --m) {
+                        z = ENTRY(m, m);
+                        r = x - z;
+                        s = y - z;
+                        p = (r * s - w) / ENTRY(m + 1, m) + ENTRY(m, m + 1);
+                        q = ENTRY(m + 1, m + 1) - z - r - s;
+                        r = ENTRY(m + 2, m + 1);
+                        s = fabs(p) + fabs(q) + fabs(r);
+                        p /= s;
+                        q /= s;
+                        r /= s;
+                        if (m == l)
+                            break;
+                        u = fabs(ENTRY(m, m - 1)) * (fabs(q) + fabs(r));
+                        v = fabs(p) * (fabs(ENTRY(m - 1, m - 1)) + fabs(z)
+                                       + fabs(ENTRY(m + 1, m + 1)));
+                        if (u + v == v)
+                            break;
+                    }
+                    for (int64_t i = m + 2; i <= nn; ++i) {
+                        ENTRY(i, i - 2) = 0.0;
+                        if (i != m + 2)
+                            ENTRY(i, i - 3) = 0.0;
+                    }
+                    for (int64_t k = m; k <= nn - 1; ++k) {
+                        if (k != m) {
+                            p = ENTRY(k, k - 1);
+                            q = ENTRY(k + 1, k - 1);
+                            r = 0.0;
+                            if (k != nn - 1)
+                                r = ENTRY(k + 2, k - 1);
+                            if ((x = fabs(p) + fabs(q) + fabs(r)) != 0.0) {
+                                p /= x;
+                                q /= x;
+                                r /= x;
+                            }
+                        }
+                        s = sqrt(p * p + q * q + r * r);
+                        if (p < 0.0)
+                            s = -s;
+                        if (s != 0.0) {
+                            if (k == m) {
+                                if (l != m)
+                                    ENTRY(k, k - 1) = -ENTRY(k, k - 1);
+                            } else
+                                ENTRY(k, k - 1) = -s * x;
+                            p += s;
+                            x = p / s;
+                            y = q / s;
+                            z = r / s;
+                            q /= p;
+                            r /= p;
+                            for (int64_t j = k; j <= nn; ++j) {
+                                p = ENTRY(k, j) + q * ENTRY(k + 1, j);
+                                if (k != nn - 1) {
+                                    p += r * ENTRY(k + 2, j);
+                                    ENTRY(k + 2, j) -= p * z;
+                                }
+                                ENTRY(k + 1, j) -= p * y;
+                                ENTRY(k, j) -= p * x;
+                            }
+                            const int64_t last = nn < k + 3 ? nn : k + 3;
+                            for (int64_t i = l; i <= last; ++i) {
+                                p = x * ENTRY(i, k) + y * ENTRY(i, k + 1);
+                                if (k != nn - 1) {
+                                    p += z * ENTRY(i, k + 2);
+                                    ENTRY(i, k + 2) -= p * r;
+                                }
+                                ENTRY(i, k + 1) -= p * q;
+                                ENTRY(i, k) -= p;
+                            }
+                        }
+                    }
+                }
+            }
+        } while (l < nn - 1);
+    }
+    return 0;
+}
+#undef ENTRY
+
+/* Eigenvalues of every matrix of blocks (count, m x m, row-major) into
+ * values (count, m) of (real, imaginary) pairs.  Returns the number of
+ * matrices whose iteration did not converge (their values NaN), or -1 if
+ * out of memory. */
+EXPORT int64_t stabmap_eigenvalues(int64_t count, int64_t m, const double *blocks,
+                                   double *values)
+{
+    const int64_t n = m;
+    double *a = malloc((size_t)((n + 1) * (n + 1) + 2 * (n + 1)) * sizeof(double));
+    if (a == NULL)
+        return -1;
+    double *wr = a + (n + 1) * (n + 1), *wi = wr + (n + 1);
+    int64_t failed = 0;
+    for (int64_t p = 0; p < count; ++p) {
+        const double *block = blocks + p * m * m;
+        for (int64_t i = 0; i < m; ++i)
+            for (int64_t j = 0; j < m; ++j)
+                a[(i + 1) * (n + 1) + j + 1] = block[i * m + j];
+        if (eigenvalues(a, n, wr, wi) != 0)
+            ++failed;
+        double *out = values + 2 * p * m;
+        for (int64_t i = 0; i < m; ++i) {
+            out[2 * i] = wr[i + 1];
+            out[2 * i + 1] = wi[i + 1];
+        }
+    }
+    free(a);
+    return failed;
+}
+
+/* The lane count this file was compiled with (the wrapper groups by it). */
+EXPORT int stabmap_lanes(void) { return LANES; }
+
+/* 1 if this processor runs the AVX2 build (_floquet_kernel_avx2), else 0. */
+EXPORT int stabmap_cpu_has_avx2(void)
+{
+#if (defined(__x86_64__) || defined(__i386__)) && (defined(__GNUC__) || defined(__clang__))
+    __builtin_cpu_init();
+    return __builtin_cpu_supports("avx2") ? 1 : 0;
+#else
+    return 0;
+#endif
+}
+
+#if defined(_WIN32)
+/* setuptools exports PyInit_<name> from every extension; these are loaded
+ * with ctypes, never imported */
+EXPORT void *PyInit__floquet_kernel(void) { return NULL; }
+EXPORT void *PyInit__floquet_kernel_avx2(void) { return NULL; }
+#endif
