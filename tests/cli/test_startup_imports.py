@@ -30,7 +30,7 @@ solver: {method: floquet}
 # What a --no-plot run of a Floquet chart must not load (each costs tens of
 # milliseconds to a second of start-up).
 NOT_IMPORTED = ("matplotlib", "joblib", "xarray", "h5netcdf", "pandas", "dask",
-                "distributed", "rich", "scipy.integrate", "scipy.optimize",
+                "distributed", "rich", "scipy", "numba",
                 "stabmap.models.beam_thrust.constant", "stabmap.models.beam_thrust.critical")
 
 RUN = """\
@@ -59,7 +59,3 @@ def test_pulsating_no_plot_run_imports_no_plotting_pool_or_api(tmp_path: Path,
     loaded = [name for name in NOT_IMPORTED
               if any(m == name or m.startswith(name + ".") for m in modules)]
     assert not loaded, f"a pulsating --no-plot run imported {loaded}"
-    # scipy only comes with numba (which imports scipy.linalg itself); the
-    # analysis needs none of it
-    if "numba" not in modules:
-        assert not any(m == "scipy" or m.startswith("scipy.") for m in modules)
