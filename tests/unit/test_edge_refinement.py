@@ -1,0 +1,140 @@
+"""The batched edge refinement holds every edge to its tolerance on hard cases.
+
+Synthetic indicators stand in for ``edge_indicator`` (positive stable, negative
+unstable); the probe counts rounds, so the tests also hold the method to few
+sequential rounds.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from stabmap.models.beam_thrust.edges import locate_intervals
+from stabmap.models.beam_thrust.pulsating_options import PulsatingOptions
+from stabmap.models.beam_thrust.refinement import EdgeRefiner
+
+
+def _refine(function, lower, upper, xtol, rising=None):  # noqa: ANN001, ANN202
+    """Run an EdgeRefiner alone on ``function(x)``; (edges, rounds, points)."""
+    lower, upper = np.asarray(lower, float), np.asarray(upper, float)
+    rows = np.arange(lower.size)
+    f_lo, f_hi = function(rows, lower), function(rows, upper)
+    if rising is None:
+        rising = f_hi < 0.0
+    refiner = EdgeRefiner(xtol)
+    refiner.add(rows, lower, upper, f_lo, f_hi, rising)
+    rounds = points = 0
+    while True:
+        row, x = refiner.request()
+        if x.size == 0:
+            break
+        rounds += 1
+        points += x.size
+        value = function(row, x)
+        refiner.receive((value < 0.0, value, value))
+    return refiner.results(), rounds, points
+
+
+@pytest.mark.parametrize("xtol", [1e-8, 1e-11])
+def test_smooth_edges_to_tolerance_in_few_rounds(xtol: float) -> None:
+    # curved indicators, roots anywhere in a grid step of 0.035
+    roots = np.linspace(0.1, 6.9, 200) + 0.0123
+    curvature = np.linspace(-20.0, 20.0, 200)
+
+    def function(row: np.ndarray, x: np.ndarray) -> np.ndarray:
+        u = x - roots[row]
+        return -(u + curvature[row] * u * u) * (1.0 + 0.3 * np.sin(40.0 * x))
+
+    lower = roots - 0.035 * np.linspace(0.05, 0.95, 200)
+    edges, rounds, points = _refine(function, lower, lower + 0.035, xtol)
+    assert np.all(np.abs(edges - roots) <= xtol)
+    # superlinear from the grid bracket: no bisection phase
+    assert rounds <= 8
+    assert points <= 6 * roots.size
+
+
+def test_edge_at_a_grid_node_and_descending_values() -> None:
+    # zero exactly at an end of the bracket, and falling edges (positive above)
+    roots = np.array([1.0, 2.0, 3.0])
+
+    def function(row: np.ndarray, x: np.ndarray) -> np.ndarray:
+        return np.where(row == 2, 1.0, -1.0) * (x - roots[row])
+
+    edges, _, _ = _refine(function, np.array([1.0, 1.99, 2.99]), np.array([1.02, 2.0, 3.01]),
+                          1e-8)
+    assert np.all(np.abs(edges - roots) <= 1e-8)
+
+
+def test_jump_and_double_root_are_located() -> None:
+    # a jump of the indicator (a branch switch) and a tangency (double root)
+    jump, double = 1.2761934, 0.9276572
+
+    def function(row: np.ndarray, x: np.ndarray) -> np.ndarray:
+        return np.where(row == 0, np.where(x < jump, -1e-7, 1.2e-4),
+                        np.where(x < double, (x - double) ** 2, -(x - double) ** 2))
+
+    edges, rounds, _ = _refine(function, np.array([1.2724, 0.9231]), np.array([1.3073, 0.9580]),
+                               1e-8)
+    assert abs(edges[0] - jump) <= 1e-8
+    assert abs(edges[1] - double) <= 1e-8
+    assert rounds <= 16
+
+
+def test_undefined_points_count_as_unstable() -> None:
+    # NaN (resonance, failed point) inside the unstable side
+    def function(row: np.ndarray, x: np.ndarray) -> np.ndarray:
+        value = 0.5 - x
+        return np.where(np.abs(x - 0.7) < 0.05, np.nan, value)
+
+    edges, _, _ = _refine(function, np.array([0.0]), np.array([1.0]), 1e-9,
+                          rising=np.array([True]))
+    assert abs(edges[0] - 0.5) <= 1e-9
+
+
+def _chart(function, x):  # noqa: ANN001, ANN202
+    rows = np.arange(function.rows)
+    values = function(np.repeat(rows, x.size), np.tile(x, rows.size)).reshape(rows.size, x.size)
+    return values < 0.0, values
+
+
+class _Regions:
+    """A synthetic chart: unstable regions [a, b] per row as a smooth indicator."""
+
+    def __init__(self, regions: list[list[tuple[float, float]]]) -> None:
+        self.regions = regions
+        self.rows = len(regions)
+
+    def __call__(self, row: np.ndarray, x: np.ndarray) -> np.ndarray:
+        value = np.ones(x.shape)
+        for r, intervals in enumerate(self.regions):
+            mine = row == r
+            for a, b in intervals:
+                # negative inside (a, b), quadratic, positive outside
+                value[mine] = np.minimum(value[mine], (x[mine] - a) * (x[mine] - b) * -(-1.0))
+        return value
+
+    def probe(self, row: np.ndarray, x: np.ndarray
+              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        value = self(row, x)
+        return value < 0.0, value, value
+
+
+@pytest.mark.parametrize("log_axis", [False, True])
+def test_close_edges_and_narrow_regions_are_located(log_axis: bool) -> None:
+    # two regions a grid step apart, a region between two grid samples found from
+    # its locus, and (log axis) unequal grid steps
+    x = np.geomspace(0.5, 5.0, 60) if log_axis else np.linspace(0.5, 5.0, 60)
+    narrow = (2.30001, 2.30004)
+    chart = _Regions([[(1.0, 1.2), (1.3, 1.6)], [narrow], [(4.0, 5.5)]])
+    unstable, values = _chart(chart, x)
+    assert not unstable[1].any()  # the grid misses the narrow region
+    loci = np.array([[np.nan], [2.3000], [np.nan]])
+    options = PulsatingOptions(edge_tolerance=1e-10)
+    lower, upper = locate_intervals(x, unstable, values, chart.probe, loci, options)
+    for r, intervals in enumerate(chart.regions):
+        expected_lo = np.array([a for a, _ in intervals])
+        expected_hi = np.array([min(b, x[-1]) for _, b in intervals])
+        assert lower[r].size == expected_lo.size
+        assert np.all(np.abs(lower[r] - expected_lo) <= 1e-10)
+        assert np.all(np.abs(upper[r] - expected_hi) <= 1e-10)
