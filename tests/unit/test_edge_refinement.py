@@ -111,7 +111,7 @@ class _Regions:
             mine = row == r
             for a, b in intervals:
                 # negative inside (a, b), quadratic, positive outside
-                value[mine] = np.minimum(value[mine], (x[mine] - a) * (x[mine] - b) * -(-1.0))
+                value[mine] = np.minimum(value[mine], (x[mine] - a) * (x[mine] - b))
         return value
 
     def probe(self, row: np.ndarray, x: np.ndarray
