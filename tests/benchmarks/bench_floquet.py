@@ -18,6 +18,7 @@ the cold start (empty numba cache) against the warm one.
 
 from __future__ import annotations
 
+import json
 import os
 import resource
 import subprocess
@@ -221,6 +222,92 @@ def split(directory: Path) -> None:
           f"{marks['edges']:.2f} s CPU")
 
 
+# main before the batched edge rounds: the baseline of edges_split
+EDGES_BASELINE_REF = os.environ.get("STABMAP_EDGES_BASELINE_REF", "0ad4d61")
+
+_EDGES_WORKER = """
+import json, sys, time
+import numpy as np
+from stabmap.case import load_case
+from stabmap.models.beam_thrust import pulsating
+from stabmap.sweep.engine import Engine
+
+case_file, jobs, repeat = sys.argv[1], int(sys.argv[2]), int(sys.argv[3])
+engine = Engine(load_case(case_file), jobs=jobs)
+counts = {"rounds": 0, "points": 0}
+row_probe = pulsating._row_probe
+
+def counting_row_probe(*args, **kwargs):
+    probe = row_probe(*args, **kwargs)
+    def counted(row, x):
+        counts["rounds"] += 1
+        counts["points"] += int(np.size(x))
+        return probe(row, x)
+    return counted
+
+pulsating._row_probe = counting_row_probe
+assemble, best = engine._assemble, {"cpu": float("inf"), "wall": float("inf")}
+
+def timed_assemble(finished, parallel):
+    for _ in range(repeat):  # the grid once, finalize repeatedly (it is pure)
+        counts.update(rounds=0, points=0)
+        cpu, wall = time.process_time(), time.perf_counter()
+        value = assemble(finished, parallel)
+        best["cpu"] = min(best["cpu"], time.process_time() - cpu)
+        best["wall"] = min(best["wall"], time.perf_counter() - wall)
+    return value
+
+engine._assemble = timed_assemble
+engine.run(__import__("pathlib").Path(case_file).with_suffix(".h5"))
+print(json.dumps(dict(best, **counts)))
+"""
+
+
+def _edges_run(case_file: Path, jobs: int, tree: Path | None) -> dict[str, float]:
+    """Finalize of one chart in a fresh process: best CPU and wall of ``REPEAT`` calls
+    (after a first one that loads the kernel), probe rounds and points."""
+    env = dict(os.environ)
+    if tree is not None:
+        env["PYTHONPATH"] = str(tree)
+    done = subprocess.run([sys.executable, "-c", _EDGES_WORKER, str(case_file), str(jobs),
+                           str(REPEAT + 1)], env=env, capture_output=True, text=True,
+                          cwd=tree or ROOT)
+    if done.returncode not in (0, 3):
+        raise RuntimeError(f"edges split failed: {done.stderr[-500:]}")
+    return json.loads(done.stdout.strip().splitlines()[-1])
+
+
+def edges_split(directory: Path) -> None:
+    """Finalize (edges and loci) of the 12,000-point and Fig. 7 charts: probe rounds and
+    points, CPU and wall, against main before the batched rounds, in the same run."""
+    archive = directory / "edges_baseline.tar"
+    tree: Path | None = directory / "edges_baseline"
+    done = subprocess.run(["git", "-C", str(ROOT), "archive", "-o", str(archive),
+                           EDGES_BASELINE_REF, "stabmap"], capture_output=True)
+    if done.returncode == 0:
+        with tarfile.open(archive) as tar:
+            tar.extractall(tree, filter="data")
+    else:
+        print(f"  (no edges baseline: git archive {EDGES_BASELINE_REF} failed)")
+        tree = None
+    print(f"finalize (edges and loci), in-process, best of {REPEAT}; baseline "
+          f"{EDGES_BASELINE_REF}:")
+    for label, case in (("12,000-point chart", CHART_12K), ("Fig. 7 (loci_order 2)", _fig7(2))):
+        case_file = directory / f"edges_{case['name']}.yaml"
+        case_file.write_text(yaml.safe_dump(case))
+        for jobs in (1, 2):
+            ours = _edges_run(case_file, jobs, None)
+            line = (f"  {label}, jobs {jobs}: {ours['rounds']} rounds, {ours['points']} "
+                    f"points, CPU {ours['cpu']:.3f} s, wall {ours['wall']:.3f} s")
+            if tree is not None:
+                base = _edges_run(case_file, jobs, tree)
+                line += (f"; baseline {base['rounds']} rounds, {base['points']} points, CPU "
+                         f"{base['cpu']:.3f} s, wall {base['wall']:.3f} s: "
+                         f"x{base['cpu'] / ours['cpu']:.1f} CPU, "
+                         f"x{base['wall'] / ours['wall']:.1f} wall")
+            print(line)
+
+
 def cold_start(directory: Path) -> None:
     case_file = directory / "chart_12k.yaml"
     warm = min(_run(case_file, 1, directory / "warm.h5", None)[0] for _ in range(2))
@@ -238,8 +325,12 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as name:
         directory = Path(name)
         tree = _baseline_tree(directory)
-        whole_runs(directory, tree)
-        split(directory)
+        if os.environ.get("STABMAP_BENCH_ONLY") != "edges":
+            whole_runs(directory, tree)
+            split(directory)
+        edges_split(directory)
+        if os.environ.get("STABMAP_BENCH_ONLY") == "edges":
+            return
         cold_start(directory)
     grid_alone()
 

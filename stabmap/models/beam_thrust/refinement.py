@@ -23,8 +23,11 @@ _EXTEND, _ITERATE, _FLAG, _DONE, _SECTION = 0, 1, 2, 3, 4
 
 # a bracket whose width did not halve over this many rounds is cut into equal sections
 _STALL_ROUNDS = 2
-# points per round of a sectioned bracket (it shrinks 8-fold per round)
-_SECTIONS = 7
+# points per round of a sectioned bracket (it shrinks 4-fold per round)
+_SECTIONS = 3
+# a sectioned bracket returns to interpolation where the parabola through three of
+# its points predicts the fourth to this fraction of their largest |indicator|
+_SMOOTH = 0.05
 # float64 brackets close within ~2100 halvings (1e308 down to the smallest subnormal)
 _MAX_ROUNDS = 2200
 
@@ -375,7 +378,38 @@ class EdgeRefiner:
                                     axis=1)
             self.f_lo[index] = values[rows, change]
             self.f_hi[index] = values[rows, change + 1]
+            self._resume_if_smooth(index, x, values, change)
         middle = 0.5 * self.lo[index] + 0.5 * self.hi[index]
         closed = (self.hi[index] - self.lo[index] <= self.xtol) | ~(
             (middle > self.lo[index]) & (middle < self.hi[index]))
         self._close(index[closed])
+
+    def _resume_if_smooth(self, index: np.ndarray, x: np.ndarray, values: np.ndarray,
+                          change: np.ndarray) -> None:
+        """Back to interpolation where the indicator is smooth at the sections' scale: the
+        parabola through the new bracket's ends and one neighbour predicts the other."""
+        count, columns = x.shape
+        rows = np.arange(count)
+        # the four points j-1 .. j+2 around the new bracket [j, j+1], shifted inside
+        start = np.clip(change - 1, 0, columns - 4)
+        four = start[:, None] + np.arange(4)[None, :]
+        px, pf = np.take_along_axis(x, four, axis=1), np.take_along_axis(values, four, axis=1)
+        # Newton form through the first three, evaluated at the fourth
+        with np.errstate(divide="ignore", invalid="ignore"):
+            d1 = (pf[:, 1] - pf[:, 0]) / (px[:, 1] - px[:, 0])
+            d2 = ((pf[:, 2] - pf[:, 1]) / (px[:, 2] - px[:, 1]) - d1) / (px[:, 2] - px[:, 0])
+            predicted = pf[:, 0] + (px[:, 3] - px[:, 0]) * (d1 + d2 * (px[:, 3] - px[:, 1]))
+        scale = np.abs(pf).max(axis=1)
+        smooth = np.abs(predicted - pf[:, 3]) <= _SMOOTH * scale
+        smooth &= (values[rows, change] != -1.0) & (values[rows, change + 1] != -1.0)
+        if columns < 4 or not smooth.any():
+            return
+        back = index[smooth]
+        # the third point: the neighbour outside the new bracket nearer to it
+        outside = np.where(change[smooth] - 1 >= 0, change[smooth] - 1, change[smooth] + 2)
+        self.third[back] = x[rows[smooth], outside]
+        self.f_third[back] = values[rows[smooth], outside]
+        self.mode[back] = _ITERATE
+        self.history[:, back] = np.inf
+        self.value_history[:, back] = np.inf
+        self.end_step[back] = False
