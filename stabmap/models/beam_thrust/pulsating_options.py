@@ -59,11 +59,12 @@ class PulsatingOptions(pydantic.BaseModel):
     search_window
         Half-width of a locus window in grid steps.
     search_iterations
-        At most this many golden-section iterations minimising the stability
-        margin inside a window where no sample was unstable.
+        At most this many rounds of the search minimising the stability
+        margin inside a window where no sample was unstable (each round
+        probes the parabola's vertex and a point either side of it).
     search_resolution
-        The golden-section search stops at this bracket width in Ω̄: a
-        region narrower than this around its margin minimum can be missed.
+        The search stops at this bracket width in Ω̄ around the margin
+        minimum: a region narrower than this around it can be missed.
     max_intervals
         Size of the ``interval`` dimension (unstable intervals per row).
     """
