@@ -151,42 +151,38 @@ def _search_values(margin: np.ndarray, edge: np.ndarray) -> tuple[np.ndarray, np
                              np.nan)
 
 
-def _around_lowest(x: np.ndarray, margin: np.ndarray, smooth: np.ndarray
-                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _around_lowest(x: np.ndarray, margin: np.ndarray, smooth: np.ndarray,
+                   indicator: np.ndarray) -> tuple[np.ndarray, ...]:
     """Per row of points, the lowest margin and its two neighbours in x, shape (n, 3).
 
-    Points not finite or repeated are dropped; where the lowest is the first
-    or the last point, the middle is NaN (the bracket is the lowest point and
-    its one neighbour).
+    Returns (x, margin, smooth margin, indicator) of the three.  Points not
+    finite or repeated are dropped; where the lowest is the first or the last
+    point, the middle is NaN (the bracket is the lowest point and its one
+    neighbour) and the smooth values are NaN (no parabola).
     """
     count = x.shape[0]
+    arrays = (x, margin, smooth, indicator)
     order = np.argsort(x, axis=1, kind="stable")
-    x, margin, smooth = (np.take_along_axis(v, order, axis=1) for v in (x, margin, smooth))
+    x, margin, smooth, indicator = (np.take_along_axis(v, order, axis=1) for v in arrays)
     dropped = ~np.isfinite(x) | np.concatenate([np.zeros((count, 1), bool),
                                                 x[:, 1:] == x[:, :-1]], axis=1)
     x = np.where(dropped, np.inf, x)
     margin = np.where(dropped, np.inf, margin)
     order = np.argsort(x, axis=1, kind="stable")
-    x, margin, smooth = (np.take_along_axis(v, order, axis=1) for v in (x, margin, smooth))
+    sorted_arrays = [np.take_along_axis(v, order, axis=1)
+                     for v in (x, margin, smooth, indicator)]
     distinct = (~dropped).sum(axis=1)
-    lowest = np.argmin(margin, axis=1)
-    columns = np.clip(lowest, 1, distinct - 2)[:, None] + np.array([-1, 0, 1])[None, :]
-    points, values, smooth = (np.take_along_axis(v, columns, axis=1) for v in (x, margin, smooth))
+    lowest = np.argmin(sorted_arrays[1], axis=1)
     at_left, at_right = lowest == 0, lowest == distinct - 1
-    rows = np.arange(count)
-    # the lowest at an end: bracket [end, its neighbour], no middle point
-    for end, outer in ((at_left, 0), (at_right, 2)):
-        index = rows[end]
-        first = 0 if outer == 0 else distinct[index] - 1
-        second = 1 if outer == 0 else distinct[index] - 2
-        points[index, outer] = x[index, first]
-        values[index, outer] = margin[index, first]
-        smooth[index, outer] = np.nan
-        points[index, 2 - outer] = x[index, second]
-        values[index, 2 - outer] = margin[index, second]
-        smooth[index, 2 - outer] = np.nan
-        points[index, 1], values[index, 1], smooth[index, 1] = np.nan, np.inf, np.nan
-    return points, values, smooth
+    # the lowest at an end: bracket [end, its neighbour] around a NaN middle
+    first = np.where(at_left, 0, np.where(at_right, distinct - 2, lowest - 1))
+    columns = first[:, None] + np.array([0, 1, 2])[None, :]
+    columns[at_left | at_right, 2] = columns[at_left | at_right, 1]
+    out = [np.take_along_axis(v, columns, axis=1) for v in sorted_arrays]
+    end = at_left | at_right
+    out[0][end, 1], out[1][end, 1], out[3][end, 1] = np.nan, np.inf, np.nan
+    out[2][end] = np.nan
+    return tuple(out)
 
 
 class _NarrowSearch:
@@ -238,6 +234,7 @@ class _NarrowSearch:
         self.points = np.zeros((0, 3))
         self.values = np.zeros((0, 3))  # the stability margin (NaN as +inf)
         self.smooth = np.zeros((0, 3))  # the margin, squared on the type-2 branch
+        self.indicator = np.zeros((0, 3))  # the edge indicator (NaN as -1)
         self.vertex = np.zeros(0)
         self.was_vertex = np.zeros(0, bool)
         self.probed = np.zeros((0, 3))
@@ -275,8 +272,8 @@ class _NarrowSearch:
             margins, smooth = _search_values(margin.reshape(shape)[search],
                                              edge.reshape(shape)[search])
             self.search = search
-            self.points, self.values, self.smooth = _around_lowest(self.window[search], margins,
-                                                                   smooth)
+            self.points, self.values, self.smooth, self.indicator = _around_lowest(
+                self.window[search], margins, smooth, values[search])
             self.vertex = self.window[search, np.argmin(margins, axis=1)]
             return
         if self.search.size == 0:
@@ -288,7 +285,7 @@ class _NarrowSearch:
         window = self.search
         # every point of the window known so far, for the seeds' brackets
         known_x = np.concatenate([self.window[window], self.points, self.probed], axis=1)
-        known_f = np.concatenate([self.samples_edge[window], self.values, values], axis=1)
+        known_f = np.concatenate([self.samples_edge[window], self.indicator, values], axis=1)
         known_u = np.concatenate([self.samples_unstable[window],
                                   np.zeros(self.points.shape, bool), flags], axis=1)
         hit = flags.any(axis=1)
@@ -303,12 +300,14 @@ class _NarrowSearch:
         x6 = np.concatenate([self.points, self.probed], axis=1)
         f6 = np.concatenate([self.values, margins], axis=1)
         s6 = np.concatenate([self.smooth, smooth], axis=1)
-        points, values, smooth = _around_lowest(x6, f6, s6)
+        e6 = np.concatenate([self.indicator, values], axis=1)
+        points, margins, smooth, indicator = _around_lowest(x6, f6, s6, e6)
         keep = ~hit & (points[:, 2] - points[:, 0] > self.solver.search_resolution)
         keep &= self.round <= self.solver.search_iterations
         self.vertex = np.where(self.was_vertex, self.probed[:, 1], self.vertex)
         self.search = window[keep]
-        self.points, self.values, self.smooth = points[keep], values[keep], smooth[keep]
+        self.points, self.values, self.smooth = points[keep], margins[keep], smooth[keep]
+        self.indicator = indicator[keep]
         self.vertex = self.vertex[keep]
 
     def _next_points(self) -> np.ndarray:

@@ -37,6 +37,14 @@ def signed(values: np.ndarray) -> np.ndarray:
     return np.where(np.isfinite(values), values, -1.0)
 
 
+def _nearest_unstable_change(change: np.ndarray, unstable_upper: np.ndarray) -> np.ndarray:
+    """Index of the change nearest the unstable end of each row of segments: the last
+    where the upper end is unstable, else the first (a row has at least one)."""
+    first = np.argmax(change, axis=1)
+    last = change.shape[1] - 1 - np.argmax(change[:, ::-1], axis=1)
+    return np.where(unstable_upper, last, first)
+
+
 def _quadratic_root(lo: np.ndarray, hi: np.ndarray, f_lo: np.ndarray, f_hi: np.ndarray,
                     third: np.ndarray, f_third: np.ndarray) -> np.ndarray:
     """Root in (lo, hi) of the parabola through the three points; NaN where there is none.
@@ -316,8 +324,9 @@ class EdgeRefiner:
                      axis=1)
         negative = f < 0.0
         change = negative[:, 1:] != negative[:, :-1]
-        # prefer the middle segment (between the two probes), then the first change
-        pick = np.where(change[:, 1], 1, np.argmax(change, axis=1))
+        # prefer the middle segment (between the two probes), then the change nearest
+        # the unstable end: an edge found beyond a stable stretch would claim it unstable
+        pick = np.where(change[:, 1], 1, _nearest_unstable_change(change, f_hi < 0.0))
         rows = np.arange(index.size)
         new_lo, new_hi = x[rows, pick], x[rows, pick + 1]
         # the third point: the nearest probed point outside the new bracket
@@ -370,7 +379,7 @@ class EdgeRefiner:
             first, last = self.f_lo[index] < 0.0, self.f_hi[index] < 0.0
         x = np.concatenate([lo[:, None], points, hi[:, None]], axis=1)
         flag = np.concatenate([first[:, None], flags, last[:, None]], axis=1)
-        change = np.argmax(flag[:, 1:] != flag[:, :-1], axis=1)
+        change = _nearest_unstable_change(flag[:, 1:] != flag[:, :-1], last)
         rows = np.arange(index.size)
         self.lo[index], self.hi[index] = x[rows, change], x[rows, change + 1]
         if not on_flag:
