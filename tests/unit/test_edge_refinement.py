@@ -138,3 +138,55 @@ def test_close_edges_and_narrow_regions_are_located(log_axis: bool) -> None:
         assert lower[r].size == expected_lo.size
         assert np.all(np.abs(lower[r] - expected_lo) <= 1e-10)
         assert np.all(np.abs(upper[r] - expected_hi) <= 1e-10)
+
+
+@pytest.mark.parametrize("spacing", ["descending", "log"])
+def test_chart_edges_are_sign_changes_on_any_axis_order(tmp_path, spacing: str) -> None:
+    """End to end on a small Beal chart: every located edge is a change of the
+    indicator's sign within the tolerance, whatever the axis order or spacing,
+    and a descending axis gives the ascending run's edges."""
+    import yaml
+
+    from stabmap.case import load_case
+    from stabmap.models.beam_thrust.point_stability import evaluate_points
+    from stabmap.sweep.engine import Engine
+
+    tolerance = 1e-9
+    base = {"name": "edges", "model": "beam-thrust", "analysis": "pulsating",
+            "parameters": {"modes": 2, "control_gain": 1.0, "sensor_station": 0.5,
+                           "thrust_ratio": 0.1, "longitudinal_frequency": 4.0},
+            "sweep": {"thrust": {"start": 6.0, "stop": 18.0, "num": 2},
+                      "forcing_frequency": {"start": 1.0, "stop": 6.0, "num": 25}},
+            "solver": {"method": "floquet", "edge_tolerance": tolerance,
+                       "search_iterations": 15}}
+    variant = yaml.safe_load(yaml.safe_dump(base))
+    frequency = variant["sweep"]["forcing_frequency"]
+    if spacing == "descending":
+        frequency["start"], frequency["stop"] = 6.0, 1.0
+    else:
+        frequency["spacing"] = "log"
+
+    def run(case: dict, name: str) -> tuple[np.ndarray, np.ndarray]:
+        path = tmp_path / f"{name}.yaml"
+        path.write_text(yaml.safe_dump(case))
+        result = Engine(load_case(path), jobs=1).run(tmp_path / f"{name}.h5")
+        return result.variables["unstable_lo"], result.variables["unstable_hi"]
+
+    lower, upper = run(variant, spacing)
+    fixed = base["parameters"]
+    for row, thrust in enumerate((6.0, 18.0)):
+        edges = np.concatenate([lower[row], upper[row]])
+        edges = edges[np.isfinite(edges) & (edges > 1.0) & (edges < 6.0)]
+        assert edges.size
+        x = np.concatenate([edges - tolerance, edges + tolerance])
+        points = {name: np.full(x.size, value) for name, value in fixed.items()}
+        points.update(thrust=np.full(x.size, thrust), forcing_frequency=x)
+        solver = load_case(tmp_path / f"{spacing}.yaml").solver
+        value = evaluate_points(points, solver)["edge_indicator"]
+        value = np.where(np.isfinite(value), value, -1.0)
+        below, above = np.split(value < 0.0, 2)
+        assert np.all(below != above)
+    if spacing == "descending":
+        ascending_lower, ascending_upper = run(base, "ascending")
+        np.testing.assert_allclose(lower, ascending_lower, rtol=0, atol=tolerance)
+        np.testing.assert_allclose(upper, ascending_upper, rtol=0, atol=tolerance)
