@@ -122,13 +122,16 @@ class EdgeRefiner:
     extensions: np.ndarray
     rounds: np.ndarray
     end_step: np.ndarray
+    look_back: np.ndarray
+    look_end: np.ndarray
+    look_value: np.ndarray
 
     def __init__(self, xtol: float, max_extensions: int = 6) -> None:
         self.xtol = float(xtol)
         self.max_extensions = int(max_extensions)
         names = ("row", "rising", "mode", "lo", "hi", "f_lo", "f_hi", "third", "f_third",
                  "start_lo", "start_hi", "step", "stable_end", "stable_value", "result",
-                 "extensions", "rounds", "end_step")
+                 "extensions", "rounds", "end_step", "look_back", "look_end", "look_value")
         self._fields = names
         for name in names:
             kind = int if name in ("row", "mode", "extensions", "rounds") else float
@@ -171,6 +174,7 @@ class EdgeRefiner:
             "stable_value": np.where(rising, f_lo, f_hi),
             "result": nan, "extensions": np.zeros(count, int), "rounds": np.zeros(count, int),
             "end_step": np.zeros(count, bool),
+            "look_back": nan, "look_end": nan, "look_value": nan,
         }
         # an end exactly on the edge: located already
         exact_lo, exact_hi = (f_lo == 0.0) & ~stuck, (f_hi == 0.0) & ~stuck
@@ -211,7 +215,8 @@ class EdgeRefiner:
             xs.append(trial)
         iterate = np.nonzero(self.mode == _ITERATE)[0]
         if iterate.size:
-            points = self._iteration_points(iterate)
+            points = np.concatenate([self._iteration_points(iterate),
+                                     self.look_back[iterate, None]], axis=1)
             self._request.append((_ITERATE, iterate, points))
             for column in range(points.shape[1]):
                 use = np.isfinite(points[:, column])
@@ -310,7 +315,46 @@ class EdgeRefiner:
         return np.stack([left, right], axis=1)
 
     def _iterated(self, index: np.ndarray, points: np.ndarray, values: np.ndarray) -> None:
-        """New brackets from the probed points: the sign change next to the estimate."""
+        """New brackets from the probed points: the sign change next to the estimate; after
+        the first round, the look-back point (see :meth:`_looked_back`)."""
+        first = self.rounds[index] == 0
+        old_unstable = np.where(self.f_lo[index] < 0.0, self.lo[index], self.hi[index])
+        old_value = np.where(self.f_lo[index] < 0.0, self.f_lo[index], self.f_hi[index])
+        self._update(index, points[:, :2], values[:, :2])
+        back = self._looked_back(index, points[:, 2], values[:, 2])
+        # the first probe moved the unstable end: look back half-way next round
+        new_unstable = np.where(self.f_lo[index] < 0.0, self.lo[index], self.hi[index])
+        look = first & ~back & (new_unstable != old_unstable) & (self.mode[index] == _ITERATE)
+        self.look_back[index] = np.where(look, 0.5 * old_unstable + 0.5 * new_unstable, np.nan)
+        self.look_end[index] = old_unstable
+        self.look_value[index] = old_value
+
+    def _looked_back(self, index: np.ndarray, point: np.ndarray, value: np.ndarray
+                     ) -> np.ndarray:
+        """A stable look-back point: the bracket goes back to [old unstable end, point].
+
+        The first probe of a bracket that lands on the unstable side moves the
+        unstable end across ground no probe has seen; if a stable stretch lies
+        there (several sign changes in one grid step), the edge nearest the
+        unstable end is the one that claims no stable point unstable.
+        """
+        back = np.isfinite(point) & (value >= 0.0)
+        i = index[back]
+        if i.size:
+            end, end_value, x, f = self.look_end[i], self.look_value[i], point[back], value[back]
+            upper_unstable = end > x
+            self.lo[i] = np.where(upper_unstable, x, end)
+            self.hi[i] = np.where(upper_unstable, end, x)
+            self.f_lo[i] = np.where(upper_unstable, f, end_value)
+            self.f_hi[i] = np.where(upper_unstable, end_value, f)
+            self.third[i], self.f_third[i] = np.nan, np.nan
+            self.history[:, i] = np.inf
+            self.value_history[:, i] = np.inf
+            self.end_step[i] = False
+        return back
+
+    def _update(self, index: np.ndarray, points: np.ndarray, values: np.ndarray) -> None:
+        """The bracket from one or two points inside it."""
         slot = self.rounds[index] % _STALL_ROUNDS
         self.history[slot, index] = self.hi[index] - self.lo[index]
         self.value_history[slot, index] = np.minimum(np.abs(self.f_lo[index]),
