@@ -414,22 +414,21 @@ def _sample(
     coefficients[1] = h * f_old - delta
     coefficients[2] = 2 * delta - h * (f_new + f_old)
     coefficients[3:] = h * _DENSE_WEIGHTS(stages)
+    # every (point, sample) pair of this step at once: a point's samples are the
+    # consecutive slots next_out .. (last t_eval <= t_new); the interpolant is
+    # elementwise, so each value is that of a one-sample-at-a-time evaluation
     sel = np.flatnonzero(pending)
-    if sel.size < pending.size:
-        coefficients = coefficients[:, :, sel]
-    ts, hs, ys = t[sel], h[sel], y[:, sel]
-    while sel.size:
-        slot = next_out[sel]
-        x = (t_eval[slot] - ts) / hs
-        value = coefficients[-1] * x  # Horner in x and 1 - x (scipy's Dop853DenseOutput)
-        for i in range(1, coefficients.shape[0]):
-            value = (value + coefficients[-1 - i]) * (x if i % 2 == 0 else 1 - x)
-        exact = t_eval[slot] == t_new[sel]
-        out[:, index[sel], slot] = np.where(exact, y_new[:, sel], ys + value)
-        next_out[sel] += 1
-        slot = next_out[sel]
-        more = slot < k
-        more[more] = t_eval[slot[more]] <= t_new[sel][more]
-        if not more.all():
-            sel, ts, hs, ys = sel[more], ts[more], hs[more], ys[:, more]
-            coefficients = coefficients[:, :, more]
+    first = next_out[sel]
+    counts = np.searchsorted(t_eval, t_new[sel], side="right") - first
+    owner = np.repeat(np.arange(sel.size), counts)
+    slot = first[owner] + (np.arange(owner.size) - (np.cumsum(counts) - counts)[owner])
+    point = sel[owner]
+    x = (t_eval[slot] - t[point]) / h[point]
+    complement = 1 - x
+    coefficients = coefficients[:, :, point]
+    value = coefficients[-1] * x  # Horner in x and 1 - x (scipy's Dop853DenseOutput)
+    for i in range(1, coefficients.shape[0]):
+        value = (value + coefficients[-1 - i]) * (x if i % 2 == 0 else complement)
+    exact = t_eval[slot] == t_new[point]
+    out[:, index[point], slot] = np.where(exact, y_new[:, point], y[:, point] + value)
+    next_out[sel] += counts

@@ -137,6 +137,63 @@ def test_exact_jacobian_and_scalar_path_match_the_batched_field():
     )
 
 
+
+def _loop_field(system, state):  # noqa: ANN001, ANN202
+    """f and Df of one state by the plain-float monomial loop (the previous form)."""
+    terms = [(float(system.coefficients[0, m, 0]), float(system.coefficients[1, m, 0]),
+              tuple(int(e) for e in system.exponents[m]))
+             for m in range(system.exponents.shape[0])]
+    r, n1, n2 = (float(system.izz_over_iyy[0]), float(system.n1[0]), float(system.n2[0]))
+    top = int(system.exponents.max())
+    values = list(state)
+    powers = [[v**p for p in range(top + 1)] for v in values]
+    f1 = f2 = 0.0
+    df1, df2 = [0.0] * 4, [0.0] * 4
+    for c1, c2, exponent in terms:
+        factors = [powers[i][exponent[i]] for i in range(4)]
+        monomial = factors[0] * factors[1] * factors[2] * factors[3]
+        f1 += c1 * monomial
+        f2 += c2 * monomial
+        for j in range(4):
+            e = exponent[j]
+            if e:
+                rest = e * powers[j][e - 1]
+                for i in range(4):
+                    if i != j:
+                        rest *= factors[i]
+                df1[j] += c1 * rest
+                df2[j] += c2 * rest
+    phi = values[0]
+    m22 = 1.0 + r * phi * phi
+    det = m22 - n1 * n2 * phi * phi
+    phi_ddot = (m22 * f1 - n1 * phi * f2) / det
+    theta_ddot = (f2 - n2 * phi * f1) / det
+    d_det = 2 * (r - n1 * n2) * phi
+    jac = np.zeros((4, 4))
+    jac[0, 1] = jac[2, 3] = 1.0
+    for j in range(4):
+        g1 = m22 * df1[j] - n1 * phi * df2[j]
+        g2 = df2[j] - n2 * phi * df1[j]
+        if j == 0:
+            g1 += 2 * r * phi * f1 - n1 * f2 - phi_ddot * d_det
+            g2 += -n2 * f1 - theta_ddot * d_det
+        jac[1, j] = g1 / det
+        jac[3, j] = g2 / det
+    return np.array([values[1], phi_ddot, values[3], theta_ddot]), jac
+
+
+@pytest.mark.parametrize("aero", [UNIFORM, DIMENSIONAL], ids=["uniform", "dimensional"])
+def test_compiled_scalar_field_is_bitwise_the_monomial_loop(aero):
+    """The unrolled code of scalar_field does the loop's arithmetic in the loop's order."""
+    rhs = cycles.ParameterisedSystem(aero, VEHICLE)
+    rng = np.random.default_rng(3)
+    for alpha0_deg in (21.0, 27.34, 31.0, 35.5):
+        for x in rng.normal(scale=0.4, size=(20, 4)):
+            value, jac = _loop_field(rhs.system(alpha0_deg), x.tolist())
+            assert np.array_equal(rhs(x, alpha0_deg), value)
+            assert np.array_equal(rhs.jacobian(x, alpha0_deg), jac)
+
+
 # ---------------------------------------------------------------- MTS
 
 

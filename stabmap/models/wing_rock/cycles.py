@@ -28,6 +28,7 @@ from stabmap.models.wing_rock.equations import (
     exact_system,
 )
 from stabmap.models.wing_rock.parameters import ContinuationOptions
+from stabmap.models.wing_rock.scalar_field import compiled_field, jacobian_matrix
 
 
 class ParameterisedSystem:
@@ -55,83 +56,39 @@ class ParameterisedSystem:
 
     def _scalar(self, alpha0_deg: float) -> tuple:
         """Plain-float form of one point's system: the shooting calls it per state,
-        where numpy's per-call overhead would dominate (about 5x slower)."""
+        where numpy's per-call overhead would dominate (about 5x slower).
+
+        (coefficients interleaved f̂1, f̂2 per monomial, (n2/n3, n1, n2), f, Df):
+        the compiled straight-line code of :mod:`.scalar_field` and its arguments.
+        """
         key = float(alpha0_deg)
         if key not in self._scalar_cache:
             if len(self._scalar_cache) >= self.cache_size:
                 self._scalar_cache.pop(next(iter(self._scalar_cache)))
             system = self.system(key)
-            terms = [
-                (
-                    float(system.coefficients[0, m, 0]),
-                    float(system.coefficients[1, m, 0]),
-                    tuple(int(e) for e in system.exponents[m]),
-                )
-                for m in range(system.exponents.shape[0])
-            ]
+            coefficients = tuple(system.coefficients[:, :, 0].T.ravel().tolist())
+            exponents = tuple(tuple(int(e) for e in row) for row in system.exponents)
             ratios = (float(system.izz_over_iyy[0]), float(system.n1[0]), float(system.n2[0]))
-            self._scalar_cache[key] = (terms, ratios, int(system.exponents.max()))
+            self._scalar_cache[key] = (
+                coefficients,
+                ratios,
+                compiled_field(exponents, False),
+                compiled_field(exponents, True),
+            )
         return self._scalar_cache[key]
 
     def __call__(self, state: np.ndarray, alpha0_deg: float) -> np.ndarray:
         x = np.asarray(state, dtype=float)
         if x.ndim == 2:
             return self.system(alpha0_deg).derivative(x.T).T
-        terms, (r, n1, n2), top = self._scalar(alpha0_deg)
-        values = x.tolist()
-        powers = [[v**p for p in range(top + 1)] for v in values]
-        f1 = f2 = 0.0
-        for c1, c2, (e0, e1, e2, e3) in terms:
-            monomial = powers[0][e0] * powers[1][e1] * powers[2][e2] * powers[3][e3]
-            f1 += c1 * monomial
-            f2 += c2 * monomial
-        phi = values[0]
-        m22 = 1.0 + r * phi * phi
-        det = m22 - n1 * n2 * phi * phi
-        return np.array(
-            [values[1], (m22 * f1 - n1 * phi * f2) / det, values[3], (f2 - n2 * phi * f1) / det]
-        )
+        coefficients, ratios, field, _ = self._scalar(alpha0_deg)
+        return np.array(field(x.tolist(), coefficients, ratios))
 
     def jacobian(self, state: np.ndarray, alpha0_deg: float) -> np.ndarray:
         """Exact Df, shape (4, 4) (plain-float evaluation, see :meth:`_scalar`)."""
-        terms, (r, n1, n2), top = self._scalar(alpha0_deg)
+        coefficients, ratios, _, field = self._scalar(alpha0_deg)
         values = np.asarray(state, dtype=float).tolist()
-        powers = [[v**p for p in range(top + 1)] for v in values]
-        f1 = f2 = 0.0
-        df1 = [0.0, 0.0, 0.0, 0.0]
-        df2 = [0.0, 0.0, 0.0, 0.0]
-        for c1, c2, exponent in terms:
-            factors = [powers[i][exponent[i]] for i in range(4)]
-            monomial = factors[0] * factors[1] * factors[2] * factors[3]
-            f1 += c1 * monomial
-            f2 += c2 * monomial
-            for j in range(4):
-                e = exponent[j]
-                if e:
-                    rest = e * powers[j][e - 1]
-                    for i in range(4):
-                        if i != j:
-                            rest *= factors[i]
-                    df1[j] += c1 * rest
-                    df2[j] += c2 * rest
-        phi = values[0]
-        m22 = 1.0 + r * phi * phi
-        det = m22 - n1 * n2 * phi * phi
-        phi_ddot = (m22 * f1 - n1 * phi * f2) / det
-        theta_ddot = (f2 - n2 * phi * f1) / det
-        d_det = 2 * (r - n1 * n2) * phi
-        jac = np.zeros((4, 4))
-        jac[0, 1] = 1.0
-        jac[2, 3] = 1.0
-        for j in range(4):
-            g1 = m22 * df1[j] - n1 * phi * df2[j]
-            g2 = df2[j] - n2 * phi * df1[j]
-            if j == 0:
-                g1 += 2 * r * phi * f1 - n1 * f2 - phi_ddot * d_det
-                g2 += -n2 * f1 - theta_ddot * d_det
-            jac[1, j] = g1 / det
-            jac[3, j] = g2 / det
-        return jac
+        return jacobian_matrix(field(values, coefficients, ratios))  # type: ignore[arg-type]
 
     def parameter_derivative(self, state: np.ndarray, alpha0_deg: float) -> np.ndarray:
         """∂f/∂α0 [per deg] by a central difference of the polynomial coefficients.
