@@ -170,3 +170,44 @@ def test_singular_point_fails_alone() -> None:
 def test_rejects_bad_time_grid() -> None:
     with pytest.raises(ValueError, match="strictly increasing"):
         integrate_batch(van_der_pol(MU[:1]), vdp_initial(1), np.array([0.0, 1.0, 1.0]))
+
+
+def test_plain_float_point_is_bitwise_the_batched_point() -> None:
+    """scalar_ode.integrate_point: the same steps, samples, status and counts per point."""
+    from stabmap.numerics.scalar_ode import ScalarSystem, integrate_point
+
+    source = ScalarSystem(
+        2, ("{out}0 = {x}1", "{out}1 = mu * (1 - {x}0 * {x}0) * {x}1 - {x}0"), ("mu",), "vdp"
+    )
+    t = np.linspace(0.0, 20.0, 777)
+    y0 = vdp_initial(MU.size)
+    for rtol, atol in ((1e-10, 1e-12), (1e-6, 1e-9)):
+        batch = integrate_batch(van_der_pol(MU), y0, t, rtol, atol)
+        for j in range(MU.size):
+            states, status, steps, rejected, t_stop = integrate_point(
+                source, [float(MU[j])], y0[:, j].tolist(), t, rtol, atol
+            )
+            assert np.array_equal(states, batch.y[:, j])
+            assert (status, steps, rejected, t_stop) == (
+                batch.status[j], batch.steps[j], batch.rejected[j], batch.t_stop[j]
+            )
+
+
+def test_plain_float_point_stops_on_divergence_as_the_batch() -> None:
+    from stabmap.numerics.scalar_ode import ScalarSystem, integrate_point
+
+    rate = np.array([0.5, -0.5, 2.0])
+    source = ScalarSystem(1, ("{out}0 = rate * {x}0",), ("rate",), "exponential")
+    t = np.linspace(0.0, 3.0, 61)
+
+    def beyond(_t: np.ndarray, y: np.ndarray, _index: np.ndarray) -> np.ndarray:
+        return ~(np.abs(y[0]) < 2.0)
+
+    batch = integrate_batch(lambda tt, y, i: rate[i] * y, np.ones((1, 3)), t, 1e-10, 1e-12,
+                            diverged=beyond)
+    assert batch.status[0] == STATUS_DIVERGED and batch.status[1] == STATUS_OK
+    for j in range(rate.size):
+        states, status, *_ = integrate_point(source, [float(rate[j])], [1.0], t, 1e-10, 1e-12,
+                                             divergence_bound=2.0, divergence_components=(0,))
+        assert status == batch.status[j]
+        assert np.array_equal(states, batch.y[:, j])

@@ -733,6 +733,31 @@ def test_simulated_outputs_are_bitwise_independent_of_the_batch():
             assert np.array_equal(reverse[key][-1 - i], values[i], equal_nan=True), (key, a)
 
 
+
+def test_plain_float_route_is_bitwise_the_batched_route(monkeypatch):
+    """simulation.integrate below SCALAR_POINTS (point by point in plain floats) gives
+    bitwise the batched integrator's states and flags: the threshold moves only the cost.
+
+    Decay (26 deg), limit cycles (29, 33, 35 deg, the last chaotic) and divergence (39 deg).
+    """
+    system = equations.exact_system(UNIFORM, VEHICLE, np.radians([26.0, 29.0, 39.0, 33.0, 35.0]))
+    initial = np.zeros((4, 5))
+    initial[0], initial[2] = 0.04, -0.02
+    runs = []
+    for threshold in (0, 100):
+        monkeypatch.setattr(simulation, "SCALAR_POINTS", threshold)
+        runs.append(simulation.simulate_to_attractor(
+            system, initial, segment=5.0, max_duration=30.0, rtol=1e-9, atol=1e-11
+        ))
+    batched, plain = runs
+    assert batched.diverged[2] and not batched.diverged[[0, 1, 3, 4]].any()
+    for key in simulation.CycleMeasures.__dataclass_fields__:
+        assert np.array_equal(getattr(batched.measures, key), getattr(plain.measures, key),
+                              equal_nan=True), key
+    for key in ("diverged", "settled", "settle_time", "final_state", "failed"):
+        assert np.array_equal(getattr(batched, key), getattr(plain, key), equal_nan=True), key
+
+
 def test_branch_tables_carry_both_amplitudes_of_each_orbit():
     """store_branches writes column 0 (half peak-to-peak) and 2 (max |phi|) of the measure."""
     from types import SimpleNamespace

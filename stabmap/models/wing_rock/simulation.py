@@ -9,6 +9,7 @@ from typing import Any
 import numpy as np
 
 from stabmap.models.wing_rock.equations import ExactSystem
+from stabmap.numerics.scalar_ode import ScalarSystem
 
 
 class _PointwiseField:
@@ -47,6 +48,59 @@ class _PointwiseField:
         out[2] = state[3]
         out[3] = (f2 - self.n2 * phi * f1) / det
         return out
+
+
+# Below this many points a batch is integrated point by point in plain floats
+# (numerics/scalar_ode.py): numpy's per-call overhead then costs more than the
+# arithmetic.  Both routes give bitwise the same states, so the threshold only
+# moves the cost (measured in docs/performance.md).
+SCALAR_POINTS = 16
+
+
+def scalar_system(system: ExactSystem) -> ScalarSystem:
+    """:class:`_PointwiseField` as plain-float source for :func:`integrate_point`.
+
+    The same operations in the same order: powers by repeated products, each
+    monomial the left-to-right product of its non-trivial powers (the batched
+    code multiplies by the exact 1.0 of ``x^0`` as well), f̂1, f̂2 summed in
+    monomial order from the first term (``np.add.accumulate``), and the exact
+    inverse of the mass matrix as in :meth:`_PointwiseField.__call__`.
+    """
+    exponents = tuple(tuple(int(e) for e in row) for row in system.exponents)
+    top = max(max(row) for row in exponents)
+    body = [f"{{t}}p{i}_1 = {{x}}{i}" for i in range(4)]
+    for power in range(2, top + 1):
+        body += [f"{{t}}p{i}_{power} = {{t}}p{i}_{power - 1} * {{x}}{i}" for i in range(4)]
+    for m, row in enumerate(exponents):
+        factors = [f"{{t}}p{i}_{e}" for i, e in enumerate(row) if e]
+        body.append(f"{{t}}m{m} = {' * '.join(factors) if factors else '1.0'}")
+    for name, letter in (("f1", "a"), ("f2", "b")):
+        terms = " + ".join(f"{letter}{m} * {{t}}m{m}" for m in range(len(exponents)))
+        body.append(f"{{t}}{name} = {terms}")
+    body += [
+        "{t}m22 = 1.0 + ratio * {x}0 * {x}0",
+        "{t}det = {t}m22 - n1n2 * {x}0 * {x}0",
+        "{out}0 = {x}1",
+        "{out}1 = ({t}m22 * {t}f1 - n1 * {x}0 * {t}f2) / {t}det",
+        "{out}2 = {x}3",
+        "{out}3 = ({t}f2 - n2 * {x}0 * {t}f1) / {t}det",
+    ]
+    names = tuple(f"a{m}" for m in range(len(exponents))) + tuple(
+        f"b{m}" for m in range(len(exponents))
+    )
+    return ScalarSystem(4, tuple(body), names + ("ratio", "n1n2", "n1", "n2"),
+                        ("wing-rock exact system", exponents))
+
+
+def _scalar_parameters(system: ExactSystem) -> list[list[float]]:
+    """Per point: f̂1 and f̂2 coefficients, n2/n3, n1 n2, n1, n2 as the batched field has them."""
+    n1n2 = system.n1 * system.n2
+    return [
+        system.coefficients[0, :, j].tolist() + system.coefficients[1, :, j].tolist()
+        + [float(system.izz_over_iyy[j]), float(n1n2[j]), float(system.n1[j]),
+           float(system.n2[j])]
+        for j in range(system.size)
+    ]
 
 
 def integrate(
@@ -94,6 +148,8 @@ def integrate(
         integrate_batch,
     )
 
+    if system.size <= SCALAR_POINTS:
+        return _integrate_points(system, initial_state, time, rtol, atol, divergence_bound)
     cache: dict[str, Any] = {"index": None, "field": None}
 
     def rhs(_t: np.ndarray, state: np.ndarray, index: np.ndarray) -> np.ndarray:
@@ -121,6 +177,39 @@ def integrate(
     # the integrator's own failure codes, kept apart from divergence: such a
     # point has NaN samples after the failure and must never be called ok
     failed = np.isin(result.status, (STATUS_STEP_UNDERFLOW, STATUS_MAX_STEPS)) & ~diverged
+    return states, diverged, failed
+
+
+def _integrate_points(
+    system: ExactSystem,
+    initial_state: np.ndarray,
+    time: np.ndarray,
+    rtol: float,
+    atol: float,
+    divergence_bound: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`integrate` point by point in plain floats (bitwise the batched route)."""
+    from stabmap.numerics.batched_ode import (
+        STATUS_DIVERGED,
+        STATUS_MAX_STEPS,
+        STATUS_STEP_UNDERFLOW,
+    )
+    from stabmap.numerics.scalar_ode import integrate_point
+
+    source = scalar_system(system)
+    start = np.asarray(initial_state, dtype=float)
+    times = np.asarray(time, dtype=float)
+    states = np.empty((4, system.size, times.size))
+    status = np.empty(system.size, dtype=np.int8)
+    for j, parameters in enumerate(_scalar_parameters(system)):
+        states[:, j], status[j], _, _, _ = integrate_point(
+            source, parameters, start[:, j].tolist(), times, rtol, atol,
+            divergence_bound=divergence_bound, divergence_components=(0, 2),
+        )
+    diverged = (status == STATUS_DIVERGED) | np.any(
+        (np.abs(states[0]) >= divergence_bound) | (np.abs(states[2]) >= divergence_bound), axis=1
+    )
+    failed = np.isin(status, (STATUS_STEP_UNDERFLOW, STATUS_MAX_STEPS)) & ~diverged
     return states, diverged, failed
 
 
