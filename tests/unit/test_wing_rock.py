@@ -192,6 +192,10 @@ def test_compiled_scalar_field_is_bitwise_the_monomial_loop(aero):
             value, jac = _loop_field(rhs.system(alpha0_deg), x.tolist())
             assert np.array_equal(rhs(x, alpha0_deg), value)
             assert np.array_equal(rhs.jacobian(x, alpha0_deg), jac)
+            value, matrix, sensitivity = rhs.linearise(x, alpha0_deg, True)
+            assert np.array_equal(value, rhs(x, alpha0_deg))
+            assert np.array_equal(matrix, jac)
+            assert np.array_equal(sensitivity, rhs.parameter_derivative(x, alpha0_deg))
 
 
 # ---------------------------------------------------------------- MTS

@@ -31,6 +31,9 @@ from stabmap.models.wing_rock.parameters import ContinuationOptions
 from stabmap.models.wing_rock.scalar_field import compiled_field, jacobian_matrix
 
 
+PARAMETER_STEP_DEG = 1e-4  # central difference of ∂f/∂α0 (see parameter_derivative)
+
+
 class ParameterisedSystem:
     """``rhs(state, alpha0_deg)`` of the exact equations for the generic numerics.
 
@@ -88,7 +91,34 @@ class ParameterisedSystem:
         """Exact Df, shape (4, 4) (plain-float evaluation, see :meth:`_scalar`)."""
         coefficients, ratios, _, field = self._scalar(alpha0_deg)
         values = np.asarray(state, dtype=float).tolist()
-        return jacobian_matrix(field(values, coefficients, ratios))  # type: ignore[arg-type]
+        _, row_1, row_3 = field(values, coefficients, ratios)  # type: ignore[misc]
+        return jacobian_matrix(row_1, row_3)
+
+    def linearise(
+        self, state: np.ndarray, alpha0_deg: float, with_sensitivity: bool
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+        """(f, Df, ∂f/∂α0 or None) in one pass: bitwise ``self(state)``,
+        :meth:`jacobian` and :meth:`parameter_derivative`.
+
+        The shooting's variational equations ask for the three at every stage
+        of every step; one compiled call gives f and Df together (the same
+        operations as the separate calls), two more give f at α0 ± the step.
+        :class:`~stabmap.numerics.periodic_orbits.flow._VectorField` calls
+        this instead of the three when the Jacobian and parameter derivative
+        it was given are this object's own.
+        """
+        coefficients, ratios, _, field = self._scalar(alpha0_deg)
+        values = np.asarray(state, dtype=float).tolist()
+        value, row_1, row_3 = field(values, coefficients, ratios)  # type: ignore[misc]
+        matrix = jacobian_matrix(row_1, row_3)
+        if not with_sensitivity:
+            return np.array(value), matrix, None
+        step = PARAMETER_STEP_DEG
+        plus = self._scalar(alpha0_deg + step)
+        minus = self._scalar(alpha0_deg - step)
+        forward = np.array(plus[2](values, plus[0], plus[1]))  # type: ignore[operator]
+        backward = np.array(minus[2](values, minus[0], minus[1]))  # type: ignore[operator]
+        return np.array(value), matrix, (forward - backward) / (2 * step)
 
     def parameter_derivative(self, state: np.ndarray, alpha0_deg: float) -> np.ndarray:
         """∂f/∂α0 [per deg] by a central difference of the polynomial coefficients.
@@ -96,7 +126,7 @@ class ParameterisedSystem:
         The coefficients are polynomials in α0 and sin α0 (smooth), so a step of
         1e-4 deg gives ~1e-9 relative error, far below the shooting tolerance.
         """
-        step = 1e-4
+        step = PARAMETER_STEP_DEG
         return (self(state, alpha0_deg + step) - self(state, alpha0_deg - step)) / (2 * step)
 
 

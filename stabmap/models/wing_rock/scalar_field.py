@@ -109,7 +109,8 @@ def _source(exponents: Exponents, with_jacobian: bool) -> str:
             lines.append("    g2_0 += -n2 * f1 - theta_ddot * d_det")
         rows_1.append(f"g1_{j} / det")
         rows_3.append(f"g2_{j} / det")
-    lines.append(f"    return ({', '.join(rows_1)}), ({', '.join(rows_3)})")
+    lines.append(f"    return (x1, phi_ddot, x3, theta_ddot), ({', '.join(rows_1)}), "
+                 f"({', '.join(rows_3)})")
     return "\n".join(lines) + "\n"
 
 
@@ -123,7 +124,8 @@ def compiled_field(exponents: Exponents, with_jacobian: bool) -> ScalarFunction:
         Monomial exponents of (φ, φ̇, θ, θ̇), in the order of the coefficients.
     with_jacobian
         False: ``field(x, coefficients, ratios) -> (φ̇, φ̈, θ̇, θ̈)``;
-        True: ``-> (row 1, row 3)`` of Df, each (∂/∂φ, ∂/∂φ̇, ∂/∂θ, ∂/∂θ̇)
+        True: ``-> (f, row 1, row 3)``: f as above (the same operations, hence
+        the same values) and rows 1 and 3 of Df, each (∂/∂φ, ∂/∂φ̇, ∂/∂θ, ∂/∂θ̇)
         (rows 0 and 2 are the constant e_2 and e_4).
 
     Notes
@@ -136,11 +138,6 @@ def compiled_field(exponents: Exponents, with_jacobian: bool) -> ScalarFunction:
     return namespace["field"]  # type: ignore[return-value]
 
 
-def jacobian_matrix(rows: tuple[Sequence[float], Sequence[float]]) -> np.ndarray:
+def jacobian_matrix(row_1: Sequence[float], row_3: Sequence[float]) -> np.ndarray:
     """Df (4, 4) from the two nontrivial rows returned by the compiled Jacobian."""
-    jac = np.zeros((4, 4))
-    jac[0, 1] = 1.0
-    jac[2, 3] = 1.0
-    jac[1] = rows[0]
-    jac[3] = rows[1]
-    return jac
+    return np.array([(0.0, 1.0, 0.0, 0.0), row_1, (0.0, 0.0, 0.0, 1.0), row_3])

@@ -41,6 +41,15 @@ class _VectorField:
         self.jacobian = jacobian
         self.parameter_derivative = parameter_derivative
         self.vectorized = vectorized
+        # an rhs object may compute f, Df and df/dp together (``rhs.linearise``,
+        # the same values as its three methods); used only where the
+        # derivatives given are that object's own methods
+        fused = getattr(rhs, "linearise", None)
+        own_jacobian = getattr(jacobian, "__self__", None) is rhs
+        self.fused: Callable[..., tuple] | None = (
+            fused if callable(fused) and own_jacobian else None
+        )
+        self.fused_sensitivity = getattr(parameter_derivative, "__self__", None) is rhs
 
     def value(self, state: np.ndarray, parameter: float) -> np.ndarray:
         return np.asarray(self.rhs(state, parameter), dtype=float)
@@ -58,6 +67,8 @@ class _VectorField:
         call when ``vectorized``. df/dp by a central difference in p (two calls).
         """
         n = state.size
+        if self.fused is not None and (self.fused_sensitivity or not with_sensitivity):
+            return self.fused(state, parameter, with_sensitivity)  # type: ignore[no-any-return]
         if self.jacobian is not None:
             value = self.value(state, parameter)
             matrix = np.asarray(self.jacobian(state, parameter), dtype=float)
