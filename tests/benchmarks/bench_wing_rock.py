@@ -3,13 +3,22 @@ and the bifurcation diagram (configs/wingrock_bifurcation.yaml) split into the
 simulation per alpha0 and the continuation.
 
 Plain script (``make bench``); prints wall and CPU times and ratios against a
-baseline measured in the same run.  The machine is shared: CPU times
-(``time.process_time``) are the reliable figures.
+baseline measured in the same run: the previous release (``git archive`` of
+``STABMAP_BASELINE_REF``, default main before the wing-rock speed work, run
+from a temporary folder on the same interpreter), repeats alternating
+(``STABMAP_BENCH_REPEAT``, default 3), minima printed.  The machine is shared:
+CPU times (``time.process_time``, ``getrusage`` of the children) are the
+reliable figures.
 """
 
 from __future__ import annotations
 
+import json
 import os
+import resource
+import subprocess
+import sys
+import tarfile
 import tempfile
 import time
 from pathlib import Path
@@ -21,6 +30,11 @@ from stabmap.models.wing_rock.aero import PRESETS
 
 AERO = PRESETS["appendix-b-uniform"]
 VEHICLE = equations.Vehicle()
+ROOT = Path(__file__).resolve().parents[2]
+CASE = ROOT / "configs" / "wingrock_bifurcation.yaml"
+# main when the wing-rock speed work began (issue 13); override to compare with another release
+BASELINE_REF = os.environ.get("STABMAP_BASELINE_REF", "0ad4d61")
+REPEAT = int(os.environ.get("STABMAP_BENCH_REPEAT", "3"))
 
 
 def _clock(function):  # noqa: ANN001, ANN202
@@ -65,6 +79,16 @@ def main() -> None:
         f"(max amplitude difference {np.degrees(difference):.1e} deg)"
     )
 
+    threshold = simulation.SCALAR_POINTS
+    simulation.SCALAR_POINTS = 0  # every batch through the numpy integrator
+    numpy_seconds, numpy_run = _clock(batched)
+    simulation.SCALAR_POINTS = threshold
+    same = all(np.array_equal(getattr(run.measures, k), getattr(numpy_run.measures, k),
+                              equal_nan=True) for k in simulation.CycleMeasures.__dataclass_fields__)
+    print(f"the same {sample.size} points through the numpy batch: {numpy_seconds:.2f} s, "
+          f"plain-float route (batches <= {threshold} points) x{numpy_seconds / batch_seconds:.1f}"
+          f" faster, measures bitwise equal: {same}")
+
     options = parameters.ContinuationOptions()
     seconds, found = _clock(lambda: cycles.continue_cycles(AERO, VEHICLE, 27.34, 40.0, options))
     points = sum(len(b.parameter) for b in found["branches"])
@@ -72,13 +96,17 @@ def main() -> None:
           f"({seconds / max(points, 1) * 1e3:.0f} ms per orbit)")
 
 
-def diagram() -> None:
-    """The 81-alpha0 diagram in one process: simulation per point, continuation apart."""
+def stages() -> dict[str, float]:
+    """The 81-alpha0 diagram in this process (one job): CPU of the grid and of finalize.
+
+    ``simulation`` is the engine's grid stage (the 81 points to their attractors,
+    chunk by chunk, plus the MTS columns), ``continuation`` its finalize (onset,
+    Hopf point, the periodic-orbit branches and their bifurcations).
+    """
     from stabmap.case import load_case
     from stabmap.sweep.engine import Engine
 
-    case = load_case(Path(__file__).resolve().parents[2] / "configs"
-                     / "wingrock_bifurcation.yaml")
+    case = load_case(CASE)
     engine = Engine(case, jobs=1)
     marks: dict[str, float] = {}
     collect, assemble = engine._collect, engine._assemble
@@ -96,13 +124,92 @@ def diagram() -> None:
     start = time.perf_counter()
     with tempfile.TemporaryDirectory() as directory:
         engine.run(Path(directory) / "diagram.h5")
+    marks["wall"] = time.perf_counter() - start
+    marks["points"] = case.size
+    return marks
+
+
+def _baseline_tree(directory: Path) -> Path | None:
+    """The baseline's ``stabmap`` package (``git archive``), unpacked into ``directory``."""
+    archive = directory / "baseline.tar"
+    done = subprocess.run(["git", "-C", str(ROOT), "archive", "-o", str(archive),
+                           BASELINE_REF, "stabmap"], capture_output=True)
+    if done.returncode != 0:
+        print(f"  (no baseline: git archive {BASELINE_REF} failed)")
+        return None
+    with tarfile.open(archive) as tar:
+        tar.extractall(directory / "baseline", filter="data")
+    return directory / "baseline"
+
+
+def _environment(tree: Path | None) -> dict[str, str]:
+    env = dict(os.environ)
+    if tree is not None:
+        env["PYTHONPATH"] = str(tree)
+    return env
+
+
+def _whole_run(output: Path, tree: Path | None) -> tuple[float, float]:
+    """(wall, CPU of the process and its workers) of ``stabmap run --jobs 2``."""
+    command = [sys.executable, "-c", "from stabmap.cli import app; app()", "run", str(CASE),
+               "-o", str(output), "--jobs", "2", "--overwrite", "--no-plot", "--quiet"]
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    start = time.perf_counter()
+    done = subprocess.run(command, env=_environment(tree), capture_output=True, text=True,
+                          cwd=tree or ROOT)
     wall = time.perf_counter() - start
-    print(f"bifurcation diagram, {case.size} alpha0, one process (load average "
-          f"{os.getloadavg()[0]:.1f} on {os.cpu_count()} cores): wall {wall:.1f} s; CPU: "
-          f"simulation {marks['simulation']:.1f} s ({marks['simulation'] / case.size:.2f} s "
-          f"per alpha0), continuation and finalize {marks['continuation']:.1f} s")
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    if done.returncode not in (0, 3):  # 3: finished, the divergent points recorded as such
+        raise RuntimeError(f"stabmap run failed ({done.returncode}): {done.stderr[-500:]}")
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    return wall, cpu
+
+
+def _stage_run(tree: Path | None) -> dict[str, float]:
+    """:func:`stages` in a fresh interpreter on ``tree`` (None: this tree)."""
+    done = subprocess.run([sys.executable, __file__, "--stages"], env=_environment(tree),
+                          capture_output=True, text=True, cwd=tree or ROOT, check=True)
+    return json.loads(done.stdout.strip().splitlines()[-1])
+
+
+def diagram() -> None:
+    """The bifurcation diagram: whole runs on 2 jobs and the stage split, against the baseline.
+
+    Repeats alternate between this tree and the baseline; minima are printed.
+    """
+    print(f"bifurcation diagram ({CASE.name}), baseline {BASELINE_REF}, minimum of {REPEAT}, "
+          f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
+    with tempfile.TemporaryDirectory() as folder:
+        directory = Path(folder)
+        tree = _baseline_tree(directory)
+        trees = {"this tree": None, "baseline": tree} if tree else {"this tree": None}
+        runs: dict[str, list[tuple[float, float]]] = {name: [] for name in trees}
+        split: dict[str, list[dict[str, float]]] = {name: [] for name in trees}
+        for _ in range(REPEAT):
+            for name, path in trees.items():
+                runs[name].append(_whole_run(directory / "diagram.h5", path))
+                split[name].append(_stage_run(path))
+    best = {}
+    for name in trees:
+        wall = min(r[0] for r in runs[name])
+        cpu = min(r[1] for r in runs[name])
+        simulation = min(s["simulation"] for s in split[name])
+        continuation = min(s["continuation"] for s in split[name])
+        points = split[name][0]["points"]
+        best[name] = (wall, cpu, simulation, continuation)
+        print(f"  {name}: --jobs 2 wall {wall:.1f} s, CPU {cpu:.1f} s; one job, CPU: simulation "
+              f"{simulation:.1f} s ({simulation / points * 1e3:.0f} ms per alpha0), "
+              f"continuation and finalize {continuation:.1f} s")
+    if "baseline" in best:
+        ours, base = best["this tree"], best["baseline"]
+        ratios = ", ".join(f"{label} x{b / o:.1f}" for label, o, b in zip(
+            ("wall", "CPU", "simulation", "continuation"), ours, base, strict=True))
+        print(f"  baseline / this tree: {ratios}")
 
 
 if __name__ == "__main__":
-    main()
-    diagram()
+    if "--stages" in sys.argv:
+        print(json.dumps(stages()))
+    else:
+        main()
+        diagram()

@@ -72,11 +72,13 @@ class ParameterisedSystem:
             coefficients = tuple(system.coefficients[:, :, 0].T.ravel().tolist())
             exponents = tuple(tuple(int(e) for e in row) for row in system.exponents)
             ratios = (float(system.izz_over_iyy[0]), float(system.n1[0]), float(system.n2[0]))
+            zeros = tuple(tuple(bool(c == 0.0) for c in row)
+                          for row in system.coefficients[:, :, 0])
             self._scalar_cache[key] = (
                 coefficients,
                 ratios,
-                compiled_field(exponents, False),
-                compiled_field(exponents, True),
+                compiled_field(exponents, False, zeros),  # type: ignore[arg-type]
+                compiled_field(exponents, True, zeros),  # type: ignore[arg-type]
             )
         return self._scalar_cache[key]
 

@@ -14,7 +14,9 @@ same order: powers ``x ** p``, monomials as left-to-right products over the
 four variables, sums in monomial order starting from ``0.0``, derivative
 factors ``e * x ** (e - 1)`` times the other variables' powers in increasing
 variable order.  Factors ``x ** 0 = 1.0`` are left out (multiplying by 1.0 is
-exact in IEEE arithmetic), so results are bitwise those of the loop
+exact in IEEE arithmetic), and so are terms whose coefficient is 0.0 (adding
+the resulting ±0.0 to the running sum is exact, see :func:`compiled_field`),
+so results are bitwise those of the loop
 (``tests/unit/test_wing_rock.py`` holds this).
 
 Equations (paper Eqs. 13-14)::
@@ -32,6 +34,7 @@ from functools import lru_cache
 import numpy as np
 
 Exponents = tuple[tuple[int, int, int, int], ...]
+Zeros = tuple[tuple[bool, ...], tuple[bool, ...]]  # coefficients of f̂1, f̂2 that are 0.0
 # (x (4,) as floats, coefficients (c1_0, c2_0, c1_1, c2_1, ...), (r, n1, n2)) -> ...
 ScalarFunction = Callable[[Sequence[float], Sequence[float], Sequence[float]], object]
 
@@ -56,7 +59,7 @@ def _sum(terms: list[str]) -> str:
     return " + ".join(["0.0"] + terms)
 
 
-def _source(exponents: Exponents, with_jacobian: bool) -> str:
+def _source(exponents: Exponents, with_jacobian: bool, zeros: Zeros) -> str:
     top = max([max(e) for e in exponents] + [1])
     lines = ["def field(x, coefficients, ratios):",
              "    x0, x1, x2, x3 = x",
@@ -71,9 +74,14 @@ def _source(exponents: Exponents, with_jacobian: bool) -> str:
     d2_terms: list[list[str]] = [[] for _ in range(4)]
     for m, exponent in enumerate(exponents):
         factors = [_power(i, e) for i, e in enumerate(exponent) if e]
+        if zeros[0][m] and zeros[1][m]:
+            continue
         lines.append(f"    m{m} = {_product(factors)}")
-        f1_terms.append(f"a{m} * m{m}")
-        f2_terms.append(f"b{m} * m{m}")
+        uses_a, uses_b = not zeros[0][m], not zeros[1][m]
+        if not (uses_a or uses_b):
+            continue
+        f1_terms += [f"a{m} * m{m}"] if uses_a else []
+        f2_terms += [f"b{m} * m{m}"] if uses_b else []
         if not with_jacobian:
             continue
         for j, e in enumerate(exponent):
@@ -83,8 +91,8 @@ def _source(exponents: Exponents, with_jacobian: bool) -> str:
             first = [] if e == 1 else [f"{e} * {_power(j, e - 1)}"]
             others = [_power(i, k) for i, k in enumerate(exponent) if i != j and k]
             lines.append(f"    r{m}_{j} = {_product(first + others)}")
-            d1_terms[j].append(f"a{m} * r{m}_{j}")
-            d2_terms[j].append(f"b{m} * r{m}_{j}")
+            d1_terms[j] += [f"a{m} * r{m}_{j}"] if uses_a else []
+            d2_terms[j] += [f"b{m} * r{m}_{j}"] if uses_b else []
     lines.append(f"    f1 = {_sum(f1_terms)}")
     lines.append(f"    f2 = {_sum(f2_terms)}")
     lines.append(_MASS_MATRIX.rstrip("\n"))
@@ -115,7 +123,8 @@ def _source(exponents: Exponents, with_jacobian: bool) -> str:
 
 
 @lru_cache(maxsize=8)
-def compiled_field(exponents: Exponents, with_jacobian: bool) -> ScalarFunction:
+def compiled_field(exponents: Exponents, with_jacobian: bool,
+                   zeros: Zeros | None = None) -> ScalarFunction:
     """The compiled f (``with_jacobian=False``) or Df of one monomial structure.
 
     Parameters
@@ -131,10 +140,18 @@ def compiled_field(exponents: Exponents, with_jacobian: bool) -> ScalarFunction:
     Notes
     -----
     ``coefficients`` interleaves f̂1 and f̂2 per monomial, ``ratios`` is
-    (n2/n3, n1, n2); all plain floats.
+    (n2/n3, n1, n2); all plain floats.  ``zeros`` marks coefficients that
+    are exactly 0.0 for every α0 the function will serve: their terms are
+    left out, which is exact (a running sum that starts ``0.0 + ...`` is
+    never -0.0, so adding ``0.0 * m = ±0.0`` leaves it bitwise unchanged for
+    finite m; an infinite monomial would give NaN instead of inf, in states
+    no step is accepted at).
     """
     namespace: dict[str, object] = {}
-    exec(compile(_source(exponents, with_jacobian), "<wing-rock field>", "exec"), namespace)  # noqa: S102
+    if zeros is None:
+        zeros = ((False,) * len(exponents), (False,) * len(exponents))
+    source = _source(exponents, with_jacobian, zeros)
+    exec(compile(source, "<wing-rock field>", "exec"), namespace)  # noqa: S102
     return namespace["field"]  # type: ignore[return-value]
 
 

@@ -57,26 +57,34 @@ class _PointwiseField:
 SCALAR_POINTS = 16
 
 
-def scalar_system(system: ExactSystem) -> ScalarSystem:
-    """:class:`_PointwiseField` as plain-float source for :func:`integrate_point`.
+def scalar_system(system: ExactSystem, point: int = 0) -> ScalarSystem:
+    """:class:`_PointwiseField` of one point as plain-float source for :func:`integrate_point`.
 
     The same operations in the same order: powers by repeated products, each
     monomial the left-to-right product of its non-trivial powers (the batched
     code multiplies by the exact 1.0 of ``x^0`` as well), f̂1, f̂2 summed in
-    monomial order from the first term (``np.add.accumulate``), and the exact
-    inverse of the mass matrix as in :meth:`_PointwiseField.__call__`.
+    monomial order (``np.add.accumulate``), and the exact inverse of the mass
+    matrix as in :meth:`_PointwiseField.__call__`.  Terms whose coefficient is
+    0.0 at this point are left out: adding their ±0.0 to a sum leaves it
+    unchanged but for the sign of an exactly zero sum (a state at rest, where
+    -0.0 and 0.0 compare and compute alike downstream) and for non-finite
+    monomials (in steps that are rejected either way).
     """
     exponents = tuple(tuple(int(e) for e in row) for row in system.exponents)
+    zeros = tuple(tuple(bool(c == 0.0) for c in row) for row in system.coefficients[:, :, point])
     top = max(max(row) for row in exponents)
     body = [f"{{t}}p{i}_1 = {{x}}{i}" for i in range(4)]
     for power in range(2, top + 1):
         body += [f"{{t}}p{i}_{power} = {{t}}p{i}_{power - 1} * {{x}}{i}" for i in range(4)]
     for m, row in enumerate(exponents):
+        if zeros[0][m] and zeros[1][m]:
+            continue
         factors = [f"{{t}}p{i}_{e}" for i, e in enumerate(row) if e]
         body.append(f"{{t}}m{m} = {' * '.join(factors) if factors else '1.0'}")
-    for name, letter in (("f1", "a"), ("f2", "b")):
-        terms = " + ".join(f"{letter}{m} * {{t}}m{m}" for m in range(len(exponents)))
-        body.append(f"{{t}}{name} = {terms}")
+    for name, letter, zero in (("f1", "a", zeros[0]), ("f2", "b", zeros[1])):
+        terms = " + ".join(f"{letter}{m} * {{t}}m{m}" for m in range(len(exponents))
+                           if not zero[m])
+        body.append(f"{{t}}{name} = {terms or '0.0'}")
     body += [
         "{t}m22 = 1.0 + ratio * {x}0 * {x}0",
         "{t}det = {t}m22 - n1n2 * {x}0 * {x}0",
@@ -89,7 +97,7 @@ def scalar_system(system: ExactSystem) -> ScalarSystem:
         f"b{m}" for m in range(len(exponents))
     )
     return ScalarSystem(4, tuple(body), names + ("ratio", "n1n2", "n1", "n2"),
-                        ("wing-rock exact system", exponents))
+                        ("wing-rock exact system", exponents, zeros))
 
 
 def _scalar_parameters(system: ExactSystem) -> list[list[float]]:
@@ -196,14 +204,13 @@ def _integrate_points(
     )
     from stabmap.numerics.scalar_ode import integrate_point
 
-    source = scalar_system(system)
     start = np.asarray(initial_state, dtype=float)
     times = np.asarray(time, dtype=float)
     states = np.empty((4, system.size, times.size))
     status = np.empty(system.size, dtype=np.int8)
     for j, parameters in enumerate(_scalar_parameters(system)):
         states[:, j], status[j], _, _, _ = integrate_point(
-            source, parameters, start[:, j].tolist(), times, rtol, atol,
+            scalar_system(system, j), parameters, start[:, j].tolist(), times, rtol, atol,
             divergence_bound=divergence_bound, divergence_components=(0, 2),
         )
     diverged = (status == STATUS_DIVERGED) | np.any(
