@@ -182,6 +182,18 @@ def _loop_field(system, state):  # noqa: ANN001, ANN202
     return np.array([values[1], phi_ddot, values[3], theta_ddot]), jac
 
 
+
+def test_exact_system_of_a_batch_is_bitwise_that_of_each_point():
+    """ParameterisedSystem builds alpha0 and alpha0 +- step in one batch: each must be
+    the system built alone."""
+    alpha0_deg = np.array([27.34 - 1e-4, 27.34, 27.34 + 1e-4, 35.123])
+    batch = equations.exact_system(UNIFORM, VEHICLE, np.radians(alpha0_deg))
+    for i, value in enumerate(alpha0_deg):
+        alone = equations.exact_system(UNIFORM, VEHICLE, np.radians([value]))
+        assert np.array_equal(alone.exponents, batch.exponents)
+        for name in ("coefficients", "n1", "n2", "izz_over_iyy"):
+            assert np.array_equal(getattr(alone, name)[..., 0], getattr(batch, name)[..., i])
+
 @pytest.mark.parametrize("aero", [UNIFORM, DIMENSIONAL], ids=["uniform", "dimensional"])
 def test_compiled_scalar_field_is_bitwise_the_monomial_loop(aero):
     """The unrolled code of scalar_field does the loop's arithmetic in the loop's order."""

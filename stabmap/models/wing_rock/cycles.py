@@ -48,14 +48,25 @@ class ParameterisedSystem:
         self.cache_size = cache_size
         self._cache: dict[float, ExactSystem] = {}
         self._scalar_cache: dict[float, tuple] = {}
+        self._linear_cache: dict[float, tuple] = {}
 
     def system(self, alpha0_deg: float) -> ExactSystem:
         key = float(alpha0_deg)
         if key not in self._cache:
+            self._build([key])
+        return self._cache[key]
+
+    def _build(self, keys: list[float]) -> None:
+        """The exact systems of several α0 [deg] from one batched :func:`exact_system`.
+
+        Its coefficients are elementwise in α0, so each point's system is
+        bitwise the one built alone (tested).
+        """
+        batch = exact_system(self.aero, self.vehicle, np.radians(keys))
+        for i, key in enumerate(keys):
             if len(self._cache) >= self.cache_size:
                 self._cache.pop(next(iter(self._cache)))
-            self._cache[key] = exact_system(self.aero, self.vehicle, np.radians([key]))
-        return self._cache[key]
+            self._cache[key] = batch.subset(np.array([i]))
 
     def _scalar(self, alpha0_deg: float) -> tuple:
         """Plain-float form of one point's system: the shooting calls it per state,
@@ -109,18 +120,34 @@ class ParameterisedSystem:
         this instead of the three when the Jacobian and parameter derivative
         it was given are this object's own.
         """
-        coefficients, ratios, _, field = self._scalar(alpha0_deg)
+        centre, plus, minus = self._linearisation_terms(alpha0_deg)
+        coefficients, ratios, _, field = centre
         values = np.asarray(state, dtype=float).tolist()
         value, row_1, row_3 = field(values, coefficients, ratios)  # type: ignore[misc]
         matrix = jacobian_matrix(row_1, row_3)
         if not with_sensitivity:
             return np.array(value), matrix, None
         step = PARAMETER_STEP_DEG
-        plus = self._scalar(alpha0_deg + step)
-        minus = self._scalar(alpha0_deg - step)
         forward = np.array(plus[2](values, plus[0], plus[1]))  # type: ignore[operator]
         backward = np.array(minus[2](values, minus[0], minus[1]))  # type: ignore[operator]
         return np.array(value), matrix, (forward - backward) / (2 * step)
+
+    def _linearisation_terms(self, alpha0_deg: float) -> tuple[tuple, tuple, tuple]:
+        """:meth:`_scalar` at α0 and α0 ± the difference step, the three systems built
+        together (one batched :func:`exact_system` for those not cached)."""
+        key = float(alpha0_deg)
+        entry = self._linear_cache.get(key)
+        if entry is None:
+            step = PARAMETER_STEP_DEG
+            keys = [key, float(alpha0_deg + step), float(alpha0_deg - step)]
+            missing = [k for k in keys if k not in self._scalar_cache and k not in self._cache]
+            if missing:
+                self._build(missing)
+            entry = (self._scalar(keys[0]), self._scalar(keys[1]), self._scalar(keys[2]))
+            if len(self._linear_cache) >= self.cache_size:
+                self._linear_cache.pop(next(iter(self._linear_cache)))
+            self._linear_cache[key] = entry
+        return entry
 
     def parameter_derivative(self, state: np.ndarray, alpha0_deg: float) -> np.ndarray:
         """∂f/∂α0 [per deg] by a central difference of the polynomial coefficients.
