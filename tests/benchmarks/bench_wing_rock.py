@@ -38,14 +38,16 @@ REPEAT = int(os.environ.get("STABMAP_BENCH_REPEAT", "3"))
 
 
 def _clock(function):  # noqa: ANN001, ANN202
-    start = time.perf_counter()
+    """(CPU seconds of this process, value): the machine is shared, wall time is not."""
+    start = time.process_time()
     value = function()
-    return time.perf_counter() - start, value
+    return time.process_time() - start, value
 
 
 def main() -> None:
     alpha0 = np.radians(np.arange(20.0, 40.001, 0.25))
     seconds, _ = _clock(lambda: mts.mts_coefficients(cubic.cubic_model(AERO, VEHICLE, alpha0)))
+    print("CPU times of this process:")
     print(f"MTS coefficients, {alpha0.size} points: {seconds * 1e3:.1f} ms")
     seconds, _ = _clock(lambda: cycles.p1_normal_form(cubic.cubic_model(AERO, VEHICLE, alpha0)))
     print(f"p1 by Lyapunov coefficient, {alpha0.size} points: {seconds:.2f} s")

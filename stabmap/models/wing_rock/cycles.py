@@ -127,10 +127,12 @@ class ParameterisedSystem:
         matrix = jacobian_matrix(row_1, row_3)
         if not with_sensitivity:
             return np.array(value), matrix, None
-        step = PARAMETER_STEP_DEG
-        forward = np.array(plus[2](values, plus[0], plus[1]))  # type: ignore[operator]
-        backward = np.array(minus[2](values, minus[0], minus[1]))  # type: ignore[operator]
-        return np.array(value), matrix, (forward - backward) / (2 * step)
+        two_steps = 2 * PARAMETER_STEP_DEG
+        forward = plus[2](values, plus[0], plus[1])  # type: ignore[operator]
+        backward = minus[2](values, minus[0], minus[1])  # type: ignore[operator]
+        # the IEEE operations of parameter_derivative's numpy (f+ - f-) / (2 step)
+        sensitivity = [(a - b) / two_steps for a, b in zip(forward, backward, strict=True)]
+        return np.array(value), matrix, np.array(sensitivity)
 
     def _linearisation_terms(self, alpha0_deg: float) -> tuple[tuple, tuple, tuple]:
         """:meth:`_scalar` at α0 and α0 ± the difference step, the three systems built

@@ -122,12 +122,10 @@ def _flow(
 
     def augmented(_time: float, y: np.ndarray) -> np.ndarray:
         value, a, sensitivity = field_.linearise(y[:n], parameter, with_sensitivity)
-        out = np.empty(size)
-        out[:n] = value
-        out[n : n + n * n] = (a @ y[n : n + n * n].reshape(n, n)).ravel()
-        if sensitivity is not None:
-            out[n + n * n :] = a @ y[n + n * n :] + sensitivity
-        return out
+        transition = (a @ y[n : n + n * n].reshape(n, n)).ravel()
+        if sensitivity is None:
+            return np.concatenate((value, transition))
+        return np.concatenate((value, transition, a @ y[n + n * n :] + sensitivity))
 
     def augmented_jacobian(_time: float, y: np.ndarray) -> np.ndarray:
         # second derivatives dropped: exact enough for the implicit solvers' Newton
