@@ -224,8 +224,10 @@ def integrate_point(
         # np.maximum would give NaN for a NaN y_new; that step is rejected either way
         return [atol + max(abs(a[i]), abs(b[i])) * rtol for i in range(dim)]
 
+    bound = math.inf if divergence_bound is None else divergence_bound
+
     def beyond(state: Sequence[float]) -> bool:
-        return not all(abs(state[i]) < divergence_bound for i in divergence_components)
+        return not all(abs(state[i]) < bound for i in divergence_components)
 
     check = divergence_bound is not None and len(divergence_components) > 0
     f = _field(system, attempt, parameters, y)

@@ -85,8 +85,9 @@ def main() -> None:
     simulation.SCALAR_POINTS = 0  # every batch through the numpy integrator
     numpy_seconds, numpy_run = _clock(batched)
     simulation.SCALAR_POINTS = threshold
+    keys = simulation.CycleMeasures.__dataclass_fields__
     same = all(np.array_equal(getattr(run.measures, k), getattr(numpy_run.measures, k),
-                              equal_nan=True) for k in simulation.CycleMeasures.__dataclass_fields__)
+                              equal_nan=True) for k in keys)
     print(f"the same {sample.size} points through the numpy batch: {numpy_seconds:.2f} s, "
           f"plain-float route (batches <= {threshold} points) x{numpy_seconds / batch_seconds:.1f}"
           f" faster, measures bitwise equal: {same}")

@@ -30,7 +30,6 @@ from stabmap.models.wing_rock.equations import (
 from stabmap.models.wing_rock.parameters import ContinuationOptions
 from stabmap.models.wing_rock.scalar_field import compiled_field, jacobian_matrix
 
-
 PARAMETER_STEP_DEG = 1e-4  # central difference of ∂f/∂α0 (see parameter_derivative)
 
 
