@@ -202,6 +202,10 @@ def integrate_point(
     max_steps
         Accepted steps before ``STATUS_MAX_STEPS``.
 
+    The right-hand side is autonomous (``system.body`` does not see t), the
+    largest step unbounded and the first step chosen per point: the settings
+    of ``integrate_batch`` that this function reproduces.
+
     Returns
     -------
     states, status, steps, rejected, t_stop
@@ -230,8 +234,8 @@ def integrate_point(
         return not all(abs(state[i]) < bound for i in divergence_components)
 
     check = divergence_bound is not None and len(divergence_components) > 0
-    f = _field(system, attempt, parameters, y)
-    h_abs = _initial_step(system, attempt, parameters, t0, y, f, t_end - t0, rtol, atol)
+    f = _field(system, parameters, y)
+    h_abs = _initial_step(system, parameters, t0, y, f, t_end - t0, rtol, atol)
     if check and beyond(y):
         status = STATUS_DIVERGED
     t = t0
@@ -303,7 +307,7 @@ def _horner(row: Sequence[float], x: float) -> float:
     return value
 
 
-def _field(system: ScalarSystem, attempt: Callable, parameters: Sequence[float],
+def _field(system: ScalarSystem, parameters: Sequence[float],
            y: tuple[float, ...]) -> tuple[float, ...]:
     """f(y) alone, through the compiled right-hand side of a one-off function."""
     key = ("field", system.key)
@@ -320,7 +324,7 @@ def _field(system: ScalarSystem, attempt: Callable, parameters: Sequence[float],
     return _COMPILED[key][0](y, parameters)  # type: ignore[no-any-return]
 
 
-def _initial_step(system: ScalarSystem, attempt: Callable, parameters: Sequence[float],
+def _initial_step(system: ScalarSystem, parameters: Sequence[float],
                   t0: float, y0: tuple[float, ...], f0: tuple[float, ...], interval: float,
                   rtol: float, atol: float) -> float:
     """Hairer II.4 as ``batched_ode._initial_step`` (max_step infinite)."""
@@ -330,7 +334,7 @@ def _initial_step(system: ScalarSystem, attempt: Callable, parameters: Sequence[
     d1 = math.sqrt(_squared_norm([f0[i] / scale[i] for i in range(dim)]) / dim)
     h0 = 1e-6 if (d0 < 1e-5 or d1 < 1e-5) else 0.01 * d0 / d1
     h0 = min(h0, interval)
-    f1 = _field(system, attempt, parameters, tuple(y0[i] + h0 * f0[i] for i in range(dim)))
+    f1 = _field(system, parameters, tuple(y0[i] + h0 * f0[i] for i in range(dim)))
     d2 = math.sqrt(_squared_norm([(f1[i] - f0[i]) / scale[i] for i in range(dim)]) / dim) / h0
     if d1 <= 1e-15 and d2 <= 1e-15:
         h1 = max(1e-6, h0 * 1e-3)
