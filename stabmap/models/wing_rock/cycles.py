@@ -28,6 +28,9 @@ from stabmap.models.wing_rock.equations import (
     exact_system,
 )
 from stabmap.models.wing_rock.parameters import ContinuationOptions
+from stabmap.models.wing_rock.scalar_field import compiled_field, jacobian_matrix
+
+PARAMETER_STEP_DEG = 1e-4  # central difference of ∂f/∂α0 (see parameter_derivative)
 
 
 class ParameterisedSystem:
@@ -44,94 +47,108 @@ class ParameterisedSystem:
         self.cache_size = cache_size
         self._cache: dict[float, ExactSystem] = {}
         self._scalar_cache: dict[float, tuple] = {}
+        self._linear_cache: dict[float, tuple] = {}
 
     def system(self, alpha0_deg: float) -> ExactSystem:
         key = float(alpha0_deg)
         if key not in self._cache:
+            self._build([key])
+        return self._cache[key]
+
+    def _build(self, keys: list[float]) -> None:
+        """The exact systems of several α0 [deg] from one batched :func:`exact_system`.
+
+        Its coefficients are elementwise in α0, so each point's system is
+        bitwise the one built alone (tested).
+        """
+        batch = exact_system(self.aero, self.vehicle, np.radians(keys))
+        for i, key in enumerate(keys):
             if len(self._cache) >= self.cache_size:
                 self._cache.pop(next(iter(self._cache)))
-            self._cache[key] = exact_system(self.aero, self.vehicle, np.radians([key]))
-        return self._cache[key]
+            self._cache[key] = batch.subset(np.array([i]))
 
     def _scalar(self, alpha0_deg: float) -> tuple:
         """Plain-float form of one point's system: the shooting calls it per state,
-        where numpy's per-call overhead would dominate (about 5x slower)."""
+        where numpy's per-call overhead would dominate (about 5x slower).
+
+        (coefficients interleaved f̂1, f̂2 per monomial, (n2/n3, n1, n2), f, Df):
+        the compiled straight-line code of :mod:`.scalar_field` and its arguments.
+        """
         key = float(alpha0_deg)
         if key not in self._scalar_cache:
             if len(self._scalar_cache) >= self.cache_size:
                 self._scalar_cache.pop(next(iter(self._scalar_cache)))
             system = self.system(key)
-            terms = [
-                (
-                    float(system.coefficients[0, m, 0]),
-                    float(system.coefficients[1, m, 0]),
-                    tuple(int(e) for e in system.exponents[m]),
-                )
-                for m in range(system.exponents.shape[0])
-            ]
+            coefficients = tuple(system.coefficients[:, :, 0].T.ravel().tolist())
+            exponents = tuple(tuple(int(e) for e in row) for row in system.exponents)
             ratios = (float(system.izz_over_iyy[0]), float(system.n1[0]), float(system.n2[0]))
-            self._scalar_cache[key] = (terms, ratios, int(system.exponents.max()))
+            zeros = tuple(tuple(bool(c == 0.0) for c in row)
+                          for row in system.coefficients[:, :, 0])
+            self._scalar_cache[key] = (
+                coefficients,
+                ratios,
+                compiled_field(exponents, False, zeros),  # type: ignore[arg-type]
+                compiled_field(exponents, True, zeros),  # type: ignore[arg-type]
+            )
         return self._scalar_cache[key]
 
     def __call__(self, state: np.ndarray, alpha0_deg: float) -> np.ndarray:
         x = np.asarray(state, dtype=float)
         if x.ndim == 2:
             return self.system(alpha0_deg).derivative(x.T).T
-        terms, (r, n1, n2), top = self._scalar(alpha0_deg)
-        values = x.tolist()
-        powers = [[v**p for p in range(top + 1)] for v in values]
-        f1 = f2 = 0.0
-        for c1, c2, (e0, e1, e2, e3) in terms:
-            monomial = powers[0][e0] * powers[1][e1] * powers[2][e2] * powers[3][e3]
-            f1 += c1 * monomial
-            f2 += c2 * monomial
-        phi = values[0]
-        m22 = 1.0 + r * phi * phi
-        det = m22 - n1 * n2 * phi * phi
-        return np.array(
-            [values[1], (m22 * f1 - n1 * phi * f2) / det, values[3], (f2 - n2 * phi * f1) / det]
-        )
+        coefficients, ratios, field, _ = self._scalar(alpha0_deg)
+        return np.array(field(x.tolist(), coefficients, ratios))
 
     def jacobian(self, state: np.ndarray, alpha0_deg: float) -> np.ndarray:
         """Exact Df, shape (4, 4) (plain-float evaluation, see :meth:`_scalar`)."""
-        terms, (r, n1, n2), top = self._scalar(alpha0_deg)
+        coefficients, ratios, _, field = self._scalar(alpha0_deg)
         values = np.asarray(state, dtype=float).tolist()
-        powers = [[v**p for p in range(top + 1)] for v in values]
-        f1 = f2 = 0.0
-        df1 = [0.0, 0.0, 0.0, 0.0]
-        df2 = [0.0, 0.0, 0.0, 0.0]
-        for c1, c2, exponent in terms:
-            factors = [powers[i][exponent[i]] for i in range(4)]
-            monomial = factors[0] * factors[1] * factors[2] * factors[3]
-            f1 += c1 * monomial
-            f2 += c2 * monomial
-            for j in range(4):
-                e = exponent[j]
-                if e:
-                    rest = e * powers[j][e - 1]
-                    for i in range(4):
-                        if i != j:
-                            rest *= factors[i]
-                    df1[j] += c1 * rest
-                    df2[j] += c2 * rest
-        phi = values[0]
-        m22 = 1.0 + r * phi * phi
-        det = m22 - n1 * n2 * phi * phi
-        phi_ddot = (m22 * f1 - n1 * phi * f2) / det
-        theta_ddot = (f2 - n2 * phi * f1) / det
-        d_det = 2 * (r - n1 * n2) * phi
-        jac = np.zeros((4, 4))
-        jac[0, 1] = 1.0
-        jac[2, 3] = 1.0
-        for j in range(4):
-            g1 = m22 * df1[j] - n1 * phi * df2[j]
-            g2 = df2[j] - n2 * phi * df1[j]
-            if j == 0:
-                g1 += 2 * r * phi * f1 - n1 * f2 - phi_ddot * d_det
-                g2 += -n2 * f1 - theta_ddot * d_det
-            jac[1, j] = g1 / det
-            jac[3, j] = g2 / det
-        return jac
+        _, row_1, row_3 = field(values, coefficients, ratios)  # type: ignore[misc]
+        return jacobian_matrix(row_1, row_3)
+
+    def linearise(
+        self, state: np.ndarray, alpha0_deg: float, with_sensitivity: bool
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+        """(f, Df, ∂f/∂α0 or None) in one pass: bitwise ``self(state)``,
+        :meth:`jacobian` and :meth:`parameter_derivative`.
+
+        The shooting's variational equations ask for the three at every stage
+        of every step; one compiled call gives f and Df together (the same
+        operations as the separate calls), two more give f at α0 ± the step.
+        :class:`~stabmap.numerics.periodic_orbits.flow._VectorField` calls
+        this instead of the three when the Jacobian and parameter derivative
+        it was given are this object's own.
+        """
+        centre, plus, minus = self._linearisation_terms(alpha0_deg)
+        coefficients, ratios, _, field = centre
+        values = np.asarray(state, dtype=float).tolist()
+        value, row_1, row_3 = field(values, coefficients, ratios)  # type: ignore[misc]
+        matrix = jacobian_matrix(row_1, row_3)
+        if not with_sensitivity:
+            return np.array(value), matrix, None
+        two_steps = 2 * PARAMETER_STEP_DEG
+        forward = plus[2](values, plus[0], plus[1])  # type: ignore[operator]
+        backward = minus[2](values, minus[0], minus[1])  # type: ignore[operator]
+        # the IEEE operations of parameter_derivative's numpy (f+ - f-) / (2 step)
+        sensitivity = [(a - b) / two_steps for a, b in zip(forward, backward, strict=True)]
+        return np.array(value), matrix, np.array(sensitivity)
+
+    def _linearisation_terms(self, alpha0_deg: float) -> tuple[tuple, tuple, tuple]:
+        """:meth:`_scalar` at α0 and α0 ± the difference step, the three systems built
+        together (one batched :func:`exact_system` for those not cached)."""
+        key = float(alpha0_deg)
+        entry = self._linear_cache.get(key)
+        if entry is None:
+            step = PARAMETER_STEP_DEG
+            keys = [key, float(alpha0_deg + step), float(alpha0_deg - step)]
+            missing = [k for k in keys if k not in self._scalar_cache and k not in self._cache]
+            if missing:
+                self._build(missing)
+            entry = (self._scalar(keys[0]), self._scalar(keys[1]), self._scalar(keys[2]))
+            if len(self._linear_cache) >= self.cache_size:
+                self._linear_cache.pop(next(iter(self._linear_cache)))
+            self._linear_cache[key] = entry
+        return entry
 
     def parameter_derivative(self, state: np.ndarray, alpha0_deg: float) -> np.ndarray:
         """∂f/∂α0 [per deg] by a central difference of the polynomial coefficients.
@@ -139,7 +156,7 @@ class ParameterisedSystem:
         The coefficients are polynomials in α0 and sin α0 (smooth), so a step of
         1e-4 deg gives ~1e-9 relative error, far below the shooting tolerance.
         """
-        step = 1e-4
+        step = PARAMETER_STEP_DEG
         return (self(state, alpha0_deg + step) - self(state, alpha0_deg - step)) / (2 * step)
 
 

@@ -41,6 +41,15 @@ class _VectorField:
         self.jacobian = jacobian
         self.parameter_derivative = parameter_derivative
         self.vectorized = vectorized
+        # an rhs object may compute f, Df and df/dp together (``rhs.linearise``,
+        # the same values as its three methods); used only where the
+        # derivatives given are that object's own methods
+        fused = getattr(rhs, "linearise", None)
+        own_jacobian = getattr(jacobian, "__self__", None) is rhs
+        self.fused: Callable[..., tuple] | None = (
+            fused if callable(fused) and own_jacobian else None
+        )
+        self.fused_sensitivity = getattr(parameter_derivative, "__self__", None) is rhs
 
     def value(self, state: np.ndarray, parameter: float) -> np.ndarray:
         return np.asarray(self.rhs(state, parameter), dtype=float)
@@ -58,6 +67,8 @@ class _VectorField:
         call when ``vectorized``. df/dp by a central difference in p (two calls).
         """
         n = state.size
+        if self.fused is not None and (self.fused_sensitivity or not with_sensitivity):
+            return self.fused(state, parameter, with_sensitivity)  # type: ignore[no-any-return]
         if self.jacobian is not None:
             value = self.value(state, parameter)
             matrix = np.asarray(self.jacobian(state, parameter), dtype=float)
@@ -111,12 +122,10 @@ def _flow(
 
     def augmented(_time: float, y: np.ndarray) -> np.ndarray:
         value, a, sensitivity = field_.linearise(y[:n], parameter, with_sensitivity)
-        out = np.empty(size)
-        out[:n] = value
-        out[n : n + n * n] = (a @ y[n : n + n * n].reshape(n, n)).ravel()
-        if sensitivity is not None:
-            out[n + n * n :] = a @ y[n + n * n :] + sensitivity
-        return out
+        transition = (a @ y[n : n + n * n].reshape(n, n)).ravel()
+        if sensitivity is None:
+            return np.concatenate((value, transition))
+        return np.concatenate((value, transition, a @ y[n + n * n :] + sensitivity))
 
     def augmented_jacobian(_time: float, y: np.ndarray) -> np.ndarray:
         # second derivatives dropped: exact enough for the implicit solvers' Newton
