@@ -190,3 +190,46 @@ def test_chart_edges_are_sign_changes_on_any_axis_order(tmp_path, spacing: str) 
         ascending_lower, ascending_upper = run(base, "ascending")
         np.testing.assert_allclose(lower, ascending_lower, rtol=0, atol=tolerance)
         np.testing.assert_allclose(upper, ascending_upper, rtol=0, atol=tolerance)
+
+
+def _beal_probe(thrust: float, tolerance: float):  # noqa: ANN202
+    """``probe(row, x)`` of one row of the 12,000-point chart of bench_floquet."""
+    from stabmap.models.beam_thrust.point_stability import evaluate_points
+    from stabmap.models.beam_thrust.pulsating_options import PulsatingOptions as Options
+
+    solver = Options(method="floquet", edge_tolerance=tolerance)
+    fixed = {"modes": 2, "control_gain": 1.0, "sensor_station": 0.5, "thrust_ratio": 0.1,
+             "longitudinal_frequency": 100.0, "thrust": thrust}
+
+    def probe(row: np.ndarray, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        points = {name: np.full(x.size, value) for name, value in fixed.items()}
+        out = evaluate_points(dict(points, forcing_frequency=x), solver)
+        ok = out["status"] == 0
+        return ((out["stable"] == 0) | ~ok, np.where(ok, out["stability_margin"], np.nan),
+                np.where(ok, out["edge_indicator"], np.nan))
+
+    return probe
+
+
+def test_crowded_grid_bracket_keeps_the_zero_nearest_the_unstable_end() -> None:
+    """Row 54 of the 12,000-point chart (T0 = 0.5 + 54 * 26/59): the grid bracket
+    [0.05, 0.0849] holds three unstable stretches; the edge must be the first zero
+    above the unstable end 0.05 (0.0529), or the interval claims stable points
+    unstable (the batched rounds returned 0.0706: a stall sectioned from stale ends)."""
+    probe = _beal_probe(0.5 + 54 * 26.0 / 59.0, 1e-8)
+    lower, upper = 0.05, 0.05 + 6.95 / 199.0
+    # the grid neighbour above is the free third point, as in locate_intervals
+    third = lower + 2 * 6.95 / 199.0
+    _, _, edge = probe(np.zeros(3, int), np.array([lower, upper, third]))
+    refiner = EdgeRefiner(1e-8)
+    refiner.add(np.zeros(1, int), np.array([lower]), np.array([upper]), edge[:1], edge[1:2],
+                np.array([False]), np.array([third]), edge[2:])
+    while True:
+        row, x = refiner.request()
+        if x.size == 0:
+            break
+        refiner.receive(probe(row, x))
+    located = refiner.results()[0]
+    samples = np.linspace(lower, located - 1e-8, 400)
+    unstable, _, _ = probe(np.zeros(samples.size, int), samples)
+    assert unstable.all(), f"edge {located}: stable at {samples[~unstable][:3]}"

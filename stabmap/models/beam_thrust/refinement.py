@@ -28,6 +28,9 @@ _SECTIONS = 3
 # a sectioned bracket returns to interpolation where the parabola through three of
 # its points predicts the fourth to this fraction of their largest |indicator|
 _SMOOTH = 0.05
+# a move of the unstable end longer than this fraction of the first bracket is
+# looked back on (see EdgeRefiner._looked_back)
+_LOOK_FRACTION = 0.25
 # float64 brackets close within ~2100 halvings (1e308 down to the smallest subnormal)
 _MAX_ROUNDS = 2200
 
@@ -213,18 +216,25 @@ class EdgeRefiner:
             self._request.append((_EXTEND, extend, trial))
             rows.append(self.row[extend])
             xs.append(trial)
+        # chosen before the iteration points, which switch stalled brackets to sections
+        sectioned = {mode: np.nonzero(self.mode == mode)[0] for mode in (_SECTION, _FLAG)}
         iterate = np.nonzero(self.mode == _ITERATE)[0]
         if iterate.size:
-            points = np.concatenate([self._iteration_points(iterate),
-                                     self.look_back[iterate, None]], axis=1)
+            points = self._iteration_points(iterate)
+            # a bracket that stalled is sectioned in this round already, from its
+            # present ends, and asks for no iteration point
+            stalled = self.mode[iterate] == _SECTION
+            sectioned[_SECTION] = np.concatenate([sectioned[_SECTION], iterate[stalled]])
+            iterate, points = iterate[~stalled], points[~stalled]
+        if iterate.size:
+            points = np.concatenate([points, self.look_back[iterate, None]], axis=1)
             self._request.append((_ITERATE, iterate, points))
             for column in range(points.shape[1]):
                 use = np.isfinite(points[:, column])
                 rows.append(self.row[iterate[use]])
                 xs.append(points[use, column])
         fractions = np.arange(1, _SECTIONS + 1) / (_SECTIONS + 1)
-        for mode in (_SECTION, _FLAG):
-            index = np.nonzero(self.mode == mode)[0]
+        for mode, index in sectioned.items():
             if not index.size:
                 continue
             points = self.lo[index, None] + fractions[None, :] * (self.hi - self.lo)[index, None]
@@ -300,11 +310,11 @@ class EdgeRefiner:
         # (superlinear convergence does both; a jump or a double root neither)
         stalled = (width > 0.5 * self.history[slot, index]) & (
             np.minimum(np.abs(f_lo), np.abs(f_hi)) > 0.0625 * self.value_history[slot, index])
-        stalled &= ~at_end
+        # a pending look-back goes first (it may move the bracket back)
+        stalled &= ~at_end & ~np.isfinite(self.look_back[index])
         # not superlinear here (a jump where the indicator switches branch, an undefined
-        # point): equal sections from the next round on, this round's point halves
+        # point): equal sections from this round on (see request)
         self.mode[index[stalled]] = _SECTION
-        estimate = np.where(stalled, 0.5 * lo + 0.5 * hi, estimate)
         half = 0.49 * self.xtol
         straddle = usable & ~stalled & ~at_end & (np.abs(quadratic - secant) <= 0.25 * self.xtol)
         left = np.where(straddle, np.maximum(estimate - half, lo + 0.25 * half), estimate)
@@ -317,14 +327,15 @@ class EdgeRefiner:
     def _iterated(self, index: np.ndarray, points: np.ndarray, values: np.ndarray) -> None:
         """New brackets from the probed points: the sign change next to the estimate; after
         the first round, the look-back point (see :meth:`_looked_back`)."""
-        first = self.rounds[index] == 0
         old_unstable = np.where(self.f_lo[index] < 0.0, self.lo[index], self.hi[index])
         old_value = np.where(self.f_lo[index] < 0.0, self.f_lo[index], self.f_hi[index])
         self._update(index, points[:, :2], values[:, :2])
         back = self._looked_back(index, points[:, 2], values[:, 2])
-        # the first probe moved the unstable end: look back half-way next round
+        # a probe moved the unstable end across unseen ground: look back half-way next round
         new_unstable = np.where(self.f_lo[index] < 0.0, self.lo[index], self.hi[index])
-        look = first & ~back & (new_unstable != old_unstable) & (self.mode[index] == _ITERATE)
+        moved = np.abs(new_unstable - old_unstable) > _LOOK_FRACTION * (
+            self.start_hi[index] - self.start_lo[index])
+        look = ~back & moved & (self.mode[index] == _ITERATE)
         self.look_back[index] = np.where(look, 0.5 * old_unstable + 0.5 * new_unstable, np.nan)
         self.look_end[index] = old_unstable
         self.look_value[index] = old_value
