@@ -7,6 +7,8 @@ sequential rounds.
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -233,3 +235,26 @@ def test_crowded_grid_bracket_keeps_the_zero_nearest_the_unstable_end() -> None:
     samples = np.linspace(lower, located - 1e-8, 400)
     unstable, _, _ = probe(np.zeros(samples.size, int), samples)
     assert unstable.all(), f"edge {located}: stable at {samples[~unstable][:3]}"
+
+
+@pytest.mark.xfail(strict=True, reason="issue 13: the parabolic narrow-region search settles on "
+                   "the zero-width dip at 0.65785 and misses the region beside it (open)")
+def test_fig7_row_117_window_with_a_touching_dip_finds_the_region_beside_it(tmp_path) -> None:
+    """Fig. 7 (configs/beal_fig7.yaml), row 117 (T0 = 0.5 + 117 * 26/119): the window
+    around the locus 0.66212 holds no unstable grid sample, a zero-width touch of
+    the margin at 0.65785 and an unstable region [0.654099, 0.654952] (8.5e-4 wide)
+    that the golden-section search of 0ad4d61 found."""
+    import yaml
+
+    from stabmap.case import load_case
+    from stabmap.sweep.engine import Engine
+
+    case = yaml.safe_load((Path(__file__).parents[2] / "configs" / "beal_fig7.yaml").read_text())
+    case.pop("output")
+    case["sweep"]["thrust"] = {"values": [0.5 + 117 * 26.0 / 119.0]}
+    path = tmp_path / "row117.yaml"
+    path.write_text(yaml.safe_dump(case))
+    result = Engine(load_case(path), jobs=1).run(tmp_path / "row117.h5")
+    lower, upper = result.variables["unstable_lo"][0], result.variables["unstable_hi"][0]
+    found = (np.abs(lower - 0.654099) < 1e-5) & (np.abs(upper - 0.654952) < 1e-5)
+    assert found.any(), list(zip(lower, upper, strict=True))
