@@ -335,7 +335,10 @@ class EdgeRefiner:
         new_unstable = np.where(self.f_lo[index] < 0.0, self.lo[index], self.hi[index])
         moved = np.abs(new_unstable - old_unstable) > _LOOK_FRACTION * (
             self.start_hi[index] - self.start_lo[index])
-        look = ~back & moved & (self.mode[index] == _ITERATE)
+        new_value = np.where(self.f_lo[index] < 0.0, self.f_lo[index], self.f_hi[index])
+        # not where the probe converges (|indicator| down 16-fold, as in the stall test)
+        converging = np.abs(new_value) <= 0.0625 * np.abs(old_value)
+        look = ~back & moved & ~converging & (self.mode[index] == _ITERATE)
         self.look_back[index] = np.where(look, 0.5 * old_unstable + 0.5 * new_unstable, np.nan)
         self.look_end[index] = old_unstable
         self.look_value[index] = old_value
