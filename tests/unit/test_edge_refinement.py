@@ -237,8 +237,6 @@ def test_crowded_grid_bracket_keeps_the_zero_nearest_the_unstable_end() -> None:
     assert unstable.all(), f"edge {located}: stable at {samples[~unstable][:3]}"
 
 
-@pytest.mark.xfail(strict=True, reason="issue 13: the parabolic narrow-region search settles on "
-                   "the zero-width dip at 0.65785 and misses the region beside it (open)")
 def test_fig7_row_117_window_with_a_touching_dip_finds_the_region_beside_it(tmp_path) -> None:
     """Fig. 7 (configs/beal_fig7.yaml), row 117 (T0 = 0.5 + 117 * 26/119): the window
     around the locus 0.66212 holds no unstable grid sample, a zero-width touch of

@@ -129,6 +129,8 @@ def _grid_neighbour(x: np.ndarray, edge_values: np.ndarray, row: np.ndarray,
     return np.where(inside, x[beyond], np.nan), value
 
 
+_GOLDEN = 0.5 * (np.sqrt(5.0) - 1.0)
+
 # offset of the type-2 branch's smooth values (all below 1 in magnitude near a minimum)
 _BRANCH = 16.0
 
@@ -202,6 +204,14 @@ class _NarrowSearch:
     when its bracket is narrower than ``search_resolution``, or after
     ``search_iterations`` rounds.
 
+    Beside it, in the same rounds, each such window runs the golden-section
+    search of the margin (one point per round, two in the first) between the
+    same neighbours, for as long as its parabolic search runs: the parabola
+    stays at the lowest dip, which may be a zero-width touch of the margin
+    beside a region the golden steps fall into (Fig. 7, row 117: a touch at
+    0.65785, a region [0.654099, 0.654952] found at the golden search's third
+    point).  The first unstable point of either seeds the window.
+
     Each unstable point found seeds a rising and a falling bracket, from the
     nearest evaluated points of its window with a non-negative indicator
     (the window's ends where there is none) to the point; a window end that
@@ -240,6 +250,12 @@ class _NarrowSearch:
         self.probed = np.zeros((0, 3))
         self.samples_edge = np.zeros((0, samples))
         self.samples_unstable = np.zeros((0, samples), bool)
+        # the golden-section lane (see _golden_request): windows, bracket [a, b], points
+        # c < d and their margins, the points asked for this round
+        self.golden = np.zeros(0, int)
+        self.golden_abcd = np.zeros((0, 4))
+        self.golden_margin = np.zeros((0, 2))
+        self.golden_x = np.zeros((0, 2))
         # the seeds: window, refiner indices of its left and right brackets (-1: none)
         self.seed_window: list[np.ndarray] = []
         self.seed_left: list[np.ndarray] = []
@@ -252,7 +268,10 @@ class _NarrowSearch:
         if self.search.size == 0:
             return np.zeros(0, int), np.zeros(0)
         self.probed = self._next_points()
-        return np.repeat(self.row[self.search], 3), self.probed.ravel()
+        golden = np.isfinite(self.golden_x)
+        return (np.concatenate([np.repeat(self.row[self.search], 3),
+                                np.repeat(self.row[self.golden], golden.sum(axis=1))]),
+                np.concatenate([self.probed.ravel(), self.golden_x[golden]]))
 
     def receive(self, outputs: Outputs, refiner: EdgeRefiner) -> None:
         """Take this round's outputs; seed the refiner with the unstable points found."""
@@ -275,11 +294,15 @@ class _NarrowSearch:
             self.points, self.values, self.smooth, self.indicator = _around_lowest(
                 self.window[search], margins, smooth, values[search])
             self.vertex = self.window[search, np.argmin(margins, axis=1)]
+            self._golden_start(search, margins)
             return
         if self.search.size == 0:
             return
         self.round += 1
         shape = self.probed.shape
+        count = self.probed.size
+        golden = (unstable[count:], margin[count:], edge[count:])
+        unstable, margin, edge = unstable[:count], margin[:count], edge[:count]
         flags = unstable.reshape(shape).astype(bool)
         values = signed(edge.reshape(shape))
         window = self.search
@@ -309,6 +332,70 @@ class _NarrowSearch:
         self.points, self.values, self.smooth = points[keep], margins[keep], smooth[keep]
         self.indicator = indicator[keep]
         self.vertex = self.vertex[keep]
+        self._golden_receive(golden, window[found], refiner)
+
+    def _golden_start(self, search: np.ndarray, margins: np.ndarray) -> None:
+        """The golden-section lane of the windows searched: between the neighbours of the
+        lowest sample, its first two points asked for next round."""
+        columns = margins.shape[1]
+        best = np.argmin(margins, axis=1)
+        a = self.window[search, np.maximum(best - 1, 0)]
+        b = self.window[search, np.minimum(best + 1, columns - 1)]
+        c, d = b - _GOLDEN * (b - a), a + _GOLDEN * (b - a)
+        self.golden = search
+        self.golden_abcd = np.stack([a, b, c, d], axis=1)
+        self.golden_margin = np.full((search.size, 2), np.nan)
+        self.golden_x = np.stack([c, d], axis=1)
+
+    def _golden_receive(self, outputs: Outputs, parabolic_hits: np.ndarray,
+                        refiner: EdgeRefiner) -> None:
+        """One golden-section step per window; an unstable point seeds like the
+        parabola's (unless the parabola hit in the same window this round), and
+        stops both; the lane stops with the window's parabolic search."""
+        unstable, margin, edge = outputs
+        asked = np.isfinite(self.golden_x)
+        flags = np.zeros(asked.shape, bool)
+        values = np.full(asked.shape, np.nan)
+        indicator = np.full(asked.shape, np.nan)
+        flags[asked] = unstable.astype(bool)
+        values[asked] = np.where(np.isfinite(margin), margin, np.inf)
+        indicator[asked] = signed(edge)
+        self.golden_margin = np.where(asked, values, self.golden_margin)
+        window = self.golden
+        hit = flags.any(axis=1) & ~np.isin(window, parabolic_hits)
+        found = np.nonzero(hit)[0]
+        if found.size:
+            # the window's samples and the unstable point, ascending
+            column = np.argmax(flags[found], axis=1)
+            x = np.concatenate([self.window[window[found]],
+                                self.golden_x[found, column][:, None]], axis=1)
+            f = np.concatenate([self.samples_edge[window[found]],
+                                indicator[found, column][:, None]], axis=1)
+            u = np.concatenate([self.samples_unstable[window[found]],
+                                np.ones((found.size, 1), bool)], axis=1)
+            order = np.argsort(x, axis=1, kind="stable")
+            self._seed(window[found], np.take_along_axis(x, order, axis=1),
+                       np.take_along_axis(f, order, axis=1),
+                       np.take_along_axis(u, order, axis=1), refiner)
+            seeded = np.isin(self.search, window[found])
+            self.search, self.points = self.search[~seeded], self.points[~seeded]
+            self.values, self.smooth = self.values[~seeded], self.smooth[~seeded]
+            self.indicator, self.vertex = self.indicator[~seeded], self.vertex[~seeded]
+        a, b, c, d = self.golden_abcd.T
+        f_c, f_d = self.golden_margin.T
+        keep = ~flags.any(axis=1) & np.isin(window, self.search) & (
+            b - a > self.solver.search_resolution)
+        move_left = ~(f_c >= f_d)  # the minimum in [a, d] (NaN counts as left)
+        b = np.where(move_left, d, b)
+        a = np.where(move_left, a, c)
+        new = np.where(move_left, b - _GOLDEN * (b - a), a + _GOLDEN * (b - a))
+        c, d = np.where(move_left, new, d), np.where(move_left, c, new)
+        f_c, f_d = np.where(move_left, np.nan, f_d), np.where(move_left, f_c, np.nan)
+        self.golden = window[keep]
+        self.golden_abcd = np.stack([a, b, c, d], axis=1)[keep]
+        self.golden_margin = np.stack([f_c, f_d], axis=1)[keep]
+        self.golden_x = np.stack([np.where(move_left, new, np.nan),
+                                  np.where(move_left, np.nan, new)], axis=1)[keep]
 
     def _next_points(self) -> np.ndarray:
         """The vertex and the points at its last move either side; quarter points where the
