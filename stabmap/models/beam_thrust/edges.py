@@ -12,10 +12,7 @@ from stabmap.models.beam_thrust.pulsating_options import PulsatingOptions
 from stabmap.models.beam_thrust.refinement import EdgeRefiner, Outputs, Probe, signed
 from stabmap.numerics.brackets import find_brackets, row_intervals
 
-__all__ = ["DIRECT_EVALUATION_POINTS", "Probe", "locate_intervals"]
-
-# Below this many grid points finalize evaluates in-process (see _finalize).
-DIRECT_EVALUATION_POINTS = 16 * 2048
+__all__ = ["Probe", "locate_intervals"]
 
 
 def _merge_intervals(lower: np.ndarray, upper: np.ndarray, gap: float

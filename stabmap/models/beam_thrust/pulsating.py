@@ -39,7 +39,7 @@ from stabmap.models.base import (
     Variable,
 )
 from stabmap.models.beam_thrust.basis import basis_of
-from stabmap.models.beam_thrust.edges import DIRECT_EVALUATION_POINTS, Probe, locate_intervals
+from stabmap.models.beam_thrust.edges import Probe, locate_intervals
 from stabmap.models.beam_thrust.loci import (
     Loci,
     assign_loci,
@@ -179,18 +179,9 @@ def _chart_rows(axes: Mapping[str, np.ndarray], grid: Mapping[str, np.ndarray]) 
 def _row_probe(chart: _Chart, fixed: Mapping[str, Any], solver: PulsatingOptions,
                evaluate: Evaluator) -> Probe:
     """``probe(row, frequency)``: instability, margin and edge indicator at extra points."""
-    if chart.unstable.size < DIRECT_EVALUATION_POINTS:
-        # small grids: the engine's callback would cut each probe into the
-        # grid's tiny chunks (size/16 points), whose per-call overhead then
-        # dominates; evaluate_points is pure and batch-independent, so the
-        # values are identical (tests/validation/test_beal1965_part2.py)
-        def evaluate(points: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
-            n = len(next(iter(points.values())))
-            full = {name: np.full(n, value) for name, value in fixed.items()
-                    if np.ndim(value) == 0}
-            full.update({name: np.asarray(value) for name, value in points.items()})
-            return evaluate_points(full, solver)
-
+    # every probe round goes through the engine's evaluate, which shares a batch
+    # between the --jobs worker threads (pieces of 2048 points beyond that); the
+    # values are those of one evaluate_points call (tests/unit/test_engine.py)
     def probe(row: np.ndarray, frequency: np.ndarray
               ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         if row.size == 0:
