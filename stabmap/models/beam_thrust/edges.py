@@ -87,6 +87,8 @@ def locate_intervals(
     grid_index = refiner.add(grid.row, grid.lower, grid.upper, edge_values[grid.row, column],
                              edge_values[grid.row, column + 1], grid.rising, third, edge_third)
     search = _NarrowSearch(x, unstable, loci, solver)
+    # regions inside a bracket, met by its look-backs: (row, left and right bracket)
+    spawned: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
     while True:
         refine_rows, refine_x = refiner.request()
         search_rows, search_x = search.request()
@@ -97,6 +99,13 @@ def locate_intervals(
         count = refine_x.size
         refiner.receive((outputs[0][:count], outputs[1][:count], outputs[2][:count]))
         search.receive((outputs[0][count:], outputs[1][count:], outputs[2][count:]), refiner)
+        spawned_rows, spawned_x, spawned_f = refiner.spawned()
+        if spawned_rows.size:
+            left = refiner.add(spawned_rows, spawned_x[:, 0], spawned_x[:, 1], spawned_f[:, 0],
+                               spawned_f[:, 1], np.ones(spawned_rows.size, bool))
+            right = refiner.add(spawned_rows, spawned_x[:, 1], spawned_x[:, 2], spawned_f[:, 1],
+                                spawned_f[:, 2], np.zeros(spawned_rows.size, bool))
+            spawned.append((spawned_rows, left, right))
     located = refiner.results()
     starts, ends = row_intervals(x, unstable, grid, located[grid_index])
     lo_parts: list[np.ndarray] = list(starts)
@@ -106,6 +115,10 @@ def locate_intervals(
     lo_parts.append(seeded_lower)
     hi_parts.append(seeded_upper)
     row_parts.append(seeded_rows)
+    for spawned_rows, left, right in spawned:
+        lo_parts.append(located[left])
+        hi_parts.append(located[right])
+        row_parts.append(spawned_rows)
     return _merge_rows(rows, row_parts, lo_parts, hi_parts, 4.0 * tol)
 
 

@@ -128,13 +128,18 @@ class EdgeRefiner:
     look_back: np.ndarray
     look_end: np.ndarray
     look_value: np.ndarray
+    look_from: np.ndarray
+    look_from_value: np.ndarray
+    look_stable: np.ndarray
+    look_stable_value: np.ndarray
 
     def __init__(self, xtol: float, max_extensions: int = 6) -> None:
         self.xtol = float(xtol)
         self.max_extensions = int(max_extensions)
         names = ("row", "rising", "mode", "lo", "hi", "f_lo", "f_hi", "third", "f_third",
                  "start_lo", "start_hi", "step", "stable_end", "stable_value", "result",
-                 "extensions", "rounds", "end_step", "look_back", "look_end", "look_value")
+                 "extensions", "rounds", "end_step", "look_back", "look_end", "look_value",
+                 "look_from", "look_from_value", "look_stable", "look_stable_value")
         self._fields = names
         for name in names:
             kind = int if name in ("row", "mode", "extensions", "rounds") else float
@@ -143,6 +148,7 @@ class EdgeRefiner:
         self.history = np.zeros((_STALL_ROUNDS, 0))
         self.value_history = np.zeros((_STALL_ROUNDS, 0))
         self._request: list[tuple[int, np.ndarray, np.ndarray]] = []
+        self._spawned: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
 
     @property
     def active(self) -> bool:
@@ -177,7 +183,8 @@ class EdgeRefiner:
             "stable_value": np.where(rising, f_lo, f_hi),
             "result": nan, "extensions": np.zeros(count, int), "rounds": np.zeros(count, int),
             "end_step": np.zeros(count, bool),
-            "look_back": nan, "look_end": nan, "look_value": nan,
+            "look_back": nan, "look_end": nan, "look_value": nan, "look_from": nan,
+            "look_from_value": nan, "look_stable": nan, "look_stable_value": nan,
         }
         # an end exactly on the edge: located already
         exact_lo, exact_hi = (f_lo == 0.0) & ~stuck, (f_hi == 0.0) & ~stuck
@@ -272,6 +279,23 @@ class EdgeRefiner:
                     self._sectioned(index, points, values < 0.0, values)
             offset += count
 
+    def spawned(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Regions met by the look-backs since the last call: (row, x, indicator), x of
+        shape (n, 3) ascending, a stable point, an unstable point, a stable point.
+
+        A look-back that finds a stable point sends its bracket back to the
+        zero nearest the unstable end; the unstable point the probe had moved
+        to lies between that point and the bracket's stable end, so a region
+        lies there, which the caller brackets on both sides (the old
+        bisection kept such a region inside the interval, stable stretch and
+        all).
+        """
+        if not self._spawned:
+            return np.zeros(0, int), np.zeros((0, 3)), np.zeros((0, 3))
+        rows, x, f = (np.concatenate(part) for part in zip(*self._spawned, strict=True))
+        self._spawned = []
+        return rows, x, f
+
     def results(self) -> np.ndarray:
         """Located edge of every bracket (in the order added)."""
         return self.result.copy()
@@ -342,6 +366,12 @@ class EdgeRefiner:
         self.look_back[index] = np.where(look, 0.5 * old_unstable + 0.5 * new_unstable, np.nan)
         self.look_end[index] = old_unstable
         self.look_value[index] = old_value
+        # the unstable point and the stable end beyond it: a region if the look-back is stable
+        self.look_from[index] = new_unstable
+        self.look_from_value[index] = new_value
+        stable_lo = self.f_lo[index] >= 0.0
+        self.look_stable[index] = np.where(stable_lo, self.lo[index], self.hi[index])
+        self.look_stable_value[index] = np.where(stable_lo, self.f_lo[index], self.f_hi[index])
 
     def _looked_back(self, index: np.ndarray, point: np.ndarray, value: np.ndarray
                      ) -> np.ndarray:
@@ -355,6 +385,17 @@ class EdgeRefiner:
         back = np.isfinite(point) & (value >= 0.0)
         i = index[back]
         if i.size:
+            # the unstable point passed over lies between two stable points: a region of
+            # its own, bracketed on both sides (see spawned)
+            triple = np.sort(np.stack([point[back], self.look_from[i], self.look_stable[i]],
+                                      axis=1), axis=1)
+            upper_unstable = self.look_end[i] > point[back]
+            f_look, f_from, f_stable = value[back], self.look_from_value[i], \
+                self.look_stable_value[i]
+            self._spawned.append((self.row[i], triple,
+                                  np.stack([np.where(upper_unstable, f_stable, f_look), f_from,
+                                            np.where(upper_unstable, f_look, f_stable)],
+                                           axis=1)))
             end, end_value, x, f = self.look_end[i], self.look_value[i], point[back], value[back]
             upper_unstable = end > x
             self.lo[i] = np.where(upper_unstable, x, end)
