@@ -329,6 +329,10 @@ class EdgeRefiner:
         at_end = (near_lo | near_hi) & ~self.end_step[index]
         estimate = np.where(at_end & near_lo, lo + step, np.where(at_end & near_hi, hi - step,
                                                                    estimate))
+        # near the same end again after a step inside it that kept its sign (a zero of
+        # small slope there, a near-tangency): halve, not a crawl of xtol per two rounds
+        again = (near_lo | near_hi) & self.end_step[index]
+        estimate = np.where(again, 0.5 * lo + 0.5 * hi, estimate)
         slot = self.rounds[index] % _STALL_ROUNDS
         # neither the bracket halved nor the smaller |indicator| at its ends fell 16-fold
         # (superlinear convergence does both; a jump or a double root neither)
