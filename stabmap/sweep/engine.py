@@ -157,7 +157,9 @@ def evaluate_chunk(analysis: Analysis, fixed: Mapping[str, Any], solver: Any,
     still raises gets ``STATUS_EXCEPTION`` and fill values.
     """
     count = len(next(iter(points.values())))
-    with single_thread():
+    # an overflow or 0/0 inside a model is recorded through ``status`` (the
+    # outputs' finiteness is checked below), never printed as numpy warnings
+    with single_thread(), np.errstate(all="ignore"):
         try:
             values = analysis.evaluate(_broadcast(analysis, fixed, points), solver)
             return _check_outputs(values, descriptions, shapes, count)
@@ -275,6 +277,14 @@ def finalize_ascending(analysis: Analysis, axes: dict[str, np.ndarray], fixed: M
     carries a swept axis among its dimensions is put back into the case's
     order, so the result is that of the ascending run of the same grid.
     """
+    with np.errstate(all="ignore"):  # as in evaluate_chunk: status records it
+        return _finalize_ascending(analysis, axes, fixed, solver, grid, evaluate,
+                                   grid_descriptions)
+
+
+def _finalize_ascending(analysis: Analysis, axes: dict[str, np.ndarray],
+                        fixed: Mapping[str, Any], solver: Any, grid: dict[str, np.ndarray],
+                        evaluate: Any, grid_descriptions: Mapping[str, Variable]) -> Finalized:
     order = {name: np.argsort(values, kind="stable") for name, values in axes.items()}
     order = {name: index for name, index in order.items()
              if not np.array_equal(index, np.arange(index.size))}

@@ -9,6 +9,7 @@ ordinary (ascending) axis in the same test, so no stored number is involved.
 from __future__ import annotations
 
 import time
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -325,10 +326,16 @@ def test_critical_scan_too_long_is_refused_by_validate(tmp_path: Path,
 
 
 def test_wing_rock_overflowing_coefficients_are_not_ok(tmp_path: Path) -> None:
-    # Ixx 1e-300 overflows the MTS coefficients: p1 was NaN at status 0
-    result = run_case(tmp_path, {
-        "model": "wing-rock", "analysis": "amplitude", "parameters": {"Ixx": 1.0e-300},
-        "sweep": {"alpha0_deg": {"values": [25.0, 30.0]}}, "solver": {"simulate": False}})
+    # Ixx 1e-300 overflows the MTS coefficients: p1 was NaN at status 0.  The
+    # overflow is recorded through status; it printed 25 numpy RuntimeWarnings
+    # (50 lines on stderr of `stabmap run`) on the way.
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        result = run_case(tmp_path, {
+            "model": "wing-rock", "analysis": "amplitude", "parameters": {"Ixx": 1.0e-300},
+            "sweep": {"alpha0_deg": {"values": [25.0, 30.0]}}, "solver": {"simulate": False}})
+    numeric = [str(w.message) for w in caught if issubclass(w.category, RuntimeWarning)]
+    assert not numeric, numeric
     status = result.variables["status"]
     for name in ("p1", "p1_averaged", "natural_roll_frequency"):
         value = result.variables[name]
