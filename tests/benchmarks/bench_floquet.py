@@ -303,7 +303,8 @@ def split(directory: Path) -> None:
 
 
 # main before the batched edge rounds: the baseline of edges_split
-EDGES_BASELINE_REF = os.environ.get("STABMAP_EDGES_BASELINE_REF", "0ad4d61")
+# main with the C kernel, before the batched edge rounds: the same probe, the old search
+EDGES_BASELINE_REF = os.environ.get("STABMAP_EDGES_BASELINE_REF", "ae1c6bc")
 
 _EDGES_WORKER = """
 import json, sys, time
@@ -357,6 +358,21 @@ def _edges_run(case_file: Path, jobs: int, tree: Path | None) -> dict[str, float
     return json.loads(done.stdout.strip().splitlines()[-1])
 
 
+def _lend_kernels(tree: Path) -> None:
+    """Copy this tree's built C kernels into a baseline tree whose kernel source is
+    the same: a ``git archive`` holds no built library, and the baseline would
+    otherwise run the numpy route, comparing routes instead of algorithms."""
+    source = ROOT / "stabmap" / "numerics"
+    target = tree / "stabmap" / "numerics"
+    for c_file in source.glob("_floquet_kernel*.c"):
+        if not (target / c_file.name).exists() or \
+                (target / c_file.name).read_bytes() != c_file.read_bytes():
+            print(f"  (baseline's {c_file.name} differs: it runs without this kernel)")
+            return
+    for library in source.glob("_floquet_kernel*.so"):
+        shutil.copy2(library, target / library.name)
+
+
 def edges_split(directory: Path) -> None:
     """Finalize (edges and loci) of the 12,000-point and Fig. 7 charts: probe rounds and
     points, CPU and wall, against main before the batched rounds, in the same run."""
@@ -367,6 +383,7 @@ def edges_split(directory: Path) -> None:
     if done.returncode == 0:
         with tarfile.open(archive) as tar:
             tar.extractall(tree, filter="data")
+        _lend_kernels(tree)
     else:
         print(f"  (no edges baseline: git archive {EDGES_BASELINE_REF} failed)")
         tree = None
