@@ -20,8 +20,11 @@ import itertools
 import logging
 import os
 import re
+import signal
+import threading
 import warnings
-from collections.abc import Callable, Generator, Iterable
+from collections.abc import Callable, Generator, Iterable, Iterator
+from types import FrameType
 from typing import Any, Protocol
 
 from stabmap import __version__
@@ -69,7 +72,9 @@ class LokyExecutor:
 
     The workers start with SIGINT blocked (Ctrl-C is the run's to handle) and
     exit on their own when the run is gone (SIGKILL, OOM killer); a worker
-    that dies mid-run is :class:`ExecutorLost`.
+    that dies mid-run is :class:`ExecutorLost`.  A Ctrl-C (SIGTERM) during
+    the pool's start-up is raised when the start-up ends, and a stream
+    stopped early stops silently: the run's message stays one line.
     """
 
     name = "loky"
@@ -91,20 +96,25 @@ class LokyExecutor:
 
         try:
             with contextlib.ExitStack() as stack:
-                with _workers_without_sigint():  # entering starts the pool
-                    parallel = stack.enter_context(
-                        Parallel(n_jobs=self.jobs, return_as="generator_unordered"))
-                    # joblib dispatches lazily, at most 2 * n_jobs tasks ahead
+                stack.enter_context(_killing_workers_quietly())
+                # Ctrl-C (SIGTERM) while the pool starts is raised once the
+                # pool has started and its stop is in place: raised inside
+                # loky's start-up it was loky's traceback, raised before the
+                # stop joblib's "tasks cancelled" warning
+                with _interrupts_deferred(), _workers_without_sigint():
+                    # not entered as a context: on an abort joblib would start
+                    # a fresh pool for the next call of a run that is stopping;
+                    # loky's reusable pool serves the next stream all the same
+                    parallel = Parallel(n_jobs=self.jobs, return_as="generator_unordered")
+                    # the call starts the pool and dispatches lazily, at most
+                    # 2 * n_jobs tasks ahead
                     stream = parallel(delayed(_watched_call)(os.getpid(), function, *args)
                                       for args in arguments)
-                for item in stream:
-                    try:
-                        yield item
-                    except GeneratorExit:  # the run stops (Ctrl-C, an error) on purpose:
-                        with warnings.catch_warnings():  # not joblib's "tasks cancelled"
-                            warnings.simplefilter("ignore", UserWarning)
-                            stream.close()
-                        raise
+                    stack.callback(_stop_quietly, stream)
+                # not `yield from`: closing this generator would close joblib's
+                # stream outside _stop_quietly's filter
+                for item in stream:  # noqa: UP028
+                    yield item
         except TerminatedWorkerError as error:
             codes = str(error).split("exit codes of the workers are ")[-1].split("\n")[0]
             raise ExecutorLost(
@@ -114,6 +124,91 @@ class LokyExecutor:
     def close(self) -> None:
         """Nothing to release: loky keeps its pool for the next run in this process."""
 
+
+def _stop_quietly(stream: Generator[Any, None, None]) -> None:
+    """Close joblib's result stream; stopping early is the run's intent.
+
+    Closing stops the tasks still running (loky kills the workers) and joblib
+    warns that they were cancelled, a second line after the run's one-line
+    message.  A finished stream (all results, or an error raised through it)
+    closes as a no-op.
+    """
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", category=UserWarning, module=r"joblib(\.|$)")
+        stream.close()
+
+
+@contextlib.contextmanager
+def _killing_workers_quietly() -> Iterator[None]:
+    """Drop what loky's manager thread raises while it kills the workers on purpose.
+
+    A stream stopped early (Ctrl-C, an error) shuts loky's pool down with
+    ``kill_workers``: the thread drops the queued tasks, and when some were
+    still waiting for a worker (workers still starting) it then looks one of
+    them up and dies with ``KeyError`` (loky 3.6), a traceback after the
+    run's one line.  The workers are killed all the same.  Any other thread,
+    and that thread outside such a shutdown, reports as before.
+    """
+    from joblib.externals.loky.process_executor import _ExecutorManagerThread
+
+    previous = threading.excepthook
+
+    def report(args: Any) -> None:
+        flags = getattr(args.thread, "executor_flags", None)
+        if not (isinstance(args.thread, _ExecutorManagerThread)
+                and getattr(flags, "kill_workers", False)):
+            previous(args)
+
+    threading.excepthook = report
+    try:
+        yield
+    finally:
+        if threading.excepthook is report:  # not replaced meanwhile
+            threading.excepthook = previous
+
+
+@contextlib.contextmanager
+def _interrupts_deferred() -> Iterator[None]:
+    """Hold Ctrl-C and SIGTERM back in the block; raise them when it ends.
+
+    The pool's start-up blocks SIGINT in the main thread so that the workers
+    inherit the mask, but that keeps the signal from the workers only: the
+    kernel hands it to another thread of the run (BLAS starts threads at
+    import) and Python raises ``KeyboardInterrupt`` in the main thread at
+    whatever line it runs: inside loky spawning a worker (loky's own
+    ``UnboundLocalError`` traceback) or between the pool's start and the
+    code that stops it (joblib's "tasks cancelled" warning).
+    Here the signal is recorded and, when the block ends, passed to the
+    handler it would have reached (the CLI's one line).  A second signal
+    reaches it at once: a start-up that hangs can still be interrupted.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield  # signal handlers belong to the main thread
+        return
+    received: list[tuple[int, FrameType | None]] = []
+    previous: dict[int, Any] = {}
+    restoring = False
+
+    def record(number: int, frame: FrameType | None) -> None:
+        if received and not restoring:  # a second signal: at once
+            previous[number](number, frame)
+        else:
+            received.append((number, frame))
+
+    try:
+        for number in (int(signal.SIGINT), int(signal.SIGTERM)):
+            handler = signal.getsignal(number)
+            if callable(handler):  # Python's handler (not SIG_DFL, SIG_IGN, None)
+                previous[number] = handler
+                signal.signal(number, record)
+        yield
+    finally:
+        restoring = True  # a signal still pending is run through record here
+        for number, handler in previous.items():
+            signal.signal(number, handler)
+    if received:
+        number, frame = received[0]
+        previous[number](number, frame)
 
 class ThreadExecutor:
     """Threads of the run's own process, for analyses whose evaluate releases the GIL.

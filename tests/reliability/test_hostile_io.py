@@ -447,6 +447,90 @@ def test_ctrl_c_during_worker_start_up_is_one_line(work: Path, delay: float) -> 
         _kill_all(process, set())
 
 
+# Prepended to the CLI script: at one chosen call of the pool's start-up the run
+# is sent Ctrl-C as the terminal sends it (to the process group; or SIGTERM to
+# the run, as `kill` does) and its main thread is given 0.2 s to handle it
+# there.  STABMAP_TEST_CTRL_C_AT is MODULE:FUNCTION:before|after:CALLER_FILE
+# (only calls from that file; empty: any).  The file ctrl-c-sent says the hook
+# fired: an internal of joblib that moved fails the test instead of passing it
+# without its signal.
+CTRL_C_HOOK = """
+import importlib, os, signal, sys, threading, time
+_module, _name, _when, _caller = os.environ["STABMAP_TEST_CTRL_C_AT"].split(":")
+_terminate = os.environ.get("STABMAP_TEST_SIGNAL") == "SIGTERM"
+_owner = importlib.import_module(_module)
+*_path, _attribute = _name.split(".")
+for _part in _path:
+    _owner = getattr(_owner, _part)
+_original = getattr(_owner, _attribute)
+_sent = []
+
+def _ctrl_c():
+    if not _sent:
+        _sent.append(True)
+        open("ctrl-c-sent", "w").close()
+        if _terminate:
+            os.kill(os.getpid(), signal.SIGTERM)
+        else:
+            os.killpg(os.getpgrp(), signal.SIGINT)
+        time.sleep(0.2)
+
+def _wrapped(*args, **kwargs):
+    if _caller and not sys._getframe(1).f_code.co_filename.endswith(_caller):
+        return _original(*args, **kwargs)
+    if _when == "before":
+        _ctrl_c()
+    result = _original(*args, **kwargs)
+    if _when == "after":
+        _ctrl_c()
+    return result
+
+setattr(_owner, _attribute, _wrapped)
+# a library's thread that does not block SIGINT (OpenBLAS starts some at
+# import): the kernel hands it the signal the start-up blocks in the main thread
+threading.Thread(target=threading.Event().wait, daemon=True).start()
+"""
+
+
+@pytest.mark.parametrize("moment", [
+    # loky's own traceback (UnboundLocalError: parent_r) before the fix
+    "os:pipe:before:popen_loky_posix.py",
+    # held until the start-up ends, the stop drops tasks still queued for
+    # workers still starting: loky's manager thread dies with KeyError
+    "joblib._parallel_backends:LokyBackend.submit:after:",
+    # joblib's UserWarning "4 tasks ... have been cancelled" before the fix
+    "joblib.parallel:Parallel.__call__:after:",
+    "joblib.parallel:Parallel._retrieve:before:",
+    "os:pipe:before:resource_tracker.py",
+], ids=["spawning-a-worker", "first-task-submitted", "pool-started", "first-result-awaited",
+        "tracker-starting"])
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM], ids=["ctrl-c", "sigterm"])
+def test_ctrl_c_at_each_moment_of_the_pool_start_up_is_one_line(work: Path, moment: str,
+                                                                signum: int) -> None:
+    """The timing test above, made exact: Ctrl-C (or SIGTERM) at a chosen call
+    of the pool's start-up.  Blocking SIGINT in the main thread keeps it from
+    the workers, not from the run: another thread receives it and Python
+    raises it in the main thread wherever that is (under load a joblib warning
+    or a loky traceback after the one line, 2 runs of 90 of the test above)."""
+    (work / "slow.yaml").write_text(SLOW)
+    process = subprocess.Popen([sys.executable, "-c", CTRL_C_HOOK + CLI[-1], "run",
+                                "slow.yaml", "--jobs", "2", "--chunk-size", "1", "--no-plot"],
+                               cwd=work, text=True, stdout=subprocess.PIPE,
+                               stderr=subprocess.PIPE, start_new_session=True,
+                               env={**os.environ, "STABMAP_TEST_CTRL_C_AT": moment,
+                                    "STABMAP_TEST_SIGNAL": signal.Signals(signum).name})
+    try:
+        _, stderr = process.communicate(timeout=TIMEOUT)
+        assert (work / "ctrl-c-sent").exists(), stderr  # the hook fired
+        code, word = (130, "interrupted") if signum == signal.SIGINT else (143, "terminated")
+        assert process.returncode == code, stderr
+        assert _lines(stderr) == [f"{word}: the finished chunks are kept in "
+                                  "results/toy.h5.partial; rerun with --resume"], stderr
+        assert (work / "results" / "toy.h5.partial" / "manifest.json").exists()
+    finally:
+        _kill_all(process, set())
+
+
 # --------------------------------------------------------------------------
 # F. Names and paths: refused in validation when a derived name cannot exist
 # --------------------------------------------------------------------------

@@ -144,3 +144,47 @@ def test_closing_a_loky_stream_early_is_silent() -> None:
         next(stream)
         stream.close()
     assert not [str(w.message) for w in caught if "cancelled" in str(w.message)]
+
+
+def test_ctrl_c_in_the_pool_start_up_is_raised_once_the_pool_is_stopped(
+        monkeypatch: pytest.MonkeyPatch, capfd: pytest.CaptureFixture[str]) -> None:
+    """A Ctrl-C handled while the pool starts (here: right after it started,
+    its first tasks queued and the workers still starting) is held until the
+    start-up ends, then raised where the stream's stop is in place: no joblib
+    warning, no traceback of loky's manager thread, the handlers restored and
+    the next stream served."""
+    import signal
+    import threading
+    import time
+    import warnings
+
+    from joblib.parallel import Parallel
+
+    start = Parallel.__call__
+
+    def start_then_ctrl_c(self: Parallel, iterable: Iterable[Any]) -> Any:
+        stream = start(self, iterable)
+        handler = signal.getsignal(signal.SIGINT)
+        assert callable(handler)
+        handler(signal.SIGINT, None)  # what Python runs when SIGINT arrives now
+        return stream
+
+    thread_errors: list[str] = []
+    monkeypatch.setattr(threading, "excepthook", lambda args: thread_errors.append(
+        f"{args.thread.name if args.thread else '?'}: {args.exc_type.__name__}"))
+    before = (signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM))
+    monkeypatch.setattr(Parallel, "__call__", start_then_ctrl_c)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        stream = LokyExecutor(2).imap_unordered(time.sleep, ((0.05,) for _ in range(20)))
+        with pytest.raises(KeyboardInterrupt):
+            next(stream)
+        stream.close()
+    assert not thread_errors, thread_errors
+    monkeypatch.undo()
+    assert (signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)) == before
+    assert not [str(w.message) for w in caught], [str(w.message) for w in caught]
+    assert sorted(LokyExecutor(2).imap_unordered(pow, ((n, 2) for n in range(5)))) == [
+        n * n for n in range(5)]
+    errors = capfd.readouterr().err
+    assert "Traceback" not in errors and "Exception in thread" not in errors, errors
