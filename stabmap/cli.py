@@ -9,6 +9,17 @@ terminated (SIGTERM).
 
 from __future__ import annotations
 
+import gc
+
+# The garbage collector traversed the growing heap of imported modules some
+# 50 times during a run's start-up (numpy, typer, pydantic's schemas: 60-90 ms
+# of CPU) and again at exit, though what is imported lives as long as the
+# process.  It is paused for this module's imports (E402: the imports below
+# follow on purpose) and for a command's (_collector_paused), and a run
+# freezes what its start-up built (_start_up_done).
+_COLLECTING_AT_IMPORT = gc.isenabled()
+gc.disable()
+
 import contextlib
 import os
 import signal
@@ -35,6 +46,33 @@ EXIT_INTERRUPTED, EXIT_TERMINATED = 130, 128 + 15  # as a shell reports SIGINT, 
 _USAGE_ERROR: type[Exception] = typer.BadParameter.__mro__[1]
 
 
+_resume_collection: list[bool] = []  # per nested command: was the collector on
+
+
+@contextlib.contextmanager
+def _collector_paused() -> Iterator[None]:
+    """No garbage collection while a command parses and imports (see above)."""
+    _resume_collection.append(gc.isenabled())
+    gc.disable()
+    try:
+        yield
+    finally:
+        if _resume_collection.pop():
+            gc.enable()
+
+
+def _start_up_done() -> None:
+    """Collect again from here on, but never traverse what start-up built.
+
+    ``gc.freeze`` moves every object tracked so far (modules, classes, the
+    case's validators) to the permanent generation: later collections and
+    the one at exit skip them (a run's exit took 70-120 ms of CPU for them).
+    """
+    gc.freeze()
+    if _resume_collection and _resume_collection[-1]:
+        gc.enable()
+
+
 class _OneLineUsageErrors(TyperGroup):
     """The command group, with click's usage errors as one ``error:`` line.
 
@@ -46,8 +84,9 @@ class _OneLineUsageErrors(TyperGroup):
              complete_var: str | None = None, standalone_mode: bool = True,
              windows_expand_args: bool = True, **extra: Any) -> Any:
         try:
-            code = super().main(args, prog_name, complete_var, standalone_mode=False,
-                                windows_expand_args=windows_expand_args, **extra)
+            with _collector_paused():  # typer's option adapters import pydantic
+                code = super().main(args, prog_name, complete_var, standalone_mode=False,
+                                    windows_expand_args=windows_expand_args, **extra)
         except _USAGE_ERROR as error:
             if not standalone_mode:
                 raise
@@ -335,7 +374,11 @@ def run(
         if not no_plot:
             _refuse_non_directory_parents(figure, figure_option)
 
+        import stabmap.store
+        import stabmap.sweep.engine  # noqa: F401 - imported here to be frozen with the rest
         from stabmap.api import execute, quiet_distributed_logs, usable_cores
+
+        _start_up_done()
 
         workers = jobs
         cores = usable_cores()
@@ -601,3 +644,7 @@ def compare(
         return EXIT_OK if report.equal else 1
 
     _guard(body)
+
+
+if _COLLECTING_AT_IMPORT:  # only this module's own imports ran without it
+    gc.enable()
