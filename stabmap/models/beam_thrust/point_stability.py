@@ -19,7 +19,7 @@ from stabmap.models.base import (
     STATUS_SINGULAR,
     Variable,
 )
-from stabmap.models.beam_thrust.basis import basis_of
+from stabmap.models.beam_thrust.basis import _group_by_modes, basis_of
 from stabmap.models.beam_thrust.matrices import constant_thrust_matrix, pulsating_thrust_matrix
 from stabmap.models.beam_thrust.pulsating_options import MAX_FREQUENCY_RATIO, PulsatingOptions
 from stabmap.models.beam_thrust.units import nondimensional_points
@@ -161,11 +161,6 @@ def _outputs(fixed: Mapping[str, Any], axes: Mapping[str, np.ndarray],
                  "signed indicator analytic across edges: 1-|Z| or ((Zi-Zj)/2)^2 (<0 unstable)"),
         Variable("max_multiplier", "1", "largest Floquet multiplier modulus max |rho|"),
     ]
-
-
-def _group_by_modes(modes: np.ndarray) -> list[tuple[int, np.ndarray]]:
-    modes = np.asarray(modes).astype(int)
-    return [(int(value), np.nonzero(modes == value)[0]) for value in np.unique(modes)]
 
 
 def evaluate_points(points: Mapping[str, np.ndarray], solver: PulsatingOptions
