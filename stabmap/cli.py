@@ -374,8 +374,7 @@ def run(
         if not no_plot:
             _refuse_non_directory_parents(figure, figure_option)
 
-        import stabmap.store
-        import stabmap.sweep.engine  # noqa: F401 - imported here to be frozen with the rest
+        import stabmap.store  # noqa: F401 - h5py, imported here to be frozen with the rest
         from stabmap.api import execute, quiet_distributed_logs, usable_cores
 
         _start_up_done()
