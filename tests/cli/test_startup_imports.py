@@ -59,3 +59,25 @@ def test_pulsating_no_plot_run_imports_no_plotting_pool_or_api(tmp_path: Path,
     loaded = [name for name in NOT_IMPORTED
               if any(m == name or m.startswith(name + ".") for m in modules)]
     assert not loaded, f"a pulsating --no-plot run imported {loaded}"
+
+
+def test_collector_is_on_again_after_import_and_after_a_run(tmp_path: Path) -> None:
+    """The CLI pauses garbage collection while it imports (start-up) and freezes
+    what it imported; a program that imports it, or runs it in-process, gets
+    the collector back on."""
+    import gc
+
+    from typer.testing import CliRunner
+
+    from stabmap.cli import app
+
+    assert gc.isenabled()
+    case = tmp_path / "chart.yaml"
+    case.write_text(CASE)
+    done = CliRunner().invoke(app, ["run", str(case), "-o", str(tmp_path / "chart.h5"),
+                                    "--no-plot", "--quiet"])
+    assert done.exit_code in (0, 3), done.output
+    assert gc.isenabled()
+    done = CliRunner().invoke(app, ["run", str(tmp_path / "missing.yaml")])
+    assert done.exit_code == 2
+    assert gc.isenabled()
