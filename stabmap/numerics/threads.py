@@ -2,8 +2,9 @@
 
 ``threadpoolctl.threadpool_limits`` scans the loaded libraries on every call
 (about 4 ms, paid by each of the hundreds of small batches an edge search
-evaluates); the controller here scans again only after new imports (a BLAS
-library is loaded only by one) and otherwise just switches.
+evaluates); the controller here scans again only after new imports of
+extension modules (a BLAS or OpenMP library is loaded only by one) and
+otherwise just switches.
 
 Compiled kernels that release the GIL (:mod:`stabmap.numerics.floquet_kernel`)
 split a large batch over :func:`kernel_threads` threads.  The sweep engine
@@ -16,28 +17,52 @@ of a result.
 
 from __future__ import annotations
 
+import os
 import sys
 import threading
 from collections.abc import Iterator
 from contextlib import contextmanager
+from importlib.machinery import EXTENSION_SUFFIXES
 from typing import Any
 
 from threadpoolctl import ThreadpoolController
 
 _controller: ThreadpoolController | None = None
 _limited: set[str] = set()  # files of the libraries held to one thread now
-_scanned_modules = -1  # len(sys.modules) at the last scan
+_scanned_modules = -1  # len(sys.modules) when last checked
+_known_modules: set[str] = set()  # their names
+_EXTENSIONS = tuple(EXTENSION_SUFFIXES)
+# the standard library's extension modules (lib-dynload) link no BLAS
+_STANDARD_LIBRARY = os.path.dirname(os.__file__) + os.sep
 _limiters: list[Any] = []
 _depth = 0
 _lock = threading.Lock()
 
 
+def _new_extension_modules() -> bool:
+    """Whether an extension module was imported since the last call.
+
+    Only compiled code outside the standard library brings a BLAS or OpenMP
+    library (numpy, scipy, numba's llvmlite); the pure-Python modules a run
+    imports lazily (the model's evaluation, numpy.ma) made every next entry
+    scan again, 4-11 ms each under the lock, three times in a 12,000-point
+    chart.
+    """
+    global _scanned_modules
+    new = set(sys.modules) - _known_modules
+    _known_modules.update(new)
+    _scanned_modules = len(sys.modules)
+    files = (str(getattr(sys.modules.get(name), "__file__", None) or "") for name in new)
+    return any(file.endswith(_EXTENSIONS) and not file.startswith(_STANDARD_LIBRARY)
+               for file in files)
+
+
 def _limit_new_libraries() -> None:
     """Hold to one thread every loaded BLAS/OpenMP library not held yet."""
-    global _controller, _scanned_modules
-    if _controller is None or len(sys.modules) != _scanned_modules:
+    global _controller
+    changed = len(sys.modules) != _scanned_modules and _new_extension_modules()
+    if _controller is None or changed:
         _controller = ThreadpoolController()
-        _scanned_modules = len(sys.modules)
     new = [library.filepath for library in _controller.lib_controllers
            if library.filepath not in _limited]
     if new:
