@@ -48,6 +48,9 @@ ROOT = Path(__file__).resolve().parents[2]
 BASELINE_REF = os.environ.get("STABMAP_BASELINE_REF", "1eb291e")
 # main with the numba kernel, just before the C kernel replaced it
 NUMBA_REF = os.environ.get("STABMAP_NUMBA_REF", "0ad4d61")
+# main with the C kernel (start-up, threads and exit work is measured against it);
+# empty to leave it out
+MAIN_REF = os.environ.get("STABMAP_MAIN_REF", "main")
 REPEAT = int(os.environ.get("STABMAP_BENCH_REPEAT", "3"))
 SAMPLE = 40
 
@@ -86,6 +89,17 @@ def _baseline_tree(directory: Path, ref: str = BASELINE_REF, name: str = "baseli
     # from source on every run (0.1 s)
     subprocess.run([sys.executable, "-m", "compileall", "-q", str(directory / name)],
                    check=True, capture_output=True)
+    # git archive has no built kernels: a C-kernel baseline gets this tree's
+    # libraries where its kernel source is the same, else it runs numpy
+    numerics, ours = directory / name / "stabmap" / "numerics", ROOT / "stabmap" / "numerics"
+    sources = sorted(p.name for p in numerics.glob("_floquet_kernel*.c"))
+    if sources and all((ours / source).is_file()
+                       and (ours / source).read_bytes() == (numerics / source).read_bytes()
+                       for source in sources):
+        for library in ours.glob("_floquet_kernel*.so"):
+            shutil.copy2(library, numerics / library.name)
+    elif sources:
+        print(f"  ({ref}: other kernel source than this tree's: its numpy route runs)")
     return directory / name
 
 
@@ -415,7 +429,7 @@ def main() -> None:
               else "C kernel not built (numpy route)")
     print(f"load average {load:.1f} on {os.cpu_count()} cores (CPU times are the reliable "
           f"figures; wall times scale with the load); {kernel}; baselines: previous "
-          f"release {BASELINE_REF}, main with numba {NUMBA_REF}")
+          f"release {BASELINE_REF}, main with numba {NUMBA_REF}, main {MAIN_REF or '(none)'}")
     with tempfile.TemporaryDirectory() as name:
         directory = Path(name)
         only_edges = os.environ.get("STABMAP_BENCH_ONLY") == "edges"
@@ -427,6 +441,9 @@ def main() -> None:
             numba_tree = _baseline_tree(directory, NUMBA_REF, "numba")
             if numba_tree is not None:
                 baselines["main (numba)"] = numba_tree
+            main_tree = _baseline_tree(directory, MAIN_REF, "main") if MAIN_REF else None
+            if main_tree is not None:
+                baselines[f"main ({MAIN_REF}, C kernel)"] = main_tree
             start_up(directory, baselines)
             whole_runs(directory, baselines)
             split(directory)
