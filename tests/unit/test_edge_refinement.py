@@ -7,6 +7,8 @@ sequential rounds.
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -190,3 +192,67 @@ def test_chart_edges_are_sign_changes_on_any_axis_order(tmp_path, spacing: str) 
         ascending_lower, ascending_upper = run(base, "ascending")
         np.testing.assert_allclose(lower, ascending_lower, rtol=0, atol=tolerance)
         np.testing.assert_allclose(upper, ascending_upper, rtol=0, atol=tolerance)
+
+
+def _beal_probe(thrust: float, tolerance: float):  # noqa: ANN202
+    """``probe(row, x)`` of one row of the 12,000-point chart of bench_floquet."""
+    from stabmap.models.beam_thrust.point_stability import evaluate_points
+    from stabmap.models.beam_thrust.pulsating_options import PulsatingOptions as Options
+
+    solver = Options(method="floquet", edge_tolerance=tolerance)
+    fixed = {"modes": 2, "control_gain": 1.0, "sensor_station": 0.5, "thrust_ratio": 0.1,
+             "longitudinal_frequency": 100.0, "thrust": thrust}
+
+    def probe(row: np.ndarray, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        points = {name: np.full(x.size, value) for name, value in fixed.items()}
+        out = evaluate_points(dict(points, forcing_frequency=x), solver)
+        ok = out["status"] == 0
+        return ((out["stable"] == 0) | ~ok, np.where(ok, out["stability_margin"], np.nan),
+                np.where(ok, out["edge_indicator"], np.nan))
+
+    return probe
+
+
+def test_crowded_grid_bracket_keeps_the_zero_nearest_the_unstable_end() -> None:
+    """Row 54 of the 12,000-point chart (T0 = 0.5 + 54 * 26/59): the grid bracket
+    [0.05, 0.0849] holds three unstable stretches; the edge must be the first zero
+    above the unstable end 0.05 (0.0529), or the interval claims stable points
+    unstable (the batched rounds returned 0.0706: a stall sectioned from stale ends)."""
+    probe = _beal_probe(0.5 + 54 * 26.0 / 59.0, 1e-8)
+    lower, upper = 0.05, 0.05 + 6.95 / 199.0
+    # the grid neighbour above is the free third point, as in locate_intervals
+    third = lower + 2 * 6.95 / 199.0
+    _, _, edge = probe(np.zeros(3, int), np.array([lower, upper, third]))
+    refiner = EdgeRefiner(1e-8)
+    refiner.add(np.zeros(1, int), np.array([lower]), np.array([upper]), edge[:1], edge[1:2],
+                np.array([False]), np.array([third]), edge[2:])
+    while True:
+        row, x = refiner.request()
+        if x.size == 0:
+            break
+        refiner.receive(probe(row, x))
+    located = refiner.results()[0]
+    samples = np.linspace(lower, located - 1e-8, 400)
+    unstable, _, _ = probe(np.zeros(samples.size, int), samples)
+    assert unstable.all(), f"edge {located}: stable at {samples[~unstable][:3]}"
+
+
+def test_fig7_row_117_window_with_a_touching_dip_finds_the_region_beside_it(tmp_path) -> None:
+    """Fig. 7 (configs/beal_fig7.yaml), row 117 (T0 = 0.5 + 117 * 26/119): the window
+    around the locus 0.66212 holds no unstable grid sample, a zero-width touch of
+    the margin at 0.65785 and an unstable region [0.654099, 0.654952] (8.5e-4 wide)
+    that the golden-section search of 0ad4d61 found."""
+    import yaml
+
+    from stabmap.case import load_case
+    from stabmap.sweep.engine import Engine
+
+    case = yaml.safe_load((Path(__file__).parents[2] / "configs" / "beal_fig7.yaml").read_text())
+    case.pop("output")
+    case["sweep"]["thrust"] = {"values": [0.5 + 117 * 26.0 / 119.0]}
+    path = tmp_path / "row117.yaml"
+    path.write_text(yaml.safe_dump(case))
+    result = Engine(load_case(path), jobs=1).run(tmp_path / "row117.h5")
+    lower, upper = result.variables["unstable_lo"][0], result.variables["unstable_hi"][0]
+    found = (np.abs(lower - 0.654099) < 1e-5) & (np.abs(upper - 0.654952) < 1e-5)
+    assert found.any(), list(zip(lower, upper, strict=True))

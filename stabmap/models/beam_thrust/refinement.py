@@ -28,6 +28,9 @@ _SECTIONS = 3
 # a sectioned bracket returns to interpolation where the parabola through three of
 # its points predicts the fourth to this fraction of their largest |indicator|
 _SMOOTH = 0.05
+# a move of the unstable end longer than this fraction of the first bracket is
+# looked back on (see EdgeRefiner._looked_back)
+_LOOK_FRACTION = 0.25
 # float64 brackets close within ~2100 halvings (1e308 down to the smallest subnormal)
 _MAX_ROUNDS = 2200
 
@@ -125,13 +128,18 @@ class EdgeRefiner:
     look_back: np.ndarray
     look_end: np.ndarray
     look_value: np.ndarray
+    look_from: np.ndarray
+    look_from_value: np.ndarray
+    look_stable: np.ndarray
+    look_stable_value: np.ndarray
 
     def __init__(self, xtol: float, max_extensions: int = 6) -> None:
         self.xtol = float(xtol)
         self.max_extensions = int(max_extensions)
         names = ("row", "rising", "mode", "lo", "hi", "f_lo", "f_hi", "third", "f_third",
                  "start_lo", "start_hi", "step", "stable_end", "stable_value", "result",
-                 "extensions", "rounds", "end_step", "look_back", "look_end", "look_value")
+                 "extensions", "rounds", "end_step", "look_back", "look_end", "look_value",
+                 "look_from", "look_from_value", "look_stable", "look_stable_value")
         self._fields = names
         for name in names:
             kind = int if name in ("row", "mode", "extensions", "rounds") else float
@@ -140,6 +148,7 @@ class EdgeRefiner:
         self.history = np.zeros((_STALL_ROUNDS, 0))
         self.value_history = np.zeros((_STALL_ROUNDS, 0))
         self._request: list[tuple[int, np.ndarray, np.ndarray]] = []
+        self._spawned: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
 
     @property
     def active(self) -> bool:
@@ -174,7 +183,8 @@ class EdgeRefiner:
             "stable_value": np.where(rising, f_lo, f_hi),
             "result": nan, "extensions": np.zeros(count, int), "rounds": np.zeros(count, int),
             "end_step": np.zeros(count, bool),
-            "look_back": nan, "look_end": nan, "look_value": nan,
+            "look_back": nan, "look_end": nan, "look_value": nan, "look_from": nan,
+            "look_from_value": nan, "look_stable": nan, "look_stable_value": nan,
         }
         # an end exactly on the edge: located already
         exact_lo, exact_hi = (f_lo == 0.0) & ~stuck, (f_hi == 0.0) & ~stuck
@@ -213,18 +223,25 @@ class EdgeRefiner:
             self._request.append((_EXTEND, extend, trial))
             rows.append(self.row[extend])
             xs.append(trial)
+        # chosen before the iteration points, which switch stalled brackets to sections
+        sectioned = {mode: np.nonzero(self.mode == mode)[0] for mode in (_SECTION, _FLAG)}
         iterate = np.nonzero(self.mode == _ITERATE)[0]
         if iterate.size:
-            points = np.concatenate([self._iteration_points(iterate),
-                                     self.look_back[iterate, None]], axis=1)
+            points = self._iteration_points(iterate)
+            # a bracket that stalled is sectioned in this round already, from its
+            # present ends, and asks for no iteration point
+            stalled = self.mode[iterate] == _SECTION
+            sectioned[_SECTION] = np.concatenate([sectioned[_SECTION], iterate[stalled]])
+            iterate, points = iterate[~stalled], points[~stalled]
+        if iterate.size:
+            points = np.concatenate([points, self.look_back[iterate, None]], axis=1)
             self._request.append((_ITERATE, iterate, points))
             for column in range(points.shape[1]):
                 use = np.isfinite(points[:, column])
                 rows.append(self.row[iterate[use]])
                 xs.append(points[use, column])
         fractions = np.arange(1, _SECTIONS + 1) / (_SECTIONS + 1)
-        for mode in (_SECTION, _FLAG):
-            index = np.nonzero(self.mode == mode)[0]
+        for mode, index in sectioned.items():
             if not index.size:
                 continue
             points = self.lo[index, None] + fractions[None, :] * (self.hi - self.lo)[index, None]
@@ -262,6 +279,23 @@ class EdgeRefiner:
                     self._sectioned(index, points, values < 0.0, values)
             offset += count
 
+    def spawned(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Regions met by the look-backs since the last call: (row, x, indicator), x of
+        shape (n, 3) ascending, a stable point, an unstable point, a stable point.
+
+        A look-back that finds a stable point sends its bracket back to the
+        zero nearest the unstable end; the unstable point the probe had moved
+        to lies between that point and the bracket's stable end, so a region
+        lies there, which the caller brackets on both sides (the old
+        bisection kept such a region inside the interval, stable stretch and
+        all).
+        """
+        if not self._spawned:
+            return np.zeros(0, int), np.zeros((0, 3)), np.zeros((0, 3))
+        rows, x, f = (np.concatenate(part) for part in zip(*self._spawned, strict=True))
+        self._spawned = []
+        return rows, x, f
+
     def results(self) -> np.ndarray:
         """Located edge of every bracket (in the order added)."""
         return self.result.copy()
@@ -295,16 +329,20 @@ class EdgeRefiner:
         at_end = (near_lo | near_hi) & ~self.end_step[index]
         estimate = np.where(at_end & near_lo, lo + step, np.where(at_end & near_hi, hi - step,
                                                                    estimate))
+        # near the same end again after a step inside it that kept its sign (a zero of
+        # small slope there, a near-tangency): halve, not a crawl of xtol per two rounds
+        again = (near_lo | near_hi) & self.end_step[index]
+        estimate = np.where(again, 0.5 * lo + 0.5 * hi, estimate)
         slot = self.rounds[index] % _STALL_ROUNDS
         # neither the bracket halved nor the smaller |indicator| at its ends fell 16-fold
         # (superlinear convergence does both; a jump or a double root neither)
         stalled = (width > 0.5 * self.history[slot, index]) & (
             np.minimum(np.abs(f_lo), np.abs(f_hi)) > 0.0625 * self.value_history[slot, index])
-        stalled &= ~at_end
+        # a pending look-back goes first (it may move the bracket back)
+        stalled &= ~at_end & ~np.isfinite(self.look_back[index])
         # not superlinear here (a jump where the indicator switches branch, an undefined
-        # point): equal sections from the next round on, this round's point halves
+        # point): equal sections from this round on (see request)
         self.mode[index[stalled]] = _SECTION
-        estimate = np.where(stalled, 0.5 * lo + 0.5 * hi, estimate)
         half = 0.49 * self.xtol
         straddle = usable & ~stalled & ~at_end & (np.abs(quadratic - secant) <= 0.25 * self.xtol)
         left = np.where(straddle, np.maximum(estimate - half, lo + 0.25 * half), estimate)
@@ -317,17 +355,27 @@ class EdgeRefiner:
     def _iterated(self, index: np.ndarray, points: np.ndarray, values: np.ndarray) -> None:
         """New brackets from the probed points: the sign change next to the estimate; after
         the first round, the look-back point (see :meth:`_looked_back`)."""
-        first = self.rounds[index] == 0
         old_unstable = np.where(self.f_lo[index] < 0.0, self.lo[index], self.hi[index])
         old_value = np.where(self.f_lo[index] < 0.0, self.f_lo[index], self.f_hi[index])
         self._update(index, points[:, :2], values[:, :2])
         back = self._looked_back(index, points[:, 2], values[:, 2])
-        # the first probe moved the unstable end: look back half-way next round
+        # a probe moved the unstable end across unseen ground: look back half-way next round
         new_unstable = np.where(self.f_lo[index] < 0.0, self.lo[index], self.hi[index])
-        look = first & ~back & (new_unstable != old_unstable) & (self.mode[index] == _ITERATE)
+        moved = np.abs(new_unstable - old_unstable) > _LOOK_FRACTION * (
+            self.start_hi[index] - self.start_lo[index])
+        new_value = np.where(self.f_lo[index] < 0.0, self.f_lo[index], self.f_hi[index])
+        # not where the probe converges (|indicator| down 16-fold, as in the stall test)
+        converging = np.abs(new_value) <= 0.0625 * np.abs(old_value)
+        look = ~back & moved & ~converging & (self.mode[index] == _ITERATE)
         self.look_back[index] = np.where(look, 0.5 * old_unstable + 0.5 * new_unstable, np.nan)
         self.look_end[index] = old_unstable
         self.look_value[index] = old_value
+        # the unstable point and the stable end beyond it: a region if the look-back is stable
+        self.look_from[index] = new_unstable
+        self.look_from_value[index] = new_value
+        stable_lo = self.f_lo[index] >= 0.0
+        self.look_stable[index] = np.where(stable_lo, self.lo[index], self.hi[index])
+        self.look_stable_value[index] = np.where(stable_lo, self.f_lo[index], self.f_hi[index])
 
     def _looked_back(self, index: np.ndarray, point: np.ndarray, value: np.ndarray
                      ) -> np.ndarray:
@@ -341,6 +389,17 @@ class EdgeRefiner:
         back = np.isfinite(point) & (value >= 0.0)
         i = index[back]
         if i.size:
+            # the unstable point passed over lies between two stable points: a region of
+            # its own, bracketed on both sides (see spawned)
+            triple = np.sort(np.stack([point[back], self.look_from[i], self.look_stable[i]],
+                                      axis=1), axis=1)
+            upper_unstable = self.look_end[i] > point[back]
+            f_look, f_from, f_stable = value[back], self.look_from_value[i], \
+                self.look_stable_value[i]
+            self._spawned.append((self.row[i], triple,
+                                  np.stack([np.where(upper_unstable, f_stable, f_look), f_from,
+                                            np.where(upper_unstable, f_look, f_stable)],
+                                           axis=1)))
             end, end_value, x, f = self.look_end[i], self.look_value[i], point[back], value[back]
             upper_unstable = end > x
             self.lo[i] = np.where(upper_unstable, x, end)
