@@ -30,7 +30,7 @@ solver: {method: floquet}
 # What a --no-plot run of a Floquet chart must not load (each costs tens of
 # milliseconds to a second of start-up).
 NOT_IMPORTED = ("matplotlib", "joblib", "xarray", "h5netcdf", "pandas", "dask",
-                "distributed", "rich", "scipy", "numba",
+                "distributed", "rich", "scipy", "numba", "numpy.ma",
                 "stabmap.models.beam_thrust.constant", "stabmap.models.beam_thrust.critical")
 
 RUN = """\

@@ -233,7 +233,7 @@ class _NarrowSearch:
                  solver: PulsatingOptions) -> None:
         rows, samples = unstable.shape
         self.solver = solver
-        step = float(np.median(np.diff(x))) if samples > 1 else 1.0
+        step = _median(np.diff(x)) if samples > 1 else 1.0
         row_index, _ = np.nonzero(np.isfinite(loci) & (loci > x[0]) & (loci < x[-1]))
         centre = loci[np.isfinite(loci) & (loci > x[0]) & (loci < x[-1])]
         # a window that already holds an unstable grid sample is resolved by the
@@ -495,3 +495,13 @@ def _merge_rows(rows: int, row_parts: list[np.ndarray], lo_parts: list[np.ndarra
         lower.append(lo)
         upper.append(hi)
     return lower, upper
+
+
+def _median(values: np.ndarray) -> float:
+    """``np.median`` of a 1-D array, bitwise, without importing ``numpy.ma`` (which
+    ``np.median`` does: 13-38 ms of a run's start-up)."""
+    ordered = np.sort(values)
+    middle = ordered.size // 2
+    if ordered.size % 2:
+        return float(ordered[middle])
+    return float((ordered[middle - 1] + ordered[middle]) / 2.0)
