@@ -169,7 +169,12 @@ class Analysis:
         is this analysis's ``evaluate`` bound to ``solver`` for extra batched
         points: ``evaluate(points)`` where ``points`` holds 1-D arrays for
         the parameters that vary (the rest are filled from the fixed values);
-        the engine may spread a large batch over its workers.  Finalize
+        the engine may spread a large batch over its workers.
+        ``evaluate.tasks(function, arguments)`` (optional: use ``getattr``)
+        runs independent pieces of finalize work, ``function(*args)`` for each
+        tuple, on the run's workers, idle by then, and returns the results in
+        order; ``function`` must be module-level and its arguments and result
+        picklable.  Finalize
         variables replace grid variables of the same name.  ``axes`` and
         ``grid`` always come with every axis ascending (the engine sorts a
         descending axis and puts the finalize variables that carry an axis

@@ -18,7 +18,7 @@ import signal
 import sys
 import threading
 import time
-from collections.abc import Callable, Iterator, Mapping
+from collections.abc import Callable, Iterable, Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -263,6 +263,11 @@ def _worker(analysis_key: tuple[str, str], fixed: Mapping[str, Any], solver: Any
     return index, evaluate_chunk(analysis, fixed, solver, points, descriptions, shapes)
 
 
+def _indexed_task(index: int, function: Callable[..., Any], *args: Any) -> tuple[int, Any]:
+    """``(index, function(*args))``: a finalize task on a worker, put back in place after."""
+    return index, function(*args)
+
+
 def finalize_ascending(analysis: Analysis, axes: dict[str, np.ndarray], fixed: Mapping[str, Any],
                        solver: Any, grid: dict[str, np.ndarray], evaluate: Any,
                        grid_descriptions: Mapping[str, Variable]) -> Finalized:
@@ -472,6 +477,19 @@ class Engine:
             return {name: np.concatenate([r[1][name] for r in results])
                     for name in results[0][1] if name not in EXCEPTION_KEYS}
 
+        def tasks(function: Callable[..., Any], arguments: Iterable[tuple[Any, ...]]
+                  ) -> list[Any]:
+            """``function(*args)`` for each tuple (``function`` module-level, picklable),
+            on the run's workers, which are idle during finalize; results in order."""
+            arguments = list(arguments)
+            executor = self._run_executor if parallel else None
+            if executor is None or len(arguments) < 2:
+                return [function(*args) for args in arguments]
+            done = dict(executor.imap_unordered(
+                _indexed_task, ((i, function, *args) for i, args in enumerate(arguments))))
+            return [done[i] for i in range(len(arguments))]
+
+        evaluate.tasks = tasks  # type: ignore[attr-defined]
         return evaluate
 
     def _shared(self, executor: ThreadExecutor, points: Mapping[str, np.ndarray],

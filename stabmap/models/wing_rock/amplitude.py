@@ -248,8 +248,10 @@ def finalize_amplitude(
             else []
         )
         try:
+            # the independent branches run on the run's workers (idle by now)
             found = continue_cycles(
-                aero, vehicle, float(onsets[0]), upper, solver.continuation, starts
+                aero, vehicle, float(onsets[0]), upper, solver.continuation, starts,
+                tasks=getattr(evaluate, "tasks", None),
             )
         except Exception as error:  # noqa: BLE001 - any numerics failure is reported
             # the grid results stand on their own: a failed continuation is reported,

@@ -11,6 +11,7 @@ References
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -271,6 +272,7 @@ def continue_cycles(
     upper_deg: float,
     options: ContinuationOptions,
     extra_starts: list[tuple[float, np.ndarray, float]] | None = None,
+    tasks: Callable[[Callable[..., Any], list[tuple[Any, ...]]], list[Any]] | None = None,
 ) -> dict[str, Any]:
     """Periodic-orbit branches in α0 from the Hopf point, and from extra starting cycles.
 
@@ -287,13 +289,24 @@ def continue_cycles(
     extra_starts
         (α0 [deg], state (4,), period [s]) near other cycles (e.g. a simulated
         asymmetric attractor) to continue in both directions.
+    tasks
+        ``tasks(function, arguments) -> results in order``, e.g. the engine's
+        ``evaluate.tasks`` (the run's workers).  The Hopf branch with its
+        period doubling and each direction of each extra start are
+        independent sequential continuations, one task each; None: one after
+        the other here.  Each task builds its own :class:`ParameterisedSystem`
+        (a pure function of the inputs), so the branches are bitwise the same
+        either way.
 
     Returns
     -------
     dict
-        ``hopf`` (HopfPoint) and ``branches`` (list of PeriodicOrbitBranch).
+        ``hopf`` (HopfPoint) and ``branches`` (list of PeriodicOrbitBranch):
+        the Hopf branch, the extra starts' branches (up, then down), then the
+        period-doubled branch.
     """
     from stabmap.numerics.hopf import locate_hopf
+    from stabmap.numerics.periodic_orbits import find_periodic_orbit
 
     rhs = ParameterisedSystem(aero, vehicle)
     settings = _Settings.of(rhs, aero, options)
@@ -301,18 +314,56 @@ def continue_cycles(
         rhs, np.zeros(4), onset_deg - 0.5, onset_deg + 0.5, vectorized=True, jacobian=rhs.jacobian
     )
     bounds = (hopf.parameter, upper_deg)
-    found: list[tuple[Any, str]] = []
+    work: list[tuple[Any, ...]] = []
     if hopf.status == 0:
-        found += _branch_from_hopf(rhs, hopf, bounds, options, settings)
+        work.append((aero, vehicle, options, bounds, ("hopf", hopf)))
     for alpha0_deg, state, period in extra_starts or []:
-        found += _branches_from_cycle(rhs, alpha0_deg, state, period, bounds, options, settings)
-    if options.period_doubled_branch and found:
-        found += _period_doubled_branch(rhs, found[0][0], options, settings)
+        orbit = find_periodic_orbit(rhs, state, period, alpha0_deg, **settings.shooting)
+        if orbit.status != 0:
+            continue
+        for direction in (1.0, -1.0):
+            start = ("cycle", alpha0_deg, orbit.state, orbit.period, direction)
+            work.append((aero, vehicle, options, bounds, start))
+    run = tasks or (lambda function, arguments: [function(*a) for a in arguments])
+    results = run(_continuation_task, work) if work else []
+    found: list[tuple[Any, str]] = [item for branches, _ in results for item in branches]
+    doubled = [item for _, branches in results for item in branches]
+    primary_found = bool(work) and work[0][4][0] == "hopf" and bool(results[0][0])
+    if options.period_doubled_branch and found and not primary_found:
+        # no Hopf branch: the period doubling is looked for on the first branch found
+        doubled = _period_doubled_branch(rhs, found[0][0], options, settings)
     return {
         "hopf": hopf,
-        "branches": [branch for branch, _ in found],
-        "origins": [origin for _, origin in found],
+        "branches": [branch for branch, _ in found + doubled],
+        "origins": [origin for _, origin in found + doubled],
     }
+
+
+def _continuation_task(
+    aero: AeroModel,
+    vehicle: Vehicle,
+    options: ContinuationOptions,
+    bounds: tuple[float, float],
+    start: tuple[Any, ...],
+) -> tuple[list[tuple[Any, str]], list[tuple[Any, str]]]:
+    """One independent piece of :func:`continue_cycles` (module-level: it runs on a worker).
+
+    ``start`` is ``("hopf", HopfPoint)``, the primary branch and then the
+    period-doubled branch born on it, or ``("cycle", α0 [deg], state, period,
+    direction)``, the branch through a converged cycle in one direction.
+    Returns (branches, period-doubled branches), each a list of (branch, origin).
+    """
+    rhs = ParameterisedSystem(aero, vehicle)
+    settings = _Settings.of(rhs, aero, options)
+    if start[0] == "hopf":
+        primary = _branch_from_hopf(rhs, start[1], bounds, options, settings)
+        doubled = []
+        if options.period_doubled_branch and primary:
+            doubled = _period_doubled_branch(rhs, primary[0][0], options, settings)
+        return primary, doubled
+    _, alpha0_deg, state, period, direction = start
+    return _branch_from_cycle(rhs, alpha0_deg, state, period, direction, bounds, options,
+                              settings), []
 
 
 @dataclass(frozen=True)
@@ -382,35 +433,31 @@ def _branch_from_hopf(
     return [(branch, "from the Hopf point")]
 
 
-def _branches_from_cycle(
+def _branch_from_cycle(
     rhs: ParameterisedSystem,
     alpha0_deg: float,
     state: np.ndarray,
     period: float,
+    direction: float,
     bounds: tuple[float, float],
     options: ContinuationOptions,
     settings: _Settings,
 ) -> list[tuple[Any, str]]:
-    """The branch through a cycle near (α0, state, period), continued up and down."""
-    from stabmap.numerics.periodic_orbits import continue_periodic_orbits, find_periodic_orbit
+    """The branch through the converged cycle (α0, state, period), continued up
+    (``direction`` +1) or down (-1)."""
+    from stabmap.numerics.periodic_orbits import continue_periodic_orbits
 
-    orbit = find_periodic_orbit(rhs, state, period, alpha0_deg, **settings.shooting)
-    if orbit.status != 0:
-        return []
-    found = []
-    for direction in (1.0, -1.0):
-        branch = continue_periodic_orbits(
-            rhs,
-            orbit.state,
-            orbit.period,
-            alpha0_deg,
-            bounds,
-            step=direction * options.step_deg,
-            **settings.common,
-        )
-        way = "up" if direction > 0 else "down"
-        found.append((branch, f"from the simulated cycle at {alpha0_deg:g} deg, {way}"))
-    return found
+    branch = continue_periodic_orbits(
+        rhs,
+        state,
+        period,
+        alpha0_deg,
+        bounds,
+        step=direction * options.step_deg,
+        **settings.common,
+    )
+    way = "up" if direction > 0 else "down"
+    return [(branch, f"from the simulated cycle at {alpha0_deg:g} deg, {way}")]
 
 
 def _period_doubled_branch(
