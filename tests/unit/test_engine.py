@@ -328,3 +328,30 @@ def test_finalize_batch_shared_between_threads_is_bitwise_one_call() -> None:
     assert shared.keys() == alone.keys()
     for name, values in alone.items():
         np.testing.assert_array_equal(shared[name], values, err_msg=name)
+
+
+def test_finalize_tasks_run_on_the_workers_in_order() -> None:
+    """``evaluate.tasks`` runs independent finalize work on the run's executor (one
+    stream for all tasks) and returns the results in the order of the arguments;
+    outside a run, or not parallel, in this process."""
+    from stabmap.sweep.backends import ThreadExecutor
+
+    engine = Engine(_case(), jobs=2)
+    arguments = [(base, 3) for base in range(7)]
+    expected = [pow(*a) for a in arguments]
+    assert engine._evaluator(parallel=False).tasks(pow, arguments) == expected  # type: ignore[attr-defined]
+    executor = ThreadExecutor(2)
+    calls: list[int] = []
+    stream = executor.imap_unordered
+
+    def counted(function, arguments):  # noqa: ANN001, ANN202
+        calls.append(1)
+        return stream(function, arguments)
+
+    executor.imap_unordered = counted  # type: ignore[method-assign]
+    engine._run_executor = executor
+    try:
+        assert engine._evaluator(parallel=True).tasks(pow, arguments) == expected  # type: ignore[attr-defined]
+    finally:
+        executor.close()
+    assert calls == [1]

@@ -800,3 +800,34 @@ def test_branch_tables_carry_both_amplitudes_of_each_orbit():
     # the Hopf point (zero amplitude) first, then the doubling interpolated halfway
     np.testing.assert_array_equal(variables["cycle_bifurcation_amplitude_deg"], [0.0, 6.5])
     np.testing.assert_array_equal(variables["cycle_bifurcation_roll_max_abs_deg"], [0.0, 8.0])
+
+
+def test_continuation_tasks_are_bitwise_the_sequential_run():
+    """continue_cycles through a tasks mapper (the engine's workers) gives bitwise the
+    branches of the sequential run: each task builds its own system.  The mapper here
+    pickles each task and its result (as a worker process does) and runs them in
+    reverse order; the extra start is an orbit of the Hopf branch itself."""
+    import pickle
+
+    options = parameters.ContinuationOptions(max_points=4, period_doubled_branch=False)
+    first = cycles.continue_cycles(UNIFORM, VEHICLE, 27.34, 40.0, options)
+    orbit = first["branches"][0].orbits[2]
+    starts = [(orbit.parameter, orbit.state, orbit.period)]
+    calls: list[int] = []
+
+    def mapper(function, arguments):  # noqa: ANN001, ANN202
+        calls.append(len(arguments))
+        done = [pickle.loads(pickle.dumps(function(*pickle.loads(pickle.dumps(a)))))
+                for a in arguments[::-1]]
+        return done[::-1]
+
+    sequential = cycles.continue_cycles(UNIFORM, VEHICLE, 27.34, 40.0, options, starts)
+    mapped = cycles.continue_cycles(UNIFORM, VEHICLE, 27.34, 40.0, options, starts, mapper)
+    assert calls == [3]  # the Hopf branch, the extra start up and down
+    assert mapped["origins"] == sequential["origins"]
+    assert len(mapped["branches"]) == 3
+    for ours, theirs in zip(mapped["branches"], sequential["branches"], strict=True):
+        for key in ("parameter", "period", "state", "amplitude", "multipliers", "stable"):
+            assert np.array_equal(getattr(ours, key), getattr(theirs, key)), key
+        assert [(e.kind, e.parameter) for e in ours.bifurcations] == [
+            (e.kind, e.parameter) for e in theirs.bifurcations]
