@@ -99,26 +99,29 @@ def main() -> None:
           f"({seconds / max(points, 1) * 1e3:.0f} ms per orbit)")
 
 
-def stages() -> dict[str, float]:
-    """The 81-alpha0 diagram in this process (one job): CPU of the grid and of finalize.
+def stages(jobs: int = 1) -> dict[str, float]:
+    """The 81-alpha0 diagram in this process: CPU and wall of the grid and of finalize.
 
     ``simulation`` is the engine's grid stage (the 81 points to their attractors,
     chunk by chunk, plus the MTS columns), ``continuation`` its finalize (onset,
-    Hopf point, the periodic-orbit branches and their bifurcations).
+    Hopf point, the periodic-orbit branches and their bifurcations).  CPU is
+    this process's: with ``jobs`` 1 the whole cost of each stage; with 2 the
+    walls are the ones that matter (the grid and the branches on the workers).
     """
     from stabmap.case import load_case
     from stabmap.sweep.engine import Engine
 
     case = load_case(CASE)
-    engine = Engine(case, jobs=1)
+    engine = Engine(case, jobs=jobs)
     marks: dict[str, float] = {}
     collect, assemble = engine._collect, engine._assemble
 
     def timed(name, function):  # noqa: ANN001, ANN202
         def run(*args, **kwargs):  # noqa: ANN002, ANN003, ANN202
-            start = time.process_time()
+            start, wall = time.process_time(), time.perf_counter()
             value = function(*args, **kwargs)
             marks[name] = time.process_time() - start
+            marks[f"{name}_wall"] = time.perf_counter() - wall
             return value
         return run
 
@@ -168,9 +171,10 @@ def _whole_run(output: Path, tree: Path | None) -> tuple[float, float]:
     return wall, cpu
 
 
-def _stage_run(tree: Path | None) -> dict[str, float]:
+def _stage_run(tree: Path | None, jobs: int = 1) -> dict[str, float]:
     """:func:`stages` in a fresh interpreter on ``tree`` (None: this tree)."""
-    done = subprocess.run([sys.executable, __file__, "--stages"], env=_environment(tree),
+    done = subprocess.run([sys.executable, __file__, "--stages", str(jobs)],
+                          env=_environment(tree),
                           capture_output=True, text=True, cwd=tree or ROOT, check=True)
     return json.loads(done.stdout.strip().splitlines()[-1])
 
@@ -188,10 +192,12 @@ def diagram() -> None:
         trees = {"this tree": None, "baseline": tree} if tree else {"this tree": None}
         runs: dict[str, list[tuple[float, float]]] = {name: [] for name in trees}
         split: dict[str, list[dict[str, float]]] = {name: [] for name in trees}
+        walls: dict[str, list[dict[str, float]]] = {name: [] for name in trees}
         for _ in range(REPEAT):
             for name, path in trees.items():
                 runs[name].append(_whole_run(directory / "diagram.h5", path))
                 split[name].append(_stage_run(path))
+                walls[name].append(_stage_run(path, jobs=2))
     best = {}
     for name in trees:
         wall = min(r[0] for r in runs[name])
@@ -203,6 +209,10 @@ def diagram() -> None:
         print(f"  {name}: --jobs 2 wall {wall:.1f} s, CPU {cpu:.1f} s; one job, CPU: simulation "
               f"{simulation:.1f} s ({simulation / points * 1e3:.0f} ms per alpha0), "
               f"continuation and finalize {continuation:.1f} s")
+        grid_wall = min(s["simulation_wall"] for s in walls[name])
+        finalize_wall = min(s["continuation_wall"] for s in walls[name])
+        print(f"    2 jobs in one engine, wall: simulation {grid_wall:.1f} s, "
+              f"continuation and finalize {finalize_wall:.1f} s")
     if "baseline" in best:
         ours, base = best["this tree"], best["baseline"]
         ratios = ", ".join(f"{label} x{b / o:.1f}" for label, o, b in zip(
@@ -212,7 +222,7 @@ def diagram() -> None:
 
 if __name__ == "__main__":
     if "--stages" in sys.argv:
-        print(json.dumps(stages()))
+        print(json.dumps(stages(int(sys.argv[sys.argv.index("--stages") + 1]))))
     else:
         main()
         diagram()

@@ -831,3 +831,21 @@ def test_continuation_tasks_are_bitwise_the_sequential_run():
             assert np.array_equal(getattr(ours, key), getattr(theirs, key)), key
         assert [(e.kind, e.parameter) for e in ours.bifurcations] == [
             (e.kind, e.parameter) for e in theirs.bifurcations]
+
+
+@pytest.mark.parametrize("with_sensitivity", [True, False])
+def test_variational_right_hand_side_is_bitwise_the_generic_one(with_sensitivity):
+    """ParameterisedSystem.variational, which periodic_orbits.flow uses when it can, is
+    bitwise the generic right-hand side built on linearise (x, Φ and s at random states)."""
+    from stabmap.numerics.periodic_orbits import flow
+
+    rhs = cycles.ParameterisedSystem(UNIFORM, VEHICLE)
+    field = flow._VectorField(rhs, rhs.jacobian, rhs.parameter_derivative, True)
+    fast = rhs.variational(31.0, with_sensitivity)
+    size = 24 if with_sensitivity else 20
+    for y in np.random.default_rng(5).normal(scale=0.1, size=(200, size)):
+        value, matrix, sensitivity = field.linearise(y[:4], 31.0, with_sensitivity)
+        parts = [value, (matrix @ y[4:20].reshape(4, 4)).ravel()]
+        if with_sensitivity:
+            parts.append(matrix @ y[20:] + sensitivity)
+        assert np.array_equal(fast(0.0, y), np.concatenate(parts))

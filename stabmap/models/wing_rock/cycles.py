@@ -134,6 +134,48 @@ class ParameterisedSystem:
         sensitivity = [(a - b) / two_steps for a, b in zip(forward, backward, strict=True)]
         return np.array(value), matrix, np.array(sensitivity)
 
+    def variational(
+        self, alpha0_deg: float, with_sensitivity: bool
+    ) -> Callable[[float, np.ndarray], np.ndarray]:
+        """``(t, y) -> y'`` of the variational system at one α0, y = (x, Φ, s) (4 + 16 + 4).
+
+        x' = f, Φ' = Df Φ, s' = Df s + ∂f/∂α0 (the last without
+        ``with_sensitivity``): bitwise
+        :func:`~stabmap.numerics.periodic_orbits.flow._flow`'s generic
+        right-hand side with :meth:`linearise` (the same floating-point
+        operations, the matrix products by the same numpy calls), which
+        uses this one instead.  It is called about 240,000 times in the
+        wing-rock diagram's continuation: the three systems are looked up
+        once per flow instead of per call, and f, Df and the differences
+        go straight from the compiled field into the output.
+        """
+        centre, plus, minus = self._linearisation_terms(alpha0_deg)
+        coefficients, ratios, _, field = centre
+        plus_coefficients, plus_ratios, plus_field = plus[0], plus[1], plus[2]
+        minus_coefficients, minus_ratios, minus_field = minus[0], minus[1], minus[2]
+        two_steps = 2 * PARAMETER_STEP_DEG
+        array, concatenate = np.array, np.concatenate
+
+        def augmented(_time: float, y: np.ndarray) -> np.ndarray:
+            values = y[:4].tolist()
+            value, row_1, row_3 = field(values, coefficients, ratios)
+            matrix = array([(0.0, 1.0, 0.0, 0.0), row_1, (0.0, 0.0, 0.0, 1.0), row_3])
+            transition = (matrix @ y[4:20].reshape(4, 4)).ravel()
+            if not with_sensitivity:
+                return concatenate((value, transition))  # type: ignore[no-any-return]
+            forward = plus_field(values, plus_coefficients, plus_ratios)
+            backward = minus_field(values, minus_coefficients, minus_ratios)
+            # the IEEE operations of parameter_derivative's numpy (f+ - f-) / (2 step)
+            f0, f1, f2, f3 = forward
+            b0, b1, b2, b3 = backward
+            sensitivity = array(((f0 - b0) / two_steps, (f1 - b1) / two_steps,
+                                 (f2 - b2) / two_steps, (f3 - b3) / two_steps))
+            return concatenate(  # type: ignore[no-any-return]
+                (value, transition, matrix @ y[20:] + sensitivity)
+            )
+
+        return augmented
+
     def _linearisation_terms(self, alpha0_deg: float) -> tuple[tuple, tuple, tuple]:
         """:meth:`_scalar` at α0 and α0 ± the difference step, the three systems built
         together (one batched :func:`exact_system` for those not cached)."""

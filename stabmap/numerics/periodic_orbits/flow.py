@@ -139,6 +139,13 @@ def _flow(
             offset += k
         return out
 
+    # an rhs with a fused linearise may also give the whole right-hand side
+    # (``rhs.variational(p, with_sensitivity)``, bitwise ``augmented``): fewer
+    # interpreter calls per evaluation
+    variational = getattr(field_.rhs, "variational", None)
+    fused = field_.fused is not None and (field_.fused_sensitivity or not with_sensitivity)
+    if fused and callable(variational) and n == 4:
+        augmented = variational(parameter, with_sensitivity)
     y0 = np.concatenate([start, identity.ravel(), np.zeros(n if with_sensitivity else 0)])
     if not (np.isfinite(duration) and duration > 0.0 and np.all(np.isfinite(start))):
         # solve_ivp would loop forever on a NaN end time
