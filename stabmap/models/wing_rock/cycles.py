@@ -367,7 +367,12 @@ def continue_cycles(
             start = ("cycle", alpha0_deg, orbit.state, orbit.period, direction)
             work.append((aero, vehicle, options, bounds, start))
     run = tasks or (lambda function, arguments: [function(*a) for a in arguments])
-    results = run(_continuation_task, work) if work else []
+    # handed out longest first, as workers free up: the Hopf branch with its
+    # period doubling and the branches down take 4-5 s each in the diagram,
+    # the branch up ends after about 12 orbits (1.3 s) and fills a gap
+    order = sorted(range(len(work)), key=lambda i: work[i][4][0] == "cycle" and work[i][4][4] > 0)
+    done = run(_continuation_task, [work[i] for i in order]) if work else []
+    results = [done[order.index(i)] for i in range(len(work))]
     found: list[tuple[Any, str]] = [item for branches, _ in results for item in branches]
     doubled = [item for _, branches in results for item in branches]
     primary_found = bool(work) and work[0][4][0] == "hopf" and bool(results[0][0])
