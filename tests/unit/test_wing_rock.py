@@ -800,3 +800,52 @@ def test_branch_tables_carry_both_amplitudes_of_each_orbit():
     # the Hopf point (zero amplitude) first, then the doubling interpolated halfway
     np.testing.assert_array_equal(variables["cycle_bifurcation_amplitude_deg"], [0.0, 6.5])
     np.testing.assert_array_equal(variables["cycle_bifurcation_roll_max_abs_deg"], [0.0, 8.0])
+
+
+def test_continuation_tasks_are_bitwise_the_sequential_run():
+    """continue_cycles through a tasks mapper (the engine's workers) gives bitwise the
+    branches of the sequential run: each task builds its own system.  The mapper here
+    pickles each task and its result (as a worker process does) and runs them in
+    reverse order; the extra start is an orbit of the Hopf branch itself."""
+    import pickle
+
+    options = parameters.ContinuationOptions(max_points=4, period_doubled_branch=False)
+    first = cycles.continue_cycles(UNIFORM, VEHICLE, 27.34, 40.0, options)
+    orbit = first["branches"][0].orbits[2]
+    starts = [(orbit.parameter, orbit.state, orbit.period)]
+    calls: list[int] = []
+
+    def mapper(function, arguments):  # noqa: ANN001, ANN202
+        calls.append(len(arguments))
+        done = [pickle.loads(pickle.dumps(function(*pickle.loads(pickle.dumps(a)))))
+                for a in arguments[::-1]]
+        return done[::-1]
+
+    sequential = cycles.continue_cycles(UNIFORM, VEHICLE, 27.34, 40.0, options, starts)
+    mapped = cycles.continue_cycles(UNIFORM, VEHICLE, 27.34, 40.0, options, starts, mapper)
+    assert calls == [3]  # the Hopf branch, the extra start up and down
+    assert mapped["origins"] == sequential["origins"]
+    assert len(mapped["branches"]) == 3
+    for ours, theirs in zip(mapped["branches"], sequential["branches"], strict=True):
+        for key in ("parameter", "period", "state", "amplitude", "multipliers", "stable"):
+            assert np.array_equal(getattr(ours, key), getattr(theirs, key)), key
+        assert [(e.kind, e.parameter) for e in ours.bifurcations] == [
+            (e.kind, e.parameter) for e in theirs.bifurcations]
+
+
+@pytest.mark.parametrize("with_sensitivity", [True, False])
+def test_variational_right_hand_side_is_bitwise_the_generic_one(with_sensitivity):
+    """ParameterisedSystem.variational, which periodic_orbits.flow uses when it can, is
+    bitwise the generic right-hand side built on linearise (x, Φ and s at random states)."""
+    from stabmap.numerics.periodic_orbits import flow
+
+    rhs = cycles.ParameterisedSystem(UNIFORM, VEHICLE)
+    field = flow._VectorField(rhs, rhs.jacobian, rhs.parameter_derivative, True)
+    fast = rhs.variational(31.0, with_sensitivity)
+    size = 24 if with_sensitivity else 20
+    for y in np.random.default_rng(5).normal(scale=0.1, size=(200, size)):
+        value, matrix, sensitivity = field.linearise(y[:4], 31.0, with_sensitivity)
+        parts = [value, (matrix @ y[4:20].reshape(4, 4)).ravel()]
+        if with_sensitivity:
+            parts.append(matrix @ y[20:] + sensitivity)
+        assert np.array_equal(fast(0.0, y), np.concatenate(parts))

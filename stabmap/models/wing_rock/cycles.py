@@ -11,6 +11,7 @@ References
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -132,6 +133,48 @@ class ParameterisedSystem:
         # the IEEE operations of parameter_derivative's numpy (f+ - f-) / (2 step)
         sensitivity = [(a - b) / two_steps for a, b in zip(forward, backward, strict=True)]
         return np.array(value), matrix, np.array(sensitivity)
+
+    def variational(
+        self, alpha0_deg: float, with_sensitivity: bool
+    ) -> Callable[[float, np.ndarray], np.ndarray]:
+        """``(t, y) -> y'`` of the variational system at one α0, y = (x, Φ, s) (4 + 16 + 4).
+
+        x' = f, Φ' = Df Φ, s' = Df s + ∂f/∂α0 (the last without
+        ``with_sensitivity``): bitwise
+        :func:`~stabmap.numerics.periodic_orbits.flow._flow`'s generic
+        right-hand side with :meth:`linearise` (the same floating-point
+        operations, the matrix products by the same numpy calls), which
+        uses this one instead.  It is called about 240,000 times in the
+        wing-rock diagram's continuation: the three systems are looked up
+        once per flow instead of per call, and f, Df and the differences
+        go straight from the compiled field into the output.
+        """
+        centre, plus, minus = self._linearisation_terms(alpha0_deg)
+        coefficients, ratios, _, field = centre
+        plus_coefficients, plus_ratios, plus_field = plus[0], plus[1], plus[2]
+        minus_coefficients, minus_ratios, minus_field = minus[0], minus[1], minus[2]
+        two_steps = 2 * PARAMETER_STEP_DEG
+        array, concatenate = np.array, np.concatenate
+
+        def augmented(_time: float, y: np.ndarray) -> np.ndarray:
+            values = y[:4].tolist()
+            value, row_1, row_3 = field(values, coefficients, ratios)
+            matrix = array([(0.0, 1.0, 0.0, 0.0), row_1, (0.0, 0.0, 0.0, 1.0), row_3])
+            transition = (matrix @ y[4:20].reshape(4, 4)).ravel()
+            if not with_sensitivity:
+                return concatenate((value, transition))  # type: ignore[no-any-return]
+            forward = plus_field(values, plus_coefficients, plus_ratios)
+            backward = minus_field(values, minus_coefficients, minus_ratios)
+            # the IEEE operations of parameter_derivative's numpy (f+ - f-) / (2 step)
+            f0, f1, f2, f3 = forward
+            b0, b1, b2, b3 = backward
+            sensitivity = array(((f0 - b0) / two_steps, (f1 - b1) / two_steps,
+                                 (f2 - b2) / two_steps, (f3 - b3) / two_steps))
+            return concatenate(  # type: ignore[no-any-return]
+                (value, transition, matrix @ y[20:] + sensitivity)
+            )
+
+        return augmented
 
     def _linearisation_terms(self, alpha0_deg: float) -> tuple[tuple, tuple, tuple]:
         """:meth:`_scalar` at α0 and α0 ± the difference step, the three systems built
@@ -271,6 +314,7 @@ def continue_cycles(
     upper_deg: float,
     options: ContinuationOptions,
     extra_starts: list[tuple[float, np.ndarray, float]] | None = None,
+    tasks: Callable[[Callable[..., Any], list[tuple[Any, ...]]], list[Any]] | None = None,
 ) -> dict[str, Any]:
     """Periodic-orbit branches in α0 from the Hopf point, and from extra starting cycles.
 
@@ -287,13 +331,24 @@ def continue_cycles(
     extra_starts
         (α0 [deg], state (4,), period [s]) near other cycles (e.g. a simulated
         asymmetric attractor) to continue in both directions.
+    tasks
+        ``tasks(function, arguments) -> results in order``, e.g. the engine's
+        ``evaluate.tasks`` (the run's workers).  The Hopf branch with its
+        period doubling and each direction of each extra start are
+        independent sequential continuations, one task each; None: one after
+        the other here.  Each task builds its own :class:`ParameterisedSystem`
+        (a pure function of the inputs), so the branches are bitwise the same
+        either way.
 
     Returns
     -------
     dict
-        ``hopf`` (HopfPoint) and ``branches`` (list of PeriodicOrbitBranch).
+        ``hopf`` (HopfPoint) and ``branches`` (list of PeriodicOrbitBranch):
+        the Hopf branch, the extra starts' branches (up, then down), then the
+        period-doubled branch.
     """
     from stabmap.numerics.hopf import locate_hopf
+    from stabmap.numerics.periodic_orbits import find_periodic_orbit
 
     rhs = ParameterisedSystem(aero, vehicle)
     settings = _Settings.of(rhs, aero, options)
@@ -301,18 +356,61 @@ def continue_cycles(
         rhs, np.zeros(4), onset_deg - 0.5, onset_deg + 0.5, vectorized=True, jacobian=rhs.jacobian
     )
     bounds = (hopf.parameter, upper_deg)
-    found: list[tuple[Any, str]] = []
+    work: list[tuple[Any, ...]] = []
     if hopf.status == 0:
-        found += _branch_from_hopf(rhs, hopf, bounds, options, settings)
+        work.append((aero, vehicle, options, bounds, ("hopf", hopf)))
     for alpha0_deg, state, period in extra_starts or []:
-        found += _branches_from_cycle(rhs, alpha0_deg, state, period, bounds, options, settings)
-    if options.period_doubled_branch and found:
-        found += _period_doubled_branch(rhs, found[0][0], options, settings)
+        orbit = find_periodic_orbit(rhs, state, period, alpha0_deg, **settings.shooting)
+        if orbit.status != 0:
+            continue
+        for direction in (1.0, -1.0):
+            start = ("cycle", alpha0_deg, orbit.state, orbit.period, direction)
+            work.append((aero, vehicle, options, bounds, start))
+    run = tasks or (lambda function, arguments: [function(*a) for a in arguments])
+    # handed out longest first, as workers free up: the Hopf branch with its
+    # period doubling and the branches down take 4-5 s each in the diagram,
+    # the branch up ends after about 12 orbits (1.3 s) and fills a gap
+    order = sorted(range(len(work)), key=lambda i: work[i][4][0] == "cycle" and work[i][4][4] > 0)
+    done = run(_continuation_task, [work[i] for i in order]) if work else []
+    results = [done[order.index(i)] for i in range(len(work))]
+    found: list[tuple[Any, str]] = [item for branches, _ in results for item in branches]
+    doubled = [item for _, branches in results for item in branches]
+    primary_found = bool(work) and work[0][4][0] == "hopf" and bool(results[0][0])
+    if options.period_doubled_branch and found and not primary_found:
+        # no Hopf branch: the period doubling is looked for on the first branch found
+        doubled = _period_doubled_branch(rhs, found[0][0], options, settings)
     return {
         "hopf": hopf,
-        "branches": [branch for branch, _ in found],
-        "origins": [origin for _, origin in found],
+        "branches": [branch for branch, _ in found + doubled],
+        "origins": [origin for _, origin in found + doubled],
     }
+
+
+def _continuation_task(
+    aero: AeroModel,
+    vehicle: Vehicle,
+    options: ContinuationOptions,
+    bounds: tuple[float, float],
+    start: tuple[Any, ...],
+) -> tuple[list[tuple[Any, str]], list[tuple[Any, str]]]:
+    """One independent piece of :func:`continue_cycles` (module-level: it runs on a worker).
+
+    ``start`` is ``("hopf", HopfPoint)``, the primary branch and then the
+    period-doubled branch born on it, or ``("cycle", α0 [deg], state, period,
+    direction)``, the branch through a converged cycle in one direction.
+    Returns (branches, period-doubled branches), each a list of (branch, origin).
+    """
+    rhs = ParameterisedSystem(aero, vehicle)
+    settings = _Settings.of(rhs, aero, options)
+    if start[0] == "hopf":
+        primary = _branch_from_hopf(rhs, start[1], bounds, options, settings)
+        doubled = []
+        if options.period_doubled_branch and primary:
+            doubled = _period_doubled_branch(rhs, primary[0][0], options, settings)
+        return primary, doubled
+    _, alpha0_deg, state, period, direction = start
+    return _branch_from_cycle(rhs, alpha0_deg, state, period, direction, bounds, options,
+                              settings), []
 
 
 @dataclass(frozen=True)
@@ -382,35 +480,31 @@ def _branch_from_hopf(
     return [(branch, "from the Hopf point")]
 
 
-def _branches_from_cycle(
+def _branch_from_cycle(
     rhs: ParameterisedSystem,
     alpha0_deg: float,
     state: np.ndarray,
     period: float,
+    direction: float,
     bounds: tuple[float, float],
     options: ContinuationOptions,
     settings: _Settings,
 ) -> list[tuple[Any, str]]:
-    """The branch through a cycle near (α0, state, period), continued up and down."""
-    from stabmap.numerics.periodic_orbits import continue_periodic_orbits, find_periodic_orbit
+    """The branch through the converged cycle (α0, state, period), continued up
+    (``direction`` +1) or down (-1)."""
+    from stabmap.numerics.periodic_orbits import continue_periodic_orbits
 
-    orbit = find_periodic_orbit(rhs, state, period, alpha0_deg, **settings.shooting)
-    if orbit.status != 0:
-        return []
-    found = []
-    for direction in (1.0, -1.0):
-        branch = continue_periodic_orbits(
-            rhs,
-            orbit.state,
-            orbit.period,
-            alpha0_deg,
-            bounds,
-            step=direction * options.step_deg,
-            **settings.common,
-        )
-        way = "up" if direction > 0 else "down"
-        found.append((branch, f"from the simulated cycle at {alpha0_deg:g} deg, {way}"))
-    return found
+    branch = continue_periodic_orbits(
+        rhs,
+        state,
+        period,
+        alpha0_deg,
+        bounds,
+        step=direction * options.step_deg,
+        **settings.common,
+    )
+    way = "up" if direction > 0 else "down"
+    return [(branch, f"from the simulated cycle at {alpha0_deg:g} deg, {way}")]
 
 
 def _period_doubled_branch(
