@@ -21,6 +21,7 @@ from stabmap.models.base import (
     Finalized,
     Variable,
 )
+from stabmap.sweep.backends import ThreadExecutor
 from stabmap.sweep.checkpoint import Checkpoint, partial_directory
 from stabmap.sweep.engine import (
     DEFAULT_CHUNK_POINTS,
@@ -297,7 +298,6 @@ def test_finalize_batch_shared_between_threads_is_bitwise_one_call() -> None:
     second point to one thread); a point's result does not depend on its
     batch, so the outputs are those of one call with the whole batch."""
     from stabmap.case import load_case
-    from stabmap.sweep.backends import ThreadExecutor
     from stabmap.sweep.engine import THREAD_SHARE_POINTS, Engine
 
     case = load_case(Path(__file__).parents[1] / "regression" / "cases"
@@ -310,16 +310,7 @@ def test_finalize_batch_shared_between_threads_is_bitwise_one_call() -> None:
     assert len(points) == 2
     engine = Engine(case, jobs=2)
     alone = engine._evaluator(parallel=False)(points)
-    executor = ThreadExecutor(2)
-    calls: list[int] = []
-    stream = executor.imap_unordered
-
-    def counted(function, arguments):  # noqa: ANN001, ANN202
-        calls.append(1)
-        return stream(function, arguments)
-
-    executor.imap_unordered = counted  # type: ignore[method-assign]
-    engine._run_executor = executor
+    executor, calls = _counting_executor(engine)
     try:
         shared = engine._evaluator(parallel=True)(points)
     finally:
@@ -330,16 +321,9 @@ def test_finalize_batch_shared_between_threads_is_bitwise_one_call() -> None:
         np.testing.assert_array_equal(shared[name], values, err_msg=name)
 
 
-def test_finalize_tasks_run_on_the_workers_in_order() -> None:
-    """``evaluate.tasks`` runs independent finalize work on the run's executor (one
-    stream for all tasks) and returns the results in the order of the arguments;
-    outside a run, or not parallel, in this process."""
-    from stabmap.sweep.backends import ThreadExecutor
-
-    engine = Engine(_case(), jobs=2)
-    arguments = [(base, 3) for base in range(7)]
-    expected = [pow(*a) for a in arguments]
-    assert engine._evaluator(parallel=False).tasks(pow, arguments) == expected  # type: ignore[attr-defined]
+def _counting_executor(engine: Engine) -> tuple[ThreadExecutor, list[int]]:
+    """A 2-thread executor installed as ``engine``'s run executor, and the list
+    that gets one entry per stream opened on it."""
     executor = ThreadExecutor(2)
     calls: list[int] = []
     stream = executor.imap_unordered
@@ -350,6 +334,19 @@ def test_finalize_tasks_run_on_the_workers_in_order() -> None:
 
     executor.imap_unordered = counted  # type: ignore[method-assign]
     engine._run_executor = executor
+    return executor, calls
+
+
+def test_finalize_tasks_run_on_the_workers_in_order() -> None:
+    """``evaluate.tasks`` runs independent finalize work on the run's executor (one
+    stream for all tasks) and returns the results in the order of the arguments;
+    outside a run, or not parallel, in this process."""
+
+    engine = Engine(_case(), jobs=2)
+    arguments = [(base, 3) for base in range(7)]
+    expected = [pow(*a) for a in arguments]
+    assert engine._evaluator(parallel=False).tasks(pow, arguments) == expected  # type: ignore[attr-defined]
+    executor, calls = _counting_executor(engine)
     try:
         assert engine._evaluator(parallel=True).tasks(pow, arguments) == expected  # type: ignore[attr-defined]
     finally:
