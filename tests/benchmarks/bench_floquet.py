@@ -28,13 +28,13 @@ import resource
 import shutil
 import subprocess
 import sys
-import tarfile
 import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
 import yaml
+from baseline import baseline_tree
 from scipy.integrate import solve_ivp
 
 from stabmap.models.beam_thrust import point_stability, pulsating_options
@@ -75,32 +75,8 @@ def _fig7(loci_order: int) -> dict:
 
 def _baseline_tree(directory: Path, ref: str = BASELINE_REF, name: str = "baseline"
                    ) -> Path | None:
-    """The ``stabmap`` package of commit ``ref``, unpacked into ``directory / name``."""
-    archive = directory / f"{name}.tar"
-    done = subprocess.run(["git", "-C", str(ROOT), "archive", "-o", str(archive),
-                           ref, "stabmap"], capture_output=True)
-    if done.returncode != 0:
-        print(f"  (no baseline: git archive {ref} failed)")
-        return None
-    with tarfile.open(archive) as tar:
-        tar.extractall(directory / name, filter="data")
-    # byte-compiled as make install compiles this tree: with
-    # PYTHONDONTWRITEBYTECODE set, either would otherwise compile every module
-    # from source on every run (0.1 s)
-    subprocess.run([sys.executable, "-m", "compileall", "-q", str(directory / name)],
-                   check=True, capture_output=True)
-    # git archive has no built kernels: a C-kernel baseline gets this tree's
-    # libraries where its kernel source is the same, else it runs numpy
-    numerics, ours = directory / name / "stabmap" / "numerics", ROOT / "stabmap" / "numerics"
-    sources = sorted(p.name for p in numerics.glob("_floquet_kernel*.c"))
-    if sources and all((ours / source).is_file()
-                       and (ours / source).read_bytes() == (numerics / source).read_bytes()
-                       for source in sources):
-        for library in ours.glob("_floquet_kernel*.so"):
-            shutil.copy2(library, numerics / library.name)
-    elif sources:
-        print(f"  ({ref}: other kernel source than this tree's: its numpy route runs)")
-    return directory / name
+    """The ``stabmap`` package of commit ``ref`` (:func:`baseline.baseline_tree`)."""
+    return baseline_tree(directory, ref, name)
 
 
 def _run(case_file: Path, jobs: int, output: Path, tree: Path | None,
@@ -372,35 +348,10 @@ def _edges_run(case_file: Path, jobs: int, tree: Path | None) -> dict[str, float
     return json.loads(done.stdout.strip().splitlines()[-1])
 
 
-def _lend_kernels(tree: Path) -> None:
-    """Copy this tree's built C kernels into a baseline tree whose kernel source is
-    the same: a ``git archive`` holds no built library, and the baseline would
-    otherwise run the numpy route, comparing routes instead of algorithms."""
-    source = ROOT / "stabmap" / "numerics"
-    target = tree / "stabmap" / "numerics"
-    for c_file in source.glob("_floquet_kernel*.c"):
-        if not (target / c_file.name).exists() or \
-                (target / c_file.name).read_bytes() != c_file.read_bytes():
-            print(f"  (baseline's {c_file.name} differs: it runs without this kernel)")
-            return
-    for library in source.glob("_floquet_kernel*.so"):
-        shutil.copy2(library, target / library.name)
-
-
 def edges_split(directory: Path) -> None:
     """Finalize (edges and loci) of the 12,000-point and Fig. 7 charts: probe rounds and
     points, CPU and wall, against main before the batched rounds, in the same run."""
-    archive = directory / "edges_baseline.tar"
-    tree: Path | None = directory / "edges_baseline"
-    done = subprocess.run(["git", "-C", str(ROOT), "archive", "-o", str(archive),
-                           EDGES_BASELINE_REF, "stabmap"], capture_output=True)
-    if done.returncode == 0:
-        with tarfile.open(archive) as tar:
-            tar.extractall(tree, filter="data")
-        _lend_kernels(tree)
-    else:
-        print(f"  (no edges baseline: git archive {EDGES_BASELINE_REF} failed)")
-        tree = None
+    tree = baseline_tree(directory, EDGES_BASELINE_REF, "edges_baseline")
     print(f"finalize (edges and loci), in-process, best of {REPEAT}; baseline "
           f"{EDGES_BASELINE_REF}:")
     for label, case in (("12,000-point chart", CHART_12K), ("Fig. 7 (loci_order 2)", _fig7(2))):

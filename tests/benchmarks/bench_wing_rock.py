@@ -18,12 +18,12 @@ import os
 import resource
 import subprocess
 import sys
-import tarfile
 import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
+from baseline import baseline_tree
 
 from stabmap.models.wing_rock import cubic, cycles, equations, mts, parameters, simulation
 from stabmap.models.wing_rock.aero import PRESETS
@@ -136,16 +136,8 @@ def stages(jobs: int = 1) -> dict[str, float]:
 
 
 def _baseline_tree(directory: Path) -> Path | None:
-    """The baseline's ``stabmap`` package (``git archive``), unpacked into ``directory``."""
-    archive = directory / "baseline.tar"
-    done = subprocess.run(["git", "-C", str(ROOT), "archive", "-o", str(archive),
-                           BASELINE_REF, "stabmap"], capture_output=True)
-    if done.returncode != 0:
-        print(f"  (no baseline: git archive {BASELINE_REF} failed)")
-        return None
-    with tarfile.open(archive) as tar:
-        tar.extractall(directory / "baseline", filter="data")
-    return directory / "baseline"
+    """The baseline's ``stabmap`` package (:func:`baseline.baseline_tree`)."""
+    return baseline_tree(directory, BASELINE_REF)
 
 
 def _environment(tree: Path | None) -> dict[str, str]:
