@@ -101,10 +101,13 @@ def locate_intervals(
         search.receive((outputs[0][count:], outputs[1][count:], outputs[2][count:]), refiner)
         spawned_rows, spawned_x, spawned_f = refiner.spawned()
         if spawned_rows.size:
+            # each side's bracket has the other side's stable point as its third
             left = refiner.add(spawned_rows, spawned_x[:, 0], spawned_x[:, 1], spawned_f[:, 0],
-                               spawned_f[:, 1], np.ones(spawned_rows.size, bool))
+                               spawned_f[:, 1], np.ones(spawned_rows.size, bool),
+                               spawned_x[:, 2], spawned_f[:, 2])
             right = refiner.add(spawned_rows, spawned_x[:, 1], spawned_x[:, 2], spawned_f[:, 1],
-                                spawned_f[:, 2], np.zeros(spawned_rows.size, bool))
+                                spawned_f[:, 2], np.zeros(spawned_rows.size, bool),
+                                spawned_x[:, 0], spawned_f[:, 0])
             spawned.append((spawned_rows, left, right))
     located = refiner.results()
     starts, ends = row_intervals(x, unstable, grid, located[grid_index])
