@@ -468,8 +468,7 @@ class Engine:
             # depend on its batch (tests/unit/test_engine.py)
             size = FINALIZE_PIECE_POINTS
             executor = self._run_executor if parallel else None
-            if (isinstance(executor, ThreadExecutor) and count <= size
-                    and count >= 2 * THREAD_SHARE_POINTS):
+            if isinstance(executor, ThreadExecutor) and count >= 2 * THREAD_SHARE_POINTS:
                 return self._shared(executor, points, count)
             pieces = [{k: v[s:s + size] for k, v in points.items()}
                       for s in range(0, count, size)]
@@ -505,11 +504,19 @@ class Engine:
     def _shared(self, executor: ThreadExecutor, points: Mapping[str, np.ndarray],
                 count: int) -> dict[str, np.ndarray]:
         """A finalize batch shared between the worker threads, every
-        ``shares``-th point to one thread (neighbouring points cost alike).
+        ``shares``-th point to one share (neighbouring points cost alike).
         A point's result does not depend on its batch, so the bits are those
-        of the whole batch in one call."""
+        of the whole batch in one call.
+
+        Up to ``FINALIZE_PIECE_POINTS`` points a thread, a batch makes one
+        share per thread; a larger one makes a multiple of the threads of
+        equal shares (3,501 points on 2 threads: 1,751 and 1,750, where
+        pieces of 2,048 gave one thread 2,048 and the other 1,453)."""
         key = (self.case.model, self.analysis.name)
-        shares = min(executor.jobs, count // THREAD_SHARE_POINTS)
+        jobs = executor.jobs
+        shares = min(jobs, count // THREAD_SHARE_POINTS)
+        if count > jobs * FINALIZE_PIECE_POINTS:
+            shares = jobs * -(-count // (jobs * FINALIZE_PIECE_POINTS))
         picks = [np.arange(share, count, shares) for share in range(shares)]
         results = dict(executor.imap_unordered(
             _worker, ((key, self.case.fixed, self.case.solver,

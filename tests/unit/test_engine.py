@@ -293,17 +293,20 @@ def test_finalize_evaluate_takes_structured_parameters_from_the_case(tmp_path: P
     np.testing.assert_array_equal(seen["growth_rate"], result.variables["growth_rate"][:2, 0])
 
 
-def test_finalize_batch_shared_between_threads_is_bitwise_one_call() -> None:
+@pytest.mark.parametrize("pieces", [0, 2])
+def test_finalize_batch_shared_between_threads_is_bitwise_one_call(pieces: int) -> None:
     """With worker threads, a finalize batch is split between them (every
-    second point to one thread); a point's result does not depend on its
+    second point to one thread; beyond a piece per thread, every fourth
+    point to one of four shares); a point's result does not depend on its
     batch, so the outputs are those of one call with the whole batch."""
     from stabmap.case import load_case
-    from stabmap.sweep.engine import THREAD_SHARE_POINTS, Engine
+    from stabmap.sweep.engine import FINALIZE_PIECE_POINTS, THREAD_SHARE_POINTS, Engine
 
     case = load_case(Path(__file__).parents[1] / "regression" / "cases"
                      / "beal_pulsating_small.yaml")
     rng = np.random.default_rng(3)
-    count = 2 * THREAD_SHARE_POINTS + 33  # uneven shares
+    # uneven shares
+    count = 2 * THREAD_SHARE_POINTS + 33 + pieces * FINALIZE_PIECE_POINTS
     points = {"thrust": rng.uniform(0.5, 26.5, count),
               "forcing_frequency": rng.uniform(0.05, 7.0, count)}
     points = {name: values for name, values in points.items() if name in case.axes}

@@ -261,6 +261,9 @@ class _NarrowSearch:
         self.vertex = np.zeros(0)
         self.was_vertex = np.zeros(0, bool)
         self.probed = np.zeros((0, 3))
+        # which probed points repeat a known one, and which (see request)
+        self.repeated = np.zeros((0, 3), bool)
+        self.repeated_of = np.zeros((0, 3), int)
         self.samples_edge = np.zeros((0, samples))
         self.samples_unstable = np.zeros((0, samples), bool)
         # the golden-section lane (see _golden_request): windows, bracket [a, b], points
@@ -281,10 +284,17 @@ class _NarrowSearch:
         if self.search.size == 0:
             return np.zeros(0, int), np.zeros(0)
         self.probed = self._next_points()
+        # a point at one of the three known points (the vertex - d of a vertex that moved
+        # by d is the last vertex, a fifth of these points) is not probed again: its
+        # outputs are the known point's (evaluate is pointwise and pure)
+        same = self.probed[:, :, None] == self.points[:, None, :]
+        self.repeated = same.any(axis=2)
+        self.repeated_of = np.argmax(same, axis=2)
+        new = ~self.repeated
         golden = np.isfinite(self.golden_x)
-        return (np.concatenate([np.repeat(self.row[self.search], 3),
+        return (np.concatenate([np.repeat(self.row[self.search], new.sum(axis=1)),
                                 np.repeat(self.row[self.golden], golden.sum(axis=1))]),
-                np.concatenate([self.probed.ravel(), self.golden_x[golden]]))
+                np.concatenate([self.probed[new], self.golden_x[golden]]))
 
     def receive(self, outputs: Outputs, refiner: EdgeRefiner) -> None:
         """Take this round's outputs; seed the refiner with the unstable points found."""
@@ -313,9 +323,11 @@ class _NarrowSearch:
             return
         self.round += 1
         shape = self.probed.shape
-        count = self.probed.size
+        new = ~self.repeated
+        count = int(new.sum())
         golden = (unstable[count:], margin[count:], edge[count:])
-        unstable, margin, edge = unstable[:count], margin[:count], edge[:count]
+        unstable, margin, edge = self._with_repeated(unstable[:count], margin[:count],
+                                                     edge[:count])
         flags = unstable.reshape(shape).astype(bool)
         values = signed(edge.reshape(shape))
         window = self.search
@@ -346,6 +358,26 @@ class _NarrowSearch:
         self.indicator = indicator[keep]
         self.vertex = self.vertex[keep]
         self._golden_receive(golden, window[found], refiner)
+
+    def _with_repeated(self, unstable: np.ndarray, margin: np.ndarray, edge: np.ndarray
+                       ) -> Outputs:
+        """The outputs of every parabolic point of this round, shape (windows, 3): the
+        probe's, and the known point's where the point was one (see :meth:`request`).
+
+        A known point of a searched window is stable with a finite margin and
+        indicator (an unstable or failed one would have seeded the window), so
+        its stored margin and indicator are the probe's outputs there.
+        """
+        new = ~self.repeated
+        rows = np.nonzero(self.repeated)
+        source = self.repeated_of[rows]
+        full_unstable = np.zeros(self.probed.shape, bool)
+        full_margin = np.empty(self.probed.shape)
+        full_edge = np.empty(self.probed.shape)
+        full_unstable[new], full_margin[new], full_edge[new] = unstable, margin, edge
+        full_margin[rows] = self.values[rows[0], source]
+        full_edge[rows] = self.indicator[rows[0], source]
+        return full_unstable.ravel(), full_margin.ravel(), full_edge.ravel()
 
     def _golden_start(self, search: np.ndarray, margins: np.ndarray) -> None:
         """The golden-section lane of the windows searched: between the neighbours of the
