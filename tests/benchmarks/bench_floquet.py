@@ -292,9 +292,9 @@ def split(directory: Path) -> None:
           f"{marks['edges']:.2f} s CPU")
 
 
-# main before the batched edge rounds: the baseline of edges_split
-# main with the C kernel, before the batched edge rounds: the same probe, the old search
-EDGES_BASELINE_REF = os.environ.get("STABMAP_EDGES_BASELINE_REF", "ae1c6bc")
+# the baseline of edges_split: main (the edge rounds as merged), run as a tree beside
+# this one with the same kernels; override with another commit
+EDGES_BASELINE_REF = os.environ.get("STABMAP_EDGES_BASELINE_REF", "main")
 
 _EDGES_WORKER = """
 import json, sys, time
@@ -303,7 +303,7 @@ from stabmap.case import load_case
 from stabmap.models.beam_thrust import pulsating
 from stabmap.sweep.engine import Engine
 
-case_file, jobs, repeat = sys.argv[1], int(sys.argv[2]), int(sys.argv[3])
+case_file, jobs, repeat, intervals = sys.argv[1], int(sys.argv[2]), int(sys.argv[3]), sys.argv[4]
 engine = Engine(load_case(case_file), jobs=jobs)
 counts = {"rounds": 0, "points": 0}
 row_probe = pulsating._row_probe
@@ -317,7 +317,13 @@ def counting_row_probe(*args, **kwargs):
     return counted
 
 pulsating._row_probe = counting_row_probe
-assemble, best = engine._assemble, {"cpu": float("inf"), "wall": float("inf")}
+collect, assemble = engine._collect, engine._assemble
+best = {"cpu": float("inf"), "wall": float("inf")}
+
+def timed_collect(*args, **kwargs):
+    cpu, wall = time.process_time(), time.perf_counter()
+    collect(*args, **kwargs)
+    best["grid_cpu"], best["grid_wall"] = time.process_time() - cpu, time.perf_counter() - wall
 
 def timed_assemble(finished, parallel):
     for _ in range(repeat):  # the grid once, finalize repeatedly (it is pure)
@@ -326,48 +332,92 @@ def timed_assemble(finished, parallel):
         value = assemble(finished, parallel)
         best["cpu"] = min(best["cpu"], time.process_time() - cpu)
         best["wall"] = min(best["wall"], time.perf_counter() - wall)
+    np.savez(intervals, lower=value.variables["unstable_lo"], upper=value.variables["unstable_hi"])
     return value
 
-engine._assemble = timed_assemble
-engine.run(__import__("pathlib").Path(case_file).with_suffix(".h5"))
+engine._collect, engine._assemble = timed_collect, timed_assemble
+engine.run(__import__("pathlib").Path(intervals).with_suffix(".h5"))
 print(json.dumps(dict(best, **counts)))
 """
 
 
-def _edges_run(case_file: Path, jobs: int, tree: Path | None) -> dict[str, float]:
-    """Finalize of one chart in a fresh process: best CPU and wall of ``REPEAT`` calls
-    (after a first one that loads the kernel), probe rounds and points."""
+def _edges_run(case_file: Path, jobs: int, tree: Path | None, intervals: Path
+               ) -> dict[str, float]:
+    """Grid (its first run in the process: the kernel's load included) and finalize of
+    one chart in a fresh process: best CPU and wall of ``REPEAT`` finalize calls, probe
+    rounds and points; the intervals are saved to ``intervals`` (npz)."""
     env = dict(os.environ)
     if tree is not None:
         env["PYTHONPATH"] = str(tree)
     done = subprocess.run([sys.executable, "-c", _EDGES_WORKER, str(case_file), str(jobs),
-                           str(REPEAT + 1)], env=env, capture_output=True, text=True,
-                          cwd=tree or ROOT)
+                           str(REPEAT), str(intervals)], env=env, capture_output=True,
+                          text=True, cwd=tree or ROOT)
     if done.returncode not in (0, 3):
         raise RuntimeError(f"edges split failed: {done.stderr[-500:]}")
     return json.loads(done.stdout.strip().splitlines()[-1])
 
 
+def _best(runs: list[dict[str, float]]) -> dict[str, float]:
+    """Per figure the minimum over the runs (the counts are the same in every run)."""
+    return {key: min(run[key] for run in runs) for key in runs[0]}
+
+
+def _interval_differences(ours: Path, base: Path, tolerance: float) -> list[str]:
+    """Rows whose intervals differ by more than ``tolerance`` (or in number), one line
+    each with both lists; decide which is right by a dense probe of the row."""
+    mine, theirs = np.load(ours), np.load(base)
+    lines = []
+    for row in range(mine["lower"].shape[0]):
+        a = [np.asarray(v[row][np.isfinite(v[row])]) for v in (mine["lower"], mine["upper"])]
+        b = [np.asarray(v[row][np.isfinite(v[row])]) for v in (theirs["lower"], theirs["upper"])]
+        same = a[0].size == b[0].size and all(
+            np.abs(x - y).max(initial=0.0) <= tolerance for x, y in zip(a, b, strict=True))
+        if not same:
+            lines.append(f"    row {row}: this tree {np.c_[a[0], a[1]].round(7).tolist()}, "
+                         f"baseline {np.c_[b[0], b[1]].round(7).tolist()}")
+    return lines
+
+
 def edges_split(directory: Path) -> None:
-    """Finalize (edges and loci) of the 12,000-point and Fig. 7 charts: probe rounds and
-    points, CPU and wall, against main before the batched rounds, in the same run."""
+    """Finalize (edges and loci) against the grid of the 12,000-point and Fig. 7 charts, at
+    jobs 1 and 2: wall and CPU of each (in-process stage timer, minimum of the repeats),
+    probe rounds and points, against the baseline tree measured in the same run
+    (alternating fresh processes); then every row's intervals against the baseline's."""
     tree = baseline_tree(directory, EDGES_BASELINE_REF, "edges_baseline")
-    print(f"finalize (edges and loci), in-process, best of {REPEAT}; baseline "
-          f"{EDGES_BASELINE_REF}:")
+    print(f"finalize (edges and loci) against the grid, in-process; minimum of {REPEAT} "
+          f"finalize calls in each of 2 alternating processes per tree; baseline "
+          f"{EDGES_BASELINE_REF}; load average {os.getloadavg()[0]:.1f}:")
     for label, case in (("12,000-point chart", CHART_12K), ("Fig. 7 (loci_order 2)", _fig7(2))):
         case_file = directory / f"edges_{case['name']}.yaml"
         case_file.write_text(yaml.safe_dump(case))
+        trees = {"this tree": None} if tree is None else {"this tree": None, "baseline": tree}
         for jobs in (1, 2):
-            ours = _edges_run(case_file, jobs, None)
-            line = (f"  {label}, jobs {jobs}: {ours['rounds']} rounds, {ours['points']} "
-                    f"points, CPU {ours['cpu']:.3f} s, wall {ours['wall']:.3f} s")
+            runs: dict[str, list[dict[str, float]]] = {name: [] for name in trees}
+            for _ in range(2):
+                for name, path in trees.items():
+                    runs[name].append(_edges_run(case_file, jobs, path,
+                                                 directory / f"{name[:4]}_{jobs}.npz"))
+            for name in trees:
+                best = _best(runs[name])
+                print(f"  {label}, jobs {jobs}, {name}: grid wall {best['grid_wall']:.3f} s, "
+                      f"CPU {best['grid_cpu']:.3f} s; finalize wall {best['wall']:.3f} s, "
+                      f"CPU {best['cpu']:.3f} s (x{best['wall'] / best['grid_wall']:.2f} the "
+                      f"grid's wall, x{best['cpu'] / best['grid_cpu']:.2f} its CPU); "
+                      f"{best['rounds']:.0f} rounds, {best['points']:.0f} probe points")
             if tree is not None:
-                base = _edges_run(case_file, jobs, tree)
-                line += (f"; baseline {base['rounds']} rounds, {base['points']} points, CPU "
-                         f"{base['cpu']:.3f} s, wall {base['wall']:.3f} s: "
-                         f"x{base['cpu'] / ours['cpu']:.1f} CPU, "
-                         f"x{base['wall'] / ours['wall']:.1f} wall")
-            print(line)
+                ours, base = _best(runs["this tree"]), _best(runs["baseline"])
+                print(f"    finalize against the baseline: x{base['cpu'] / ours['cpu']:.2f} "
+                      f"CPU, x{base['wall'] / ours['wall']:.2f} wall; load average "
+                      f"{os.getloadavg()[0]:.1f}")
+        if tree is not None:
+            tolerance = float(case["solver"].get("edge_tolerance", 1e-8))
+            for jobs in (1, 2):
+                lines = _interval_differences(directory / f"this_{jobs}.npz",
+                                              directory / f"base_{jobs}.npz", tolerance)
+                print(f"  {label}, jobs {jobs}: {len(lines)} rows whose intervals differ from "
+                      f"the baseline's by more than {tolerance:g}")
+                for line in lines:
+                    print(line)
 
 
 def cold_start(directory: Path) -> None:
