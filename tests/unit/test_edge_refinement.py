@@ -256,3 +256,29 @@ def test_fig7_row_117_window_with_a_touching_dip_finds_the_region_beside_it(tmp_
     lower, upper = result.variables["unstable_lo"][0], result.variables["unstable_hi"][0]
     found = (np.abs(lower - 0.654099) < 1e-5) & (np.abs(upper - 0.654952) < 1e-5)
     assert found.any(), list(zip(lower, upper, strict=True))
+
+
+def test_no_point_is_probed_twice() -> None:
+    """The narrow-region search reuses its known points instead of probing them
+    again (the vertex - d of a vertex that moved by d is the last vertex); the
+    windows with a dip that stays positive run their whole search."""
+    x = np.linspace(0.5, 5.0, 60)
+    dips = [1.23, 2.71, 3.9]  # loci with no region: the search runs to its resolution
+    narrow = (2.30001, 2.30004)
+    chart = _Regions([[], [narrow], []])
+    probed: list[tuple[int, float]] = []
+
+    def probe(row: np.ndarray, at: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        probed.extend(zip(row.tolist(), at.tolist(), strict=True))
+        value = chart(row, at)
+        for centre in dips:
+            value = np.minimum(value, 1e-4 + (at - centre) ** 2 * (1.0 + row))
+        return value < 0.0, value, value
+
+    unstable, values = _chart(chart, x)
+    loci = np.array([dips + [np.nan], dips + [2.3000], dips + [np.nan]])
+    lower, upper = locate_intervals(x, unstable, values, probe, loci,
+                                    PulsatingOptions(edge_tolerance=1e-10))
+    assert len(probed) == len(set(probed))
+    assert [r.size for r in lower] == [0, 1, 0]
+    assert abs(lower[1][0] - narrow[0]) <= 1e-10 and abs(upper[1][0] - narrow[1]) <= 1e-10
