@@ -491,16 +491,14 @@ class _NarrowSearch:
         right_index = np.full(count, -1)
         if left_ok.any():
             i = np.nonzero(left_ok)[0]
-            third, edge_third = _beyond(x[i], values[i], left[i], inside[i])
             left_index[i] = refiner.add(seed_row[i], x[i, left[i]], x[i, inside[i]],
                                         values[i, left[i]], values[i, inside[i]],
-                                        np.ones(i.size, bool), third, edge_third)
+                                        np.ones(i.size, bool))
         if right_ok.any():
             i = np.nonzero(right_ok)[0]
-            third, edge_third = _beyond(x[i], values[i], inside[i], right[i])
             right_index[i] = refiner.add(seed_row[i], x[i, inside[i]], x[i, right[i]],
                                          values[i, inside[i]], values[i, right[i]],
-                                         np.zeros(i.size, bool), third, edge_third)
+                                         np.zeros(i.size, bool))
         self.seed_window.append(window)
         self.seed_left.append(left_index)
         self.seed_right.append(right_index)
@@ -515,27 +513,6 @@ class _NarrowSearch:
         lower = np.where(left >= 0, located[np.maximum(left, 0)], self.window[window, 0])
         upper = np.where(right >= 0, located[np.maximum(right, 0)], self.window[window, -1])
         return self.row[window], lower, upper
-
-
-def _beyond(x: np.ndarray, values: np.ndarray, lower: np.ndarray, upper: np.ndarray
-            ) -> tuple[np.ndarray, np.ndarray]:
-    """Per row of ascending window points, the point just beyond the bracket
-    ``[x[lower], x[upper]]`` at its end of smaller |indicator| (else the other end),
-    a free third point for the first interpolation, as the grid neighbour is for
-    the grid's brackets; NaN where there is none or its value is undefined
-    (:func:`signed` made it -1)."""
-    count, columns = x.shape
-    rows = np.arange(count)
-    near_lower = np.abs(values[rows, lower]) <= np.abs(values[rows, upper])
-    beyond = np.where(near_lower, lower - 1, upper + 1)
-    other = np.where(near_lower, upper + 1, lower - 1)
-    beyond = np.where((beyond >= 0) & (beyond < columns), beyond, other)
-    inside = (beyond >= 0) & (beyond < columns)
-    beyond = np.clip(beyond, 0, columns - 1)
-    third, value = x[rows, beyond], values[rows, beyond]
-    usable = inside & np.isfinite(third) & (value != -1.0)
-    usable &= (third != x[rows, lower]) & (third != x[rows, upper])
-    return np.where(usable, third, np.nan), np.where(usable, value, np.nan)
 
 
 def _merge_rows(rows: int, row_parts: list[np.ndarray], lo_parts: list[np.ndarray],
