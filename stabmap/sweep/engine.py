@@ -49,6 +49,11 @@ EXCEPTION_CHARS = 200
 # finalize batches larger than this are spread over the workers; below it a
 # dispatch (~10 ms) costs more than it saves
 FINALIZE_PIECE_POINTS = 2048
+# finalize batches evaluated in this process (one job, or shared between the worker
+# threads) go in pieces of up to this many points: evaluate's per-call cost falls
+# with the batch (8192 random Fig. 7 points: 97.5 ms of CPU in one call, 113.3 ms in
+# four of 2048, minimum of 15 alternating), for about 13 MB more memory
+FINALIZE_LOCAL_PIECE_POINTS = 8192
 # With worker threads (a GIL-free evaluate), a smaller finalize batch is
 # shared between the threads when each gets at least this many points: the
 # edge search is dozens of sequential rounds of a few hundred points each
@@ -466,10 +471,15 @@ class Engine:
             # --jobs or the chunk size; the share between threads does depend
             # on --jobs, which is safe because a point's result does not
             # depend on its batch (tests/unit/test_engine.py)
-            size = FINALIZE_PIECE_POINTS
             executor = self._run_executor if parallel else None
             if isinstance(executor, ThreadExecutor) and count >= 2 * THREAD_SHARE_POINTS:
                 return self._shared(executor, points, count)
+            # where the pieces go: this process (no executor, or loky's one job) or
+            # worker processes and clusters (a dispatch's cost bounds the piece there)
+            target = (executor or self.executor) if parallel else None
+            in_process = not parallel or (target is None and self.jobs == 1) or (
+                isinstance(target, LokyExecutor) and target.jobs == 1)
+            size = FINALIZE_LOCAL_PIECE_POINTS if in_process else FINALIZE_PIECE_POINTS
             pieces = [{k: v[s:s + size] for k, v in points.items()}
                       for s in range(0, count, size)]
             if parallel and len(pieces) > 1:  # spread over the workers (or the cluster)
@@ -508,15 +518,15 @@ class Engine:
         A point's result does not depend on its batch, so the bits are those
         of the whole batch in one call.
 
-        Up to ``FINALIZE_PIECE_POINTS`` points a thread, a batch makes one
-        share per thread; a larger one makes a multiple of the threads of
+        Up to ``FINALIZE_LOCAL_PIECE_POINTS`` points a thread, a batch makes
+        one share per thread; a larger one makes a multiple of the threads of
         equal shares (3,501 points on 2 threads: 1,751 and 1,750, where
         pieces of 2,048 gave one thread 2,048 and the other 1,453)."""
         key = (self.case.model, self.analysis.name)
         jobs = executor.jobs
         shares = min(jobs, count // THREAD_SHARE_POINTS)
-        if count > jobs * FINALIZE_PIECE_POINTS:
-            shares = jobs * -(-count // (jobs * FINALIZE_PIECE_POINTS))
+        if count > jobs * FINALIZE_LOCAL_PIECE_POINTS:
+            shares = jobs * -(-count // (jobs * FINALIZE_LOCAL_PIECE_POINTS))
         picks = [np.arange(share, count, shares) for share in range(shares)]
         results = dict(executor.imap_unordered(
             _worker, ((key, self.case.fixed, self.case.solver,

@@ -300,13 +300,13 @@ def test_finalize_batch_shared_between_threads_is_bitwise_one_call(pieces: int) 
     point to one of four shares); a point's result does not depend on its
     batch, so the outputs are those of one call with the whole batch."""
     from stabmap.case import load_case
-    from stabmap.sweep.engine import FINALIZE_PIECE_POINTS, THREAD_SHARE_POINTS, Engine
+    from stabmap.sweep.engine import FINALIZE_LOCAL_PIECE_POINTS, THREAD_SHARE_POINTS, Engine
 
     case = load_case(Path(__file__).parents[1] / "regression" / "cases"
                      / "beal_pulsating_small.yaml")
     rng = np.random.default_rng(3)
     # uneven shares
-    count = 2 * THREAD_SHARE_POINTS + 33 + pieces * FINALIZE_PIECE_POINTS
+    count = 2 * THREAD_SHARE_POINTS + 33 + pieces * FINALIZE_LOCAL_PIECE_POINTS
     points = {"thrust": rng.uniform(0.5, 26.5, count),
               "forcing_frequency": rng.uniform(0.05, 7.0, count)}
     points = {name: values for name, values in points.items() if name in case.axes}
