@@ -1,5 +1,5 @@
-"""``python -m stabmap`` runs the CLI."""
+"""``python -m stabmap`` runs the CLI (its fast path for a plain ``run``)."""
 
-from stabmap.cli import app
+from stabmap.cli_run import main
 
-app()
+main()

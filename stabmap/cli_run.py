@@ -1,0 +1,531 @@
+"""``stabmap run`` without typer: the console entry point and its fast path.
+
+The ``stabmap`` console script (and ``python -m stabmap``) calls :func:`main`.
+A ``stabmap run`` whose command line is plain -- the case file and ``run``'s
+own options, each at most once, in the forms :func:`parse_run` reads -- runs
+at once from here; anything else (another command, ``--help``, ``--version``,
+an unknown, repeated or malformed option, a value typer would refuse) goes to
+the typer app of :mod:`stabmap.cli`, so that every message and exit code of
+a refused command line is typer's own.  Importing typer and building its
+command (typer's option adapters) cost 50-80 ms of CPU before every run
+(docs/performance.md, "Start-up").
+
+What the commands share lives here: their error handling (:func:`guard`: a
+stabmap error is one line on stderr and an exit code, the codes of
+:mod:`stabmap.cli`), the progress display and the body of ``run``
+(:func:`run_case`); :mod:`stabmap.cli` is the typer app over them.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import gc
+import os
+import re
+import signal
+import sys
+import types
+from collections.abc import Callable, Iterator, Sequence
+from pathlib import Path
+from typing import Any
+
+from stabmap.errors import CaseError, ResultError, StabmapError
+
+EXIT_OK, EXIT_INTERNAL, EXIT_INPUT, EXIT_FAILED_POINTS = 0, 1, 2, 3
+EXIT_FIGURE = 4  # the result is complete and published; only its figure failed
+EXIT_INTERRUPTED, EXIT_TERMINATED = 130, 128 + 15  # as a shell reports SIGINT, SIGTERM
+
+
+# The garbage collector traversed the growing heap of imported modules some
+# 50 times during a run's start-up (numpy, pydantic's schemas: 60-90 ms of
+# CPU) and again at exit, though what is imported lives as long as the
+# process.  It is paused while a command parses and imports
+# (collector_paused; stabmap.cli pauses it for its own imports too), and a
+# run freezes what its start-up built (start_up_done).
+_resume_collection: list[bool] = []  # per nested command: was the collector on
+
+
+@contextlib.contextmanager
+def collector_paused() -> Iterator[None]:
+    """No garbage collection while a command parses and imports (see above)."""
+    _resume_collection.append(gc.isenabled())
+    gc.disable()
+    try:
+        yield
+    finally:
+        if _resume_collection.pop():
+            gc.enable()
+
+
+def start_up_done() -> None:
+    """Collect again from here on, but never traverse what start-up built.
+
+    ``gc.freeze`` moves every object tracked so far (modules, classes, the
+    case's validators) to the permanent generation: later collections and
+    the one at exit skip them (a run's exit took 70-120 ms of CPU for them).
+    """
+    gc.freeze()
+    if _resume_collection and _resume_collection[-1]:
+        gc.enable()
+
+
+# click's pattern of the ANSI colour and style codes that it strips from
+# output that is not a terminal
+_ANSI_CODES = re.compile(r"\033\[[;?0-9]*[a-zA-Z]")
+
+
+def echo(message: str, err: bool = False) -> None:
+    """One line on stdout (``err``: stderr), flushed, as ``typer.echo`` writes
+    it: ANSI codes stripped where the stream is not a terminal, nothing where
+    there is no stream."""
+    stream = sys.stderr if err else sys.stdout
+    if stream is None:
+        return
+    text = message + "\n"
+    isatty = getattr(stream, "isatty", None)
+    if not (isatty is not None and isatty()):
+        text = _ANSI_CODES.sub("", text)
+    stream.write(text)
+    stream.flush()
+
+
+class _Terminated(KeyboardInterrupt):
+    """SIGTERM (``kill``, ``timeout``, a batch scheduler), handled as Ctrl-C is."""
+
+
+class Stage:
+    """What an interruption or a file-system fault leaves behind, for the
+    one line that reports it."""
+
+    def __init__(self) -> None:
+        self.kept = "nothing was written"
+
+    def __str__(self) -> str:
+        return self.kept
+
+
+def _raise_terminated(signum: int, frame: object) -> None:
+    raise _Terminated()
+
+
+@contextlib.contextmanager
+def _sigterm_as_interrupt() -> Iterator[None]:
+    """Turn SIGTERM into an exception in the main thread, so that every
+    ``finally`` (lock, temporaries, worker pool) runs as it does on Ctrl-C."""
+    try:
+        previous = signal.signal(signal.SIGTERM, _raise_terminated)
+    except ValueError:  # not the main thread: leave signals alone
+        yield
+        return
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def _os_message(error: OSError) -> str:
+    where = str(error.filename) if error.filename is not None else ""
+    if len(where) > 120:  # a path of thousands of characters, shortened
+        where = where[:60] + "..." + where[-57:]
+    cause = error.strerror or str(error) or type(error).__name__
+    return f"{where}: {cause}" if where else cause
+
+
+def guard(action: Callable[[], int], stage: Stage | None = None) -> int:
+    """Run a command body; its exit code, stabmap errors mapped to theirs
+    with one line on stderr (the module docstring of :mod:`stabmap.cli`)."""
+    stage = stage or Stage()
+    try:
+        with _sigterm_as_interrupt():
+            return action()
+    except (CaseError, ResultError) as error:
+        echo(f"error: {error}", err=True)
+        return EXIT_INPUT
+    except StabmapError as error:
+        echo(f"error: {error}", err=True)
+        return EXIT_INTERNAL
+    except KeyboardInterrupt as error:
+        terminated = isinstance(error, _Terminated)
+        echo(f"{'terminated' if terminated else 'interrupted'}: {stage}", err=True)
+        return EXIT_TERMINATED if terminated else EXIT_INTERRUPTED
+    except OSError as error:  # the user's environment (full disk, permissions)
+        echo(f"error: cannot write or read {_os_message(error)}; {stage}", err=True)
+        return EXIT_INPUT
+    except Exception:  # noqa: BLE001 - an internal error, reported in full
+        import traceback
+
+        echo("internal error (please report):\n" + traceback.format_exc(), err=True)
+        return EXIT_INTERNAL
+
+
+def refuse_non_directory_parents(path: Path, option: str) -> None:
+    """A folder on the way to ``path`` that exists as a file: one line."""
+    for parent in reversed(path.parents):
+        if parent.exists() and not parent.is_dir():
+            raise CaseError(f"{option} {path}: {parent} exists and is not a directory; "
+                            "expected a folder there")
+
+
+def _duration(seconds: float) -> str:
+    """``42 s``, ``3 min 5 s``, ``2 h 4 min``: an ETA a reader takes in at a glance."""
+    seconds = max(0.0, seconds)
+    if seconds < 60:
+        return f"{seconds:.0f} s"
+    if seconds < 3600:
+        return f"{int(seconds // 60)} min {int(seconds % 60)} s"
+    return f"{int(seconds // 3600)} h {int(seconds % 3600 // 60)} min"
+
+
+# Progress lines in a log start with this, as errors with "error: ": a reader
+# (or `grep -v '^progress: '`) tells them from the one-line messages.
+PROGRESS_PREFIX = "progress: "
+
+
+class Progress:
+    """What a run is doing: the grid in points, then each named stage.
+
+    ``mode`` ``"bar"``: a rich progress bar (a terminal); ``"lines"``: one
+    line per stage and about every 10 % of the grid on stderr (a batch job's
+    log), each starting with :data:`PROGRESS_PREFIX`; ``"off"``: nothing
+    (``--quiet``).  The rate and ETA are the points
+    evaluated in this run over its elapsed time (steady, not a moving window).
+    """
+
+    LINE_STEP = 0.1  # fraction of the grid between two lines without a terminal
+
+    def __init__(self, mode: str, label: str):
+        self.mode = mode
+        self.label = label
+        self.bar: Any = None
+        self.task: Any = None
+        self.current = ""
+        self.started: float | None = None
+        self.first_done = 0
+        self.next_line = 0.0
+        if mode == "bar":
+            from rich.progress import BarColumn, Progress, TextColumn
+
+            self.bar = Progress(TextColumn(f"{label}: {{task.description}}"), BarColumn(),
+                                TextColumn("{task.fields[detail]}"), transient=True)
+
+    def __enter__(self) -> Progress:
+        if self.bar is not None:
+            self.bar.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.stop()
+
+    def stop(self) -> None:
+        """Take the bar off the terminal (idempotent): the sweep is over."""
+        if self.bar is not None:
+            self.bar.stop()
+            self.bar = None
+
+    def _line(self, text: str) -> None:
+        try:
+            echo(f"{PROGRESS_PREFIX}{self.label}: {text}", err=True)
+        except OSError:  # stderr closed (`2>&1 | head`): progress is not worth the run
+            self.mode = "off"
+
+    def _switch(self, name: str, total: float | None) -> None:
+        """Start showing stage ``name`` (once per stage)."""
+        if name == self.current:
+            return
+        self.current = name
+        if self.bar is not None:
+            if self.task is not None:
+                self.bar.remove_task(self.task)
+            self.task = self.bar.add_task(name, total=total, detail="")
+        elif self.mode == "lines" and name != "sweeping the grid":
+            self._line(name)
+
+    def update(self, done: int, total: int) -> None:
+        """The grid: ``done`` of ``total`` points evaluated."""
+        import time
+
+        now = time.monotonic()
+        if self.started is None:
+            self.started, self.first_done = now, done
+        self._switch("sweeping the grid", total)
+        counted, elapsed = done - self.first_done, now - self.started
+        rate = counted / elapsed if counted and elapsed > 0 else 0.0
+        detail = f"{done}/{total} points"
+        if rate:
+            detail += f", {rate:.3g} points/s, ETA {_duration((total - done) / rate)}"
+        if self.bar is not None:
+            self.bar.update(self.task, completed=done, total=total, detail=detail)
+        elif self.mode == "lines" and total and (done / total >= self.next_line
+                                                 or done == total):
+            self._line(f"grid {detail} ({100 * done / total:.0f} %)")
+            while self.next_line <= done / total:
+                self.next_line += self.LINE_STEP
+
+    def stage(self, name: str, done: int = 0, total: int | None = None) -> None:
+        """A stage after the grid (``locating edges``, ``writing``, ``drawing``);
+        ``done`` its steps so far (``total`` None: open-ended)."""
+        self._switch(name, total)
+        if self.bar is not None and done:
+            detail = (f"{done}/{total}" if total else f"{done} extra points evaluated")
+            self.bar.update(self.task, completed=done, detail=detail)
+
+
+def run_case(case_file: Path, output: Path | None = None, jobs: int | None = None,
+             resume: bool = False, overwrite: bool = False, no_plot: bool = False,
+             quiet: bool = False, strict: bool = False, chunk_size: int | None = None,
+             backend: str | None = None, scheduler: str | None = None,
+             stage: Stage | None = None) -> int:
+    """The body of ``stabmap run`` (its options are those of the command);
+    returns the exit code.  ``stage``: what an interruption leaves behind,
+    kept up to date for :func:`guard`'s message."""
+    stage = stage if stage is not None else Stage()
+    from stabmap.case import load_case
+
+    case = load_case(case_file, strict=strict)  # before the heavy imports: fail fast
+    warn(case.warnings)
+    target = output if output is not None else case.output_file
+    if output is not None:
+        from stabmap.case import check_derived_names
+
+        check_derived_names(target, "--output")
+    if target.is_dir():
+        raise CaseError(f"--output {target}: is a directory; expected a file path")
+    figure = case.figure_file if output is None else target.with_suffix(".png")
+    if output is not None and target.resolve() == case_file.resolve():
+        raise CaseError(f"--output {target}: is the case file itself; expected an HDF5 "
+                        "path such as results/name.h5")
+    if output is not None and target.resolve() == figure.resolve():
+        raise CaseError(f"--output {target}: the figure would replace the result; "
+                        "expected an HDF5 path such as results/name.h5")
+    figure_option = "--output" if output is not None else f"{case_file}: output.figure"
+    refuse_non_directory_parents(target, "--output" if output is not None
+                                  else f"{case_file}: output.file")
+    if not no_plot:
+        refuse_non_directory_parents(figure, figure_option)
+
+    import stabmap.store  # noqa: F401 - h5py, imported here to be frozen with the rest
+    from stabmap.api import execute, quiet_distributed_logs, usable_cores
+
+    start_up_done()
+
+    workers = jobs
+    cores = usable_cores()
+    if workers is not None and workers > cores:
+        echo(f"warning: --jobs {workers}: this machine gives stabmap {cores} "
+                   f"cores; using {cores} (more workers only compete for them)",
+                   err=True)
+        workers = cores
+    if backend is not None or scheduler is not None:
+        quiet_distributed_logs()
+    advice = f"stabmap plot {target}" + (
+        "" if figure == target.with_suffix(".png") else f" -o {figure}")
+    stages = {"sweeping": "the finished chunks are kept in {partial}; rerun with --resume",
+              "published": f"the result {target} is complete; draw its figure with "
+                           f"`{advice}`"}
+    drawn = True
+    mode = "off" if quiet else ("bar" if sys.stderr.isatty() else "lines")
+    with Progress(mode, case.name) as progress:
+
+        def publish(result: Any) -> None:  # inside the run's lock, result written
+            nonlocal drawn
+            if not no_plot:
+                progress.stage(f"drawing {figure}")
+            drawn = no_plot or _draw_after_run(target, figure, advice)
+            progress.stop()
+
+        result = execute(case, target, figure=None if no_plot else figure,
+                         figure_option=figure_option, jobs=workers, backend=backend,
+                         scheduler=scheduler, resume=resume, overwrite=overwrite,
+                         chunk_size=chunk_size, progress=progress.update,
+                         progress_stage=progress.stage,
+                         on_stage=lambda kind, partial: setattr(
+                             stage, "kept", stages[kind].format(partial=partial)),
+                         publish=publish)
+    if not quiet:
+        where = f"{target}" + ("" if no_plot or not drawn else f", {figure}")
+        reused = (f", {result.resumed_chunks} finished chunks reused"
+                  if result.resumed_chunks else "")
+        echo(f"{case.name}: {case.size} points, {result.failed} failed"
+                   f"{_failure_breakdown(result)}, {result.wall_seconds:.1f} s{reused}, "
+                   f"{where}")
+    if not drawn:
+        return EXIT_FIGURE
+    return EXIT_FAILED_POINTS if result.failed else EXIT_OK
+
+
+
+def _draw_after_run(target: Path, figure: Path, advice: str) -> bool:
+    """Draw the run's figure; a failure never undoes the published result.
+
+    Returns whether the figure was drawn; otherwise one line on stderr names
+    the cause and the command that draws it later.  Interruptions propagate.
+    """
+    try:
+        draw_figure(target, figure)
+    except Exception as error:  # noqa: BLE001 - any failure: the result stands
+        cause = (_os_message(error) if isinstance(error, OSError)
+                 else f"{type(error).__name__}: {(str(error).splitlines() or [''])[0]}")
+        echo(f"error: figure {figure} not drawn ({cause[:200]}); the result {target} "
+                   f"is complete: draw the figure with `{advice}`", err=True)
+        return False
+    return True
+
+
+def _failure_breakdown(result: Any) -> str:
+    """`` (2 <meaning of code 1>; 1 <meaning of code 3>)`` for the summary line."""
+    import numpy as np
+
+    status = result.variables["status"]
+    codes, counts = np.unique(status[status != 0], return_counts=True)
+    if not len(codes):
+        return ""
+    parts = [f"{count} {result.status_codes.get(int(code), 'status ' + str(code))}"
+             for code, count in zip(codes, counts, strict=True)]
+    return " (" + "; ".join(parts) + ")"
+
+
+def draw_figure(result_file: Path, figure: Path) -> None:
+    """Draw a stored result's figure atomically, in the format of its suffix."""
+    from stabmap.api import draw
+
+    draw(result_file, figure)
+
+
+def warn(warnings: tuple[str, ...]) -> None:
+    for warning in warnings:
+        echo(f"warning: {warning}", err=True)
+
+
+
+
+# --------------------------------------------------------------------------
+# The fast path of the console entry point
+# --------------------------------------------------------------------------
+
+# ``stabmap run``'s options as typer declares them (stabmap/cli.py: run):
+# option -> the parameter it sets; tests/cli/test_fast_path.py holds the two
+# lists equal.
+RUN_FLAGS = {"--resume": "resume", "--overwrite": "overwrite", "--no-plot": "no_plot",
+             "--quiet": "quiet", "-q": "quiet", "--strict": "strict"}
+RUN_VALUES = {"-o": "output", "--output": "output", "--jobs": "jobs", "-j": "jobs",
+              "--chunk-size": "chunk_size", "--backend": "backend",
+              "--scheduler": "scheduler"}
+_COUNTS = ("jobs", "chunk_size")  # integers >= 1 (typer: min=1)
+_PATHS = ("output",)
+_DIGITS = re.compile(r"[0-9]+")
+
+
+def parse_run(arguments: Sequence[str]) -> dict[str, Any] | None:
+    """The keyword arguments of :func:`run_case` for a plain ``stabmap run``
+    command line, or None for anything typer is to parse (and refuse).
+
+    Plain: ``run`` first, then one case file (not starting with ``-``) and
+    ``run``'s options each at most once, a flag alone, an option's value as
+    the next argument or after ``=`` of a long option, never empty and never
+    starting with ``-``, a count written in ASCII digits and at least 1.
+    Every such command line means the same to typer (the same values reach
+    the command); everything else, valid or not, is left to it.
+    """
+    if not arguments or arguments[0] != "run":
+        return None
+    options: dict[str, Any] = {}
+    case_file: str | None = None
+    rest = list(arguments[1:])
+    while rest:
+        argument = rest.pop(0)
+        value: Any
+        if argument in RUN_FLAGS:
+            name, value = RUN_FLAGS[argument], True
+        elif not argument.startswith("-"):
+            if case_file is not None or not argument:
+                return None
+            case_file = argument
+            continue
+        else:
+            option, equals, attached = argument.partition("=")
+            if option not in RUN_VALUES or (equals and not option.startswith("--")):
+                return None
+            if not equals:
+                if not rest:
+                    return None
+                attached = rest.pop(0)
+            if not attached or attached.startswith("-"):
+                return None
+            name = RUN_VALUES[option]
+            if name in _COUNTS:
+                if not _DIGITS.fullmatch(attached) or int(attached) < 1:
+                    return None
+                value = int(attached)
+            else:
+                value = Path(attached) if name in _PATHS else attached
+        if name in options:
+            return None
+        options[name] = value
+    if case_file is None:
+        return None
+    return {"case_file": Path(case_file), **options}
+
+
+PYDANTIC_LOADER = "pydantic.plugin._loader"
+# the values of PYDANTIC_DISABLE_PLUGINS that turn every plugin off (pydantic's
+# documented variable; pydantic/plugin/_loader.py: get_plugins)
+PLUGINS_OFF = ("__all__", "1", "true")
+
+
+def without_pydantic_plugins() -> None:
+    """No pydantic plugins in this process, and no scan for them.
+
+    Sets ``PYDANTIC_DISABLE_PLUGINS`` (unless the environment sets it) and
+    puts a stand-in for pydantic's plugin loader in ``sys.modules``: with
+    plugins off pydantic's own ``get_plugins`` returns no plugins too, but
+    importing its module imports ``importlib.metadata`` (17-26 ms with
+    email, zipfile and csv) at the first validator of every run.  The
+    stand-in answers the same while the variable turns plugins off, and hands
+    every call or attribute to the real loader, imported then, once it does
+    not (a program that enables plugins later gets them).
+    """
+    os.environ.setdefault("PYDANTIC_DISABLE_PLUGINS", "__all__")
+    if PYDANTIC_LOADER in sys.modules:
+        return
+    stand_in = types.ModuleType(PYDANTIC_LOADER, "Stand-in: stabmap.cli_run."
+                                "without_pydantic_plugins")
+
+    def real() -> types.ModuleType:
+        if sys.modules.get(PYDANTIC_LOADER) is stand_in:
+            del sys.modules[PYDANTIC_LOADER]
+        import importlib
+
+        return importlib.import_module(PYDANTIC_LOADER)
+
+    def get_plugins(*args: Any, **kwargs: Any) -> Any:
+        if os.environ.get("PYDANTIC_DISABLE_PLUGINS") in PLUGINS_OFF:
+            return ()
+        return real().get_plugins(*args, **kwargs)
+
+    def attribute(name: str) -> Any:
+        if name.startswith("__"):  # the import system's probes (__path__, ...)
+            raise AttributeError(name)
+        return getattr(real(), name)
+
+    vars(stand_in).update(get_plugins=get_plugins, __getattr__=attribute)
+    sys.modules[PYDANTIC_LOADER] = stand_in
+
+
+def main() -> None:
+    """The ``stabmap`` command: a plain ``run`` here, everything else by typer."""
+    options = parse_run(sys.argv[1:])
+    if options is None:
+        from stabmap.cli import app
+
+        app()
+        return
+    without_pydantic_plugins()  # as the typer app's callback does
+    stage = Stage()
+    try:
+        with collector_paused():
+            code = guard(lambda: run_case(**options, stage=stage), stage)
+    except KeyboardInterrupt:  # outside the command's body, as click reports it
+        echo("interrupted", err=True)
+        code = EXIT_INTERRUPTED
+    sys.exit(code)
+
