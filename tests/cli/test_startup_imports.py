@@ -3,8 +3,10 @@
 Start-up is paid by every ``stabmap run``: on the 12,000-point Floquet chart
 it was a third of the whole run.  Plotting, the worker-process pool, the
 Python API's xarray and the dask backend are imported where they are used,
-never by a pulsating ``--no-plot`` run.  The run is a subprocess, so that
-nothing this test session imported counts.
+never by a pulsating ``--no-plot`` run; through the console entry point
+(``stabmap``, :func:`stabmap.cli_run.main`) not typer either, nor pydantic's
+plugin loader.  The run is a subprocess, so that nothing this test session
+imported counts.
 """
 
 from __future__ import annotations
@@ -33,32 +35,78 @@ NOT_IMPORTED = ("matplotlib", "joblib", "xarray", "h5netcdf", "pandas", "dask",
                 "distributed", "rich", "scipy", "numba", "numpy.ma",
                 "stabmap.models.beam_thrust.constant", "stabmap.models.beam_thrust.critical")
 
+# ... and what the console entry point's fast path does without: typer (and
+# its click) 50-80 ms, importlib.metadata 17-26 ms (pydantic's plugin loader)
+NOT_IMPORTED_BY_CONSOLE = NOT_IMPORTED + ("typer", "click", "importlib.metadata")
+
+# The 12,000-point chart's thrust rows at 20 frequencies: its edge search runs
+# the golden-section lane at the Mettler loci (models/beam_thrust/edges.py,
+# _golden_receive), which the small chart above never reaches.
+LOCI_CASE = CASE.replace("thrust: {start: 0.5, stop: 26.5, num: 4}",
+                         "thrust: {start: 0.5, stop: 26.5, num: 60}").replace(
+    "forcing_frequency: {start: 0.05, stop: 7.0, num: 6}",
+    "forcing_frequency: {start: 0.05, stop: 7.0, num: 20}").replace(
+    "solver: {method: floquet}", "solver: {method: floquet, edge_tolerance: 1.0e-8}")
+
 RUN = """\
 import json, sys
-from stabmap.cli import app
+if sys.argv[1] == "console":
+    from stabmap.cli_run import main
+    sys.argv[1:2] = []
+    command = main
+else:
+    from stabmap.cli import app
+    command = lambda: app(sys.argv[2:])
 try:
-    app(sys.argv[1:])
+    command()
 except SystemExit as exit:
     code = exit.code
 print(json.dumps({"code": code, "modules": sorted(sys.modules)}))
 """
 
 
-@pytest.mark.parametrize("jobs", ["1", "2"])
-def test_pulsating_no_plot_run_imports_no_plotting_pool_or_api(tmp_path: Path,
-                                                               jobs: str) -> None:
+def _imported(tmp_path: Path, case_text: str, route: str, jobs: str,
+              forbidden: tuple[str, ...]) -> list[str]:
+    """What of ``forbidden`` a ``--no-plot --quiet`` run of ``case_text`` imported."""
     case = tmp_path / "chart.yaml"
-    case.write_text(CASE)
-    done = subprocess.run([sys.executable, "-c", RUN, "run", str(case), "-o",
+    case.write_text(case_text)
+    done = subprocess.run([sys.executable, "-c", RUN, route, "run", str(case), "-o",
                            str(tmp_path / "chart.h5"), "--jobs", jobs, "--no-plot",
                            "--quiet"], capture_output=True, text=True, cwd=tmp_path,
                           check=True)
     report = json.loads(done.stdout.splitlines()[-1])
     assert report["code"] in (0, 3), done.stderr
     modules = set(report["modules"])
-    loaded = [name for name in NOT_IMPORTED
-              if any(m == name or m.startswith(name + ".") for m in modules)]
+    return [name for name in forbidden
+            if any(m == name or m.startswith(name + ".") for m in modules)]
+
+
+@pytest.mark.parametrize("jobs", ["1", "2"])
+def test_pulsating_no_plot_run_imports_no_plotting_pool_or_api(tmp_path: Path,
+                                                               jobs: str) -> None:
+    loaded = _imported(tmp_path, CASE, "typer", jobs, NOT_IMPORTED)
     assert not loaded, f"a pulsating --no-plot run imported {loaded}"
+
+
+@pytest.mark.parametrize("jobs", ["1", "2"])
+def test_console_run_imports_no_typer_nor_pydantic_plugin_loader(tmp_path: Path,
+                                                                 jobs: str) -> None:
+    loaded = _imported(tmp_path, CASE, "console", jobs, NOT_IMPORTED_BY_CONSOLE)
+    assert not loaded, f"a pulsating --no-plot run of `stabmap` imported {loaded}"
+
+
+@pytest.mark.xfail(strict=True, reason="models/beam_thrust/edges.py (another engineer's "
+                   "file): np.isin in _golden_receive sorts with np.unique, which imports "
+                   "numpy.ma (25 ms of the 12,000-point chart); remove this mark with the fix")
+def test_chart_reaching_the_loci_search_imports_no_masked_arrays(tmp_path: Path) -> None:
+    loaded = _imported(tmp_path, LOCI_CASE, "console", "2", NOT_IMPORTED_BY_CONSOLE)
+    assert not loaded, f"a pulsating --no-plot run reaching the loci search imported {loaded}"
+
+
+def test_chart_reaching_the_loci_search_imports_nothing_else(tmp_path: Path) -> None:
+    forbidden = tuple(name for name in NOT_IMPORTED_BY_CONSOLE if name != "numpy.ma")
+    loaded = _imported(tmp_path, LOCI_CASE, "console", "2", forbidden)
+    assert not loaded, f"a pulsating --no-plot run reaching the loci search imported {loaded}"
 
 
 def test_collector_is_on_again_after_import_and_after_a_run(tmp_path: Path) -> None:
@@ -81,3 +129,30 @@ def test_collector_is_on_again_after_import_and_after_a_run(tmp_path: Path) -> N
     done = CliRunner().invoke(app, ["run", str(tmp_path / "missing.yaml")])
     assert done.exit_code == 2
     assert gc.isenabled()
+
+
+PLUGINS = """\
+import os, sys
+os.environ.pop("PYDANTIC_DISABLE_PLUGINS", None)
+from stabmap.cli_run import without_pydantic_plugins
+without_pydantic_plugins()
+import pydantic
+from pydantic.plugin import _schema_validator
+class Off(pydantic.BaseModel):
+    x: int
+assert Off(x=1).x == 1 and "importlib.metadata" not in sys.modules
+os.environ["PYDANTIC_DISABLE_PLUGINS"] = ""  # plugins on again: the real loader
+class On(pydantic.BaseModel):
+    y: int
+assert On(y=2).y == 2 and "importlib.metadata" in sys.modules
+loader = sys.modules["pydantic.plugin._loader"]
+assert loader.__file__.endswith("_loader.py") and list(loader.get_plugins()) == []
+print("ok")
+"""
+
+
+def test_pydantic_plugin_loader_stand_in_hands_over_when_plugins_are_on() -> None:
+    """With plugins off no loader (importlib.metadata) is imported; a program
+    that turns them on later gets pydantic's own loader."""
+    done = subprocess.run([sys.executable, "-c", PLUGINS], capture_output=True, text=True)
+    assert done.returncode == 0 and done.stdout.strip() == "ok", done.stderr

@@ -102,6 +102,8 @@ def test_the_scan_catches_what_it_forbids() -> None:
 # knows nothing of the command line, and the executors nothing of either.
 UPPER_FORBIDDEN = {
     "cli.py": ("stabmap.sweep", "joblib", "distributed", "dask"),
+    # the console entry point's fast path: typer only through stabmap.cli
+    "cli_run.py": ("typer", "click", "stabmap.sweep", "joblib", "distributed", "dask"),
     "api.py": ("stabmap.cli", "typer", "rich"),
     "sweep/backends.py": ("stabmap.cli", "stabmap.api", "typer", "h5py", "matplotlib"),
 }
