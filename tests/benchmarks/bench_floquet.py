@@ -85,7 +85,7 @@ def _run(case_file: Path, jobs: int, output: Path, tree: Path | None,
     env = dict(os.environ, **(environment or {}))
     if tree is not None:
         env["PYTHONPATH"] = str(tree)
-    command = [sys.executable, "-c", "from stabmap.cli import app; app()", "run",
+    command = [sys.executable, "-m", "stabmap", "run",  # as the console script
                str(case_file), "-o", str(output), "--jobs", str(jobs), "--overwrite",
                "--no-plot", "--quiet"]
     before = resource.getrusage(resource.RUSAGE_CHILDREN)

@@ -149,7 +149,7 @@ def _environment(tree: Path | None) -> dict[str, str]:
 
 def _whole_run(output: Path, tree: Path | None) -> tuple[float, float]:
     """(wall, CPU of the process and its workers) of ``stabmap run --jobs 2``."""
-    command = [sys.executable, "-c", "from stabmap.cli import app; app()", "run", str(CASE),
+    command = [sys.executable, "-m", "stabmap", "run", str(CASE),  # as the console script
                "-o", str(output), "--jobs", "2", "--overwrite", "--no-plot", "--quiet"]
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     start = time.perf_counter()
