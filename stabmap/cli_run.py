@@ -520,6 +520,17 @@ def main() -> None:
         app()
         return
     without_pydantic_plugins()  # as the typer app's callback does
+    # Before numpy is imported: OpenBLAS starts a thread per further core at
+    # load (import numpy 140 instead of 200 ms of CPU, that thread's spinning
+    # included).  The grid and finalize evaluate with BLAS held to one thread
+    # anyway (numerics/threads.py: single_thread), bitwise as before
+    # (tests/cli/test_fast_path.py).  Structure cases did run BLAS on a
+    # second thread somewhere (not traced yet): configs/
+    # sounding_rocket_frequencies.yaml took 8-9 s of CPU, now 4 s, its numbers
+    # changed in round-off (1e-7 relative) and are now the same on every
+    # machine, whatever its cores.  A value
+    # in the environment wins.
+    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     stage = Stage()
     try:
         with collector_paused():
