@@ -1,0 +1,37 @@
+"""Load and validate case files (the package's modules: :mod:`.validation`).
+
+Validation happens once, here, at the boundary.  Every error is a
+:class:`~stabmap.errors.CaseError` whose one-line message names the file, the
+line where known, the YAML path, the offending value and what was expected.
+"""
+
+from stabmap.case.validation import (
+    DERIVED_NAME_BYTES,
+    DERIVED_PATH_BYTES,
+    FIGURE_SUFFIXES,
+    MAX_AXES,
+    MAX_CASE_BYTES,
+    MAX_GRID_POINTS,
+    MAX_YAML_DEPTH,
+    MAX_YAML_NODES,
+    NAME_MAX_BYTES,
+    PATH_MAX_BYTES,
+    AxisSpec,
+    Case,
+    CaseSpec,
+    OutputSpec,
+    _CaseLoader,
+    check_derived_names,
+    derived_name_problem,
+    load_case,
+    load_case_text,
+    load_yaml,
+    read_case_text,
+    validate_case,
+)
+
+__all__ = ["DERIVED_NAME_BYTES", "DERIVED_PATH_BYTES", "FIGURE_SUFFIXES", "MAX_AXES",
+           "MAX_CASE_BYTES", "MAX_GRID_POINTS", "MAX_YAML_DEPTH", "MAX_YAML_NODES",
+           "NAME_MAX_BYTES", "PATH_MAX_BYTES", "AxisSpec", "Case", "CaseSpec", "OutputSpec",
+           "_CaseLoader", "check_derived_names", "derived_name_problem", "load_case",
+           "load_case_text", "load_yaml", "read_case_text", "validate_case"]
