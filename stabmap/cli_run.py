@@ -524,12 +524,11 @@ def main() -> None:
     # load (import numpy 140 instead of 200 ms of CPU, that thread's spinning
     # included).  The grid and finalize evaluate with BLAS held to one thread
     # anyway (numerics/threads.py: single_thread), bitwise as before
-    # (tests/cli/test_fast_path.py).  Structure cases did run BLAS on a
-    # second thread somewhere (not traced yet): configs/
-    # sounding_rocket_frequencies.yaml took 8-9 s of CPU, now 4 s, its numbers
-    # changed in round-off (1e-7 relative) and are now the same on every
-    # machine, whatever its cores.  A value
-    # in the environment wins.
+    # (tests/cli/test_fast_path.py).  A structure's finite-element set-up
+    # (models/structure.py: build) ran outside that limit on every core:
+    # configs/sounding_rocket_frequencies.yaml took 8-9 s of CPU, now 4 s, its
+    # numbers changed in round-off (1e-7 relative) and are now the same on
+    # every machine, whatever its cores.  A value in the environment wins.
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     stage = Stage()
     try:
