@@ -95,9 +95,6 @@ def test_console_run_imports_no_typer_nor_pydantic_plugin_loader(tmp_path: Path,
     assert not loaded, f"a pulsating --no-plot run of `stabmap` imported {loaded}"
 
 
-@pytest.mark.xfail(strict=True, reason="models/beam_thrust/edges.py (another engineer's "
-                   "file): np.isin in _golden_receive sorts with np.unique, which imports "
-                   "numpy.ma (25 ms of the 12,000-point chart); remove this mark with the fix")
 def test_chart_reaching_the_loci_search_imports_no_masked_arrays(tmp_path: Path) -> None:
     loaded = _imported(tmp_path, LOCI_CASE, "console", "2", NOT_IMPORTED_BY_CONSOLE)
     assert not loaded, f"a pulsating --no-plot run reaching the loci search imported {loaded}"

@@ -392,6 +392,16 @@ class _NarrowSearch:
         self.golden_margin = np.full((search.size, 2), np.nan)
         self.golden_x = np.stack([c, d], axis=1)
 
+    def _among(self, windows: np.ndarray, pool: np.ndarray) -> np.ndarray:
+        """Which of ``windows`` (window numbers) are in ``pool``.
+
+        A mask over the windows, not ``np.isin``: that sorts through
+        ``np.unique``, which imports ``numpy.ma`` (25 ms of a run's start-up).
+        """
+        member = np.zeros(self.window.shape[0], bool)
+        member[pool] = True
+        return member[windows]
+
     def _golden_receive(self, outputs: Outputs, parabolic_hits: np.ndarray,
                         refiner: EdgeRefiner) -> None:
         """One golden-section step per window; an unstable point seeds like the
@@ -407,7 +417,7 @@ class _NarrowSearch:
         indicator[asked] = signed(edge)
         self.golden_margin = np.where(asked, values, self.golden_margin)
         window = self.golden
-        hit = flags.any(axis=1) & ~np.isin(window, parabolic_hits)
+        hit = flags.any(axis=1) & ~self._among(window, parabolic_hits)
         found = np.nonzero(hit)[0]
         if found.size:
             # the window's samples and the unstable point, ascending
@@ -422,13 +432,13 @@ class _NarrowSearch:
             self._seed(window[found], np.take_along_axis(x, order, axis=1),
                        np.take_along_axis(f, order, axis=1),
                        np.take_along_axis(u, order, axis=1), refiner)
-            seeded = np.isin(self.search, window[found])
+            seeded = self._among(self.search, window[found])
             self.search, self.points = self.search[~seeded], self.points[~seeded]
             self.values, self.smooth = self.values[~seeded], self.smooth[~seeded]
             self.indicator, self.vertex = self.indicator[~seeded], self.vertex[~seeded]
         a, b, c, d = self.golden_abcd.T
         f_c, f_d = self.golden_margin.T
-        keep = ~flags.any(axis=1) & np.isin(window, self.search) & (
+        keep = ~flags.any(axis=1) & self._among(window, self.search) & (
             b - a > self.solver.search_resolution)
         move_left = ~(f_c >= f_d)  # the minimum in [a, d] (NaN counts as left)
         b = np.where(move_left, d, b)
