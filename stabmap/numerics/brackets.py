@@ -66,6 +66,7 @@ def bisect_flag(
     brackets: Brackets,
     xtol: float,
     max_iterations: int = 2100,
+    levels: int = 1,
 ) -> Brackets:
     """Shrink every bracket by bisection on a boolean predicate, all at once.
 
@@ -83,6 +84,11 @@ def bisect_flag(
         The default 2100 closes any finite float64 bracket (1e308 down to
         the smallest subnormal is 2^2098): with 200, a grid step from 26.6
         to 1e308 stopped at 3.1e247 and that was returned as the edge.
+    levels
+        Bisection steps taken per call of ``predicate``: each call gets the
+        ``2**levels - 1`` midpoints those steps could visit, so few brackets
+        cost ``levels`` times fewer calls.  The steps and the result are
+        those of ``levels=1``, bit for bit.
 
     Returns
     -------
@@ -101,25 +107,65 @@ def bisect_flag(
     """
     lower = brackets.lower.astype(float).copy()
     upper = brackets.upper.astype(float).copy()
-    open_ = np.zeros(lower.shape, dtype=bool)
-    for _ in range(max_iterations):
-        middle_all = 0.5 * lower + 0.5 * upper  # halves first: no overflow near 1e308
-        # adjacent floats: located as far as float64 can tell
-        open_ = ((upper - lower) > xtol) & (middle_all > lower) & (middle_all < upper)
+    steps_left = max_iterations
+    while steps_left > 0:
+        open_ = _still_open(lower, upper, xtol)
         if not open_.any():
             break
         index = np.nonzero(open_)[0]
-        middle = middle_all[index]
-        value = np.asarray(predicate(brackets.row[index], middle), dtype=bool)
-        # the middle takes the side whose flag it shares
-        same_as_upper = value == brackets.rising[index]
-        upper[index[same_as_upper]] = middle[same_as_upper]
-        lower[index[~same_as_upper]] = middle[~same_as_upper]
-    else:
-        middle_all = 0.5 * lower + 0.5 * upper
-        open_ = ((upper - lower) > xtol) & (middle_all > lower) & (middle_all < upper)
-        lower[open_], upper[open_] = np.nan, np.nan
+        depth = min(levels, steps_left)
+        lower[index], upper[index] = _bisection_steps(
+            predicate, brackets.row[index], brackets.rising[index], lower[index],
+            upper[index], xtol, depth)
+        steps_left -= depth
+    open_ = _still_open(lower, upper, xtol)
+    lower[open_], upper[open_] = np.nan, np.nan
     return Brackets(brackets.row, lower, upper, brackets.rising)
+
+
+def _still_open(lower: np.ndarray, upper: np.ndarray, xtol: float) -> np.ndarray:
+    """Brackets wider than ``xtol`` whose middle is a float strictly inside."""
+    middle = 0.5 * lower + 0.5 * upper  # halves first: no overflow near 1e308
+    # adjacent floats: located as far as float64 can tell
+    return ((upper - lower) > xtol) & (middle > lower) & (middle < upper)
+
+
+def _bisection_steps(predicate: Callable[[np.ndarray, np.ndarray], np.ndarray],
+                     row: np.ndarray, rising: np.ndarray, lower: np.ndarray,
+                     upper: np.ndarray, xtol: float, depth: int
+                     ) -> tuple[np.ndarray, np.ndarray]:
+    """``depth`` bisection steps of open brackets from one predicate call.
+
+    The call gets every midpoint of the binary tree of depth ``depth`` below
+    each bracket (node ``n``'s children are ``2n + 1`` and ``2n + 2``), each
+    computed as a plain step would compute it; the walk then takes, level by
+    level, the half whose flag the middle shares, and stops a bracket as the
+    plain loop would (located, or adjacent floats).
+    """
+    nodes = 2 ** depth - 1
+    node_lower = np.empty((nodes, lower.size))
+    node_upper = np.empty((nodes, lower.size))
+    node_lower[0], node_upper[0] = lower, upper
+    for parent in range(nodes // 2):
+        middle = 0.5 * node_lower[parent] + 0.5 * node_upper[parent]
+        node_lower[2 * parent + 1], node_upper[2 * parent + 1] = node_lower[parent], middle
+        node_lower[2 * parent + 2], node_upper[2 * parent + 2] = middle, node_upper[parent]
+    node_middle = 0.5 * node_lower + 0.5 * node_upper
+    flags = np.asarray(predicate(np.tile(row, nodes), node_middle.ravel()),
+                       dtype=bool).reshape(nodes, lower.size)
+    lower, upper = lower.copy(), upper.copy()
+    node = np.zeros(lower.size, int)
+    column = np.arange(lower.size)
+    active = np.ones(lower.size, bool)
+    for _ in range(depth):
+        active &= _still_open(lower, upper, xtol)
+        middle = node_middle[node, column]
+        same_as_upper = flags[node, column] == rising
+        upper = np.where(active & same_as_upper, middle, upper)
+        lower = np.where(active & ~same_as_upper, middle, lower)
+        node = 2 * node + np.where(same_as_upper, 1, 2)
+        node = np.where(node < nodes, node, 0)
+    return lower, upper
 
 
 def brent_batched(

@@ -2,9 +2,13 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
+import pytest
 
 from stabmap.numerics.brackets import (
+    Brackets,
     bisect_flag,
     brent_batched,
     find_brackets,
@@ -55,3 +59,33 @@ def test_brent_batched_finds_roots_and_flags_bad_brackets() -> None:
     assert converged.tolist() == [True, True, False]  # no sign change on [2, 3]
     # Illinois stops at xtol = rtol = 1e-12 on the bracket
     np.testing.assert_allclose(function(roots[:2]), 0.0, atol=1e-11)
+
+
+@pytest.mark.parametrize("levels", [2, 3, 4, 5])
+def test_bisect_flag_levels_take_the_plain_steps_in_fewer_calls(levels: int) -> None:
+    """Several steps per predicate call give the plain bisection's brackets bit
+    for bit (noisy flags, located and unlocatable brackets, a step budget that
+    is not a multiple of ``levels``), in about ``levels`` times fewer calls."""
+    rng = np.random.default_rng(levels)
+    count = 40
+    lower = rng.uniform(-5.0, 5.0, count)
+    upper = lower + rng.choice([1e-12, 1e-3, 0.25, 3.0, 1e300], count)
+    edge = lower + rng.uniform(0.0, 1.0, count) * (upper - lower)
+    rising = rng.random(count) < 0.5
+    calls = {"plain": 0, "levels": 0}
+
+    def flag(name: str) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
+        def predicate(row: np.ndarray, x: np.ndarray) -> np.ndarray:
+            calls[name] += 1
+            unstable = (x > edge[row]) ^ (np.sin(1e3 * x) > 0.9)
+            return np.where(rising[row], unstable, ~unstable)
+        return predicate
+
+    brackets = Brackets(np.arange(count), lower, upper, rising)
+    for xtol, budget in ((1e-10, 2100), (0.0, 2100), (1e-3, 7)):
+        calls.update(plain=0, levels=0)
+        plain = bisect_flag(flag("plain"), brackets, xtol, budget)
+        stepped = bisect_flag(flag("levels"), brackets, xtol, budget, levels=levels)
+        np.testing.assert_array_equal(stepped.lower, plain.lower)
+        np.testing.assert_array_equal(stepped.upper, plain.upper)
+        assert calls["levels"] <= -(-calls["plain"] // levels) + 1

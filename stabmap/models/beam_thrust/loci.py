@@ -150,7 +150,8 @@ def critical_thrust(modes: int, control_gain: float, sensor_station: float,
         return ~constant_thrust_spectrum(modes, x, control_gain * ones_x,
                                          sensor_station * ones_x, basis=basis).stable
 
-    refined = bisect_flag(unstable, first, xtol=tolerance)
+    # four steps per spectrum call: 8 calls of 15 points, not 32 of one (24 ms)
+    refined = bisect_flag(unstable, first, xtol=tolerance, levels=4)
     return float(0.5 * (refined.lower[0] + refined.upper[0]))
 
 
