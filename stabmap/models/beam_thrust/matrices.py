@@ -9,6 +9,8 @@ E. Beal, "Dynamic stability of a flexible missile under constant and pulsating t
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 
 from stabmap.models import structure
@@ -36,8 +38,49 @@ def _control_term(modes: int, sensor_station: np.ndarray,
     """
     projection = _projection(modes, basis)
     left = projection["inverse_mass"] @ projection["end"]
-    right = _basis(modes, sensor_station, 1, basis)
+    # b'(ξ_G) at each distinct station only (a sweep's station is mostly one
+    # fixed value: 750 identical mode evaluations a chunk were 0.5 us a point)
+    stations, inverse = _distinct_rows(np.atleast_1d(np.asarray(sensor_station, dtype=float)))
+    right = _basis(modes, stations[:, 0], 1, basis)[inverse]
     return left[None, :, None] * right[:, None, :]
+
+
+def _distinct_rows(*columns: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The distinct rows of equal-length float columns, bit for bit, and where each row went.
+
+    Parameters
+    ----------
+    *columns
+        Shape (n,) each.
+
+    Returns
+    -------
+    rows, inverse
+        ``rows`` shape (k, len(columns)), ``inverse`` shape (n,) with
+        ``rows[inverse]`` the stacked columns exactly.
+
+    Notes
+    -----
+    Compared as bit patterns, so -0.0 and 0.0 (or two NaNs of different
+    payloads) stay apart: a function of the rows, evaluated at the distinct
+    ones and gathered, gives every point the bits of its own evaluation.
+    Columns constant over the batch are left out of the sort.
+    """
+    values = np.stack([np.asarray(column, dtype=np.float64) for column in columns], axis=1)
+    n = values.shape[0]
+    if n == 0:
+        return values, np.zeros(0, dtype=np.intp)
+    bits = values.view(np.int64)
+    varying = [j for j in range(bits.shape[1]) if not (bits[:, j] == bits[0, j]).all()]
+    if not varying:
+        return values[:1], np.zeros(n, dtype=np.intp)
+    order = np.lexsort(bits[:, varying[::-1]].T)
+    ordered = bits[order][:, varying]
+    first = np.ones(n, dtype=bool)
+    first[1:] = (ordered[1:] != ordered[:-1]).any(axis=1)
+    inverse = np.empty(n, dtype=np.intp)
+    inverse[order] = np.cumsum(first) - 1
+    return values[order[first]], inverse
 
 
 def constant_thrust_matrix(
@@ -211,6 +254,28 @@ def pulsating_thrust_matrix(
         np.atleast_1d(np.asarray(sensor_station, dtype=float)),
         np.atleast_1d(np.asarray(frequency_ratio, dtype=float)),
     )
+    # G / T̄0 depends on (σ̄, Kθ, ξ_G) alone: a chart's chunk has a few hundred
+    # distinct σ̄ for 750 points, and every chunk of a sweep the same ones
+    rows, inverse = _distinct_rows(frequency_ratio, control_gain, sensor_station)
+    loads = _pulsating_loads(modes, basis, rows.tobytes())
+    with np.errstate(invalid="ignore", over="ignore"):
+        full = thrust[:, None, None] * loads[inverse] / LAMBDA1_4
+    return _reduce(full, modes, basis)
+
+
+# a chart's chunks repeat the same distinct (σ̄, Kθ, ξ_G) rows: cached per
+# process, keyed on their bits (a pure function; lru_cache is thread-safe, and
+# a race only computes an entry twice).  16 entries of at most a few hundred
+# kilobytes; a finalize probe round rarely repeats its rows and just misses.
+@lru_cache(maxsize=16)
+def _pulsating_loads(modes: int, basis: str, rows: bytes) -> np.ndarray:
+    """M⁻¹ (B + Kθ C) of :func:`pulsating_thrust_matrix` at distinct rows (σ̄, Kθ, ξ_G).
+
+    ``rows`` is the bytes of a float64 array of shape (k, 3); returns the
+    read-only loads, shape (k, m+1, m+1), in the full basis order (q_A, q_B, q1..).
+    """
+    table = np.frombuffer(rows, dtype=np.float64).reshape(-1, 3)
+    frequency_ratio, control_gain, sensor_station = table[:, 0], table[:, 1], table[:, 2]
     projection = _projection(modes, basis)
     ratio_max = float(np.nanmax(np.abs(frequency_ratio), initial=0.0))
     if _quadrature_order(modes, ratio_max) > len(projection["nodes"]):
@@ -219,15 +284,15 @@ def pulsating_thrust_matrix(
         products = weights[:, None, None] * slope[:, :, None] * slope[:, None, :]
     else:
         nodes, products = projection["nodes"], projection["slope_products"]
-    force_shape = longitudinal_force_shape(nodes, frequency_ratio)  # (n, q)
+    force_shape = longitudinal_force_shape(nodes, frequency_ratio)  # (k, q)
     with np.errstate(invalid="ignore", over="ignore"):
-        # one (1 x q)(q x m^2) product per point (4x faster than einsum; the
-        # same call for every point, so a point's G never depends on its batch)
+        # one (1 x q)(q x m^2) product per row (4x faster than einsum; the
+        # same call for every row, so a point's G never depends on its batch)
         quadrature = force_shape[:, None, :] @ products.reshape(products.shape[0], -1)
         axial = np.outer(projection["end"], projection["end_slope"])[None] - quadrature.reshape(
             force_shape.shape[0], *products.shape[1:])
         loads = projection["inverse_mass"] @ axial + control_gain[:, None, None] * (
             _control_term(modes, sensor_station, basis)
         )
-        full = thrust[:, None, None] * loads / LAMBDA1_4
-    return _reduce(full, modes, basis)
+    loads.flags.writeable = False
+    return loads
