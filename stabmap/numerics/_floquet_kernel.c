@@ -629,6 +629,173 @@ EXPORT int64_t stabmap_eigenvalues(int64_t count, int64_t m, const double *block
     return failed;
 }
 
+/* The Floquet arithmetic of the points order[0..n) of an even system in one
+ * call (stabmap.numerics.floquet.floquet_even, compiled route): the
+ * half-period map W at steps and its monodromy block into block[p]; the same
+ * at coarse_steps into coarse[p], unless have_coarse (coarse[p] given); the
+ * Richardson estimate error[p] = max |block - coarse| / (2^4 - 1) (NaN if any
+ * difference is NaN, as numpy's max); the eigenvalues of the extrapolated
+ * block + (block - coarse) / (2^4 - 1) into values[p] as (real, imaginary)
+ * pairs.  Each step is the arithmetic of stabmap_half_period_maps,
+ * stabmap_monodromy_blocks and stabmap_eigenvalues and of numpy's elementwise
+ * operations in floquet_even, so the results are bitwise those of the calls
+ * one by one; one call instead of five leaves the GIL released for the whole
+ * of a batch's arithmetic.  maps is scratch of (n_all, 2m, 2m).  Returns the
+ * number of points whose QR iteration did not converge (NaN values), or -1
+ * if out of memory. */
+#define FUSED_BLOCK_CASE(M)                                                                \
+    case M:                                                                                \
+        for (int64_t k = 0; k < n; ++k)                                                    \
+            monodromy_block(M, maps + order[k] * 4 * M * M, target + order[k] * M * M, lu,   \
+                            pivot);                                                        \
+        break;
+
+EXPORT int64_t stabmap_floquet_even(int64_t n, int64_t m, const int64_t *order,
+                                    const double *mean, const double *amplitude,
+                                    const double *frequency, const double *span,
+                                    const int64_t *steps, const int64_t *coarse_steps,
+                                    const double *nodes, const double *weights,
+                                    const double *coefficients, int64_t blocks,
+                                    double scaled_norm, int64_t have_coarse, double *maps,
+                                    double *block, double *coarse, double *error,
+                                    double *values)
+{
+    const int64_t size = 2 * m, mm = m * m;
+    double *lu = malloc((size_t)(2 * size * size) * sizeof(double));
+    int *pivot = malloc((size_t)size * sizeof(int));
+    double *a = malloc((size_t)((m + 1) * (m + 1) + 2 * (m + 1) + mm) * sizeof(double));
+    if (lu == NULL || pivot == NULL || a == NULL) {
+        free(lu);
+        free(pivot);
+        free(a);
+        return -1;
+    }
+    double *wr = a + (m + 1) * (m + 1), *wi = wr + (m + 1), *extrapolated = wi + (m + 1);
+    int64_t failed = 0;
+    for (int pass = have_coarse ? 1 : 0; pass < 2; ++pass) {
+        /* pass 0: the coarse integration, pass 1: the fine one */
+        double *target = pass == 0 ? coarse : block;
+        if (stabmap_half_period_maps(n, m, order, mean, amplitude, frequency, span,
+                                     pass == 0 ? coarse_steps : steps, nodes, weights,
+                                     coefficients, blocks, scaled_norm, maps) != 0) {
+            failed = -1;
+            goto done;
+        }
+        /* m a constant in the common cases: the loops unroll */
+        switch (m) {
+            FUSED_BLOCK_CASE(1)
+            FUSED_BLOCK_CASE(2)
+            FUSED_BLOCK_CASE(3)
+            FUSED_BLOCK_CASE(4)
+        default:
+            for (int64_t k = 0; k < n; ++k)
+                monodromy_block((int)m, maps + order[k] * size * size, target + order[k] * mm,
+                                lu, pivot);
+        }
+    }
+    for (int64_t k = 0; k < n; ++k) {
+        const int64_t p = order[k];
+        const double *fine = block + p * mm, *rough = coarse + p * mm;
+        double largest = 0.0;
+        for (int64_t e = 0; e < mm; ++e) {
+            const double difference = fine[e] - rough[e];
+            const double size_of = fabs(difference);
+            /* NaN once any difference is NaN, as numpy's max */
+            if (e == 0 || (largest == largest && (size_of > largest || size_of != size_of)))
+                largest = size_of;
+            extrapolated[e] = fine[e] + difference / 15.0;
+        }
+        error[p] = largest / 15.0;
+        for (int64_t i = 0; i < m; ++i)
+            for (int64_t j = 0; j < m; ++j)
+                a[(i + 1) * (m + 1) + j + 1] = extrapolated[i * m + j];
+        if (eigenvalues(a, m, wr, wi) != 0)
+            ++failed;
+        double *out = values + 2 * p * m;
+        for (int64_t i = 0; i < m; ++i) {
+            out[2 * i] = wr[i + 1];
+            out[2 * i + 1] = wi[i + 1];
+        }
+    }
+done:
+    free(lu);
+    free(pivot);
+    free(a);
+    return failed;
+}
+
+/* numpy's NaN-propagating maximum and minimum (np.maximum, np.minimum, and
+ * the max/min reductions): the first NaN met wins. */
+static inline double nan_maximum(const double a, const double b)
+{
+    return a != a ? a : (b != b ? b : (a >= b ? a : b));
+}
+
+static inline double nan_minimum(const double a, const double b)
+{
+    return a != a ? a : (b != b ? b : (a <= b ? a : b));
+}
+
+/* Mettler type, stability margin and edge indicator of n points from their
+ * roots Z (z: n x m (real, imaginary) pairs), computed by numpy before the
+ * call: modulus |Z_i| and distance of each root from [-1, 1] (n x m), gap
+ * |Z_i - Z_j| (n x m x m); and the error estimates z_error (n).  The
+ * arithmetic of stabmap.numerics.floquet.z_tolerance, region_type,
+ * stability_margin and edge_indicator, operation for operation (the same
+ * selections, NaN-propagating max/min, first maximum of argmax), so the
+ * results are bitwise numpy's: about 70 numpy calls a batch become one.
+ * Writes tolerance, kind (0, 1, 2), margin, indicator and
+ * scale = 1 + max |Z_i| (n each). */
+EXPORT void stabmap_classify(int64_t n, int64_t m, const double *z, const double *modulus,
+                             const double *distance, const double *gap,
+                             const double *z_error, double floor, double *tolerance,
+                             int8_t *kind, double *margin, double *indicator, double *scale)
+{
+    for (int64_t p = 0; p < n; ++p) {
+        const double *root = z + 2 * p * m, *size = modulus + p * m;
+        const double *away = distance + p * m, *apart = gap + p * m * m;
+        double largest = size[0], worst = away[0], to_type_1 = 1.0 - fabs(root[0]);
+        int64_t worst_index = 0;
+        for (int64_t i = 1; i < m; ++i) {
+            largest = nan_maximum(largest, size[i]);
+            /* argmax: the first maximum, the first NaN */
+            if (worst == worst && (away[i] > worst || away[i] != away[i])) {
+                worst = away[i];
+                worst_index = i;
+            }
+            to_type_1 = nan_minimum(to_type_1, 1.0 - fabs(root[2 * i]));
+        }
+        const double one_plus = 1.0 + largest;
+        const double error = z_error[p];
+        const double estimate = isfinite(error) ? error : 0.0;
+        const double bound = nan_maximum(estimate, floor * one_plus);
+        /* region_type: the worst root (largest distance) decides 1 or 2 */
+        const int unstable = worst > bound;
+        const int complex_root = fabs(root[2 * worst_index + 1]) > bound;
+        const int8_t type = unstable ? (complex_root ? 2 : 1) : 0;
+        double to_edge = to_type_1, half_gap = INFINITY;
+        if (m > 1) {
+            double closest = INFINITY;
+            int first = 1;
+            for (int64_t i = 0; i < m; ++i)
+                for (int64_t j = 0; j < m; ++j) {
+                    const double value = i == j ? INFINITY : apart[i * m + j];
+                    closest = first ? value : nan_minimum(closest, value);
+                    first = 0;
+                }
+            half_gap = 0.5 * closest;
+            to_edge = nan_minimum(to_type_1, half_gap);
+        }
+        const double stable_value = to_type_1 <= half_gap ? to_type_1 : half_gap * half_gap;
+        const double unstable_value = type == 2 ? -(worst * worst) : -worst;
+        tolerance[p] = bound;
+        kind[p] = type;
+        margin[p] = worst > bound ? -worst : to_edge;
+        indicator[p] = type == 0 ? stable_value : unstable_value;
+        scale[p] = one_plus;
+    }
+}
+
 /* The lane count this file was compiled with (the wrapper groups by it). */
 EXPORT int stabmap_lanes(void) { return LANES; }
 

@@ -486,6 +486,73 @@ def stability_margin(z: np.ndarray, tolerance: np.ndarray | float) -> np.ndarray
     return np.where(distance > tolerance, -distance, to_edge)
 
 
+@dataclass(frozen=True)
+class Classification:
+    """Stability of a batch of points from their roots ``Z`` (:func:`classify`).
+
+    Attributes
+    ----------
+    tolerance
+        :func:`z_tolerance`, shape (n,).
+    kind
+        :func:`region_type` (0 stable, 1, 2), int8, shape (n,).
+    margin
+        :func:`stability_margin`, shape (n,).
+    indicator
+        :func:`edge_indicator`, shape (n,).
+    scale
+        ``1 + max|Z_i|``, shape (n,): the scale of a point's error tests.
+    """
+
+    tolerance: np.ndarray
+    kind: np.ndarray
+    margin: np.ndarray
+    indicator: np.ndarray
+    scale: np.ndarray
+
+
+def classify(z: np.ndarray, z_error: np.ndarray, floor: float = 1e-11) -> Classification:
+    """Tolerance, Mettler type, margin and edge indicator of a batch, in one call.
+
+    Parameters
+    ----------
+    z
+        Shape (n, m), complex.
+    z_error
+        Estimated absolute error of ``z``, shape (n,); NaN where unknown.
+    floor
+        Relative round-off floor of :func:`z_tolerance`.
+
+    Returns
+    -------
+    Classification
+        ``tolerance = z_tolerance(z_error, z, floor)`` and, with it,
+        :func:`region_type`, :func:`stability_margin` and
+        :func:`edge_indicator`: the same values as those functions called
+        one by one.
+
+    Notes
+    -----
+    On the compiled route numpy computes only ``|Z_i|``, the distances from
+    [-1, 1] and ``|Z_i - Z_j|`` (the operations whose bits are numpy's own,
+    e.g. its vectorised complex modulus), and the compiled
+    :func:`stabmap.numerics.floquet_kernel.classify` the reductions and
+    selections of the four functions, with the GIL released: bitwise the
+    same results (tests/unit/test_floquet_kernel.py).
+    """
+    z = np.asarray(z, dtype=complex)
+    z_error = np.asarray(z_error, dtype=float)
+    if floquet_kernel.ENABLED and z.shape[0]:
+        m = z.shape[-1]
+        gap = (np.abs(z[:, :, None] - z[:, None, :]) if m > 1
+               else np.zeros((z.shape[0], 1, 1)))
+        return Classification(*floquet_kernel.classify(
+            z, np.abs(z), instability_distance(z), gap, z_error, floor))
+    tolerance = z_tolerance(z_error, z, floor)
+    return Classification(tolerance, region_type(z, tolerance), stability_margin(z, tolerance),
+                          edge_indicator(z, tolerance), 1.0 + np.abs(z).max(axis=-1))
+
+
 def floquet_even(
     stiffness: Stiffness,
     period: np.ndarray,
@@ -538,7 +605,17 @@ def floquet_even(
         index = np.arange(n)
         half_period = 0.5 * period
         coarse_steps = np.maximum(steps // 2, 1)
-        if extrapolate and coarse_block is not None:
+        fused = bool(extrapolate and n and floquet_kernel.ENABLED
+                     and isinstance(stiffness, CosineStiffness))
+        if fused:
+            # the whole arithmetic below in one compiled call, GIL released
+            # throughout (bitwise the calls one by one: same operations, order)
+            assert isinstance(stiffness, CosineStiffness)
+            unextrapolated, block_error, z = floquet_kernel.floquet_even(
+                stiffness.mean, stiffness.amplitude, stiffness.frequency, half_period, steps,
+                coarse_steps, coarse_block, _GAUSS_NODES, (_ALPHA_1, _ALPHA_2),
+                _QUADRATIC_COEFFICIENTS, _SCALED_NORM)
+        elif extrapolate and coarse_block is not None:
             # the caller has M11 at half the steps already (a step doubling)
             block = monodromy_block(propagate(stiffness, index, half_period, steps))
             coarse = np.asarray(coarse_block, dtype=float)
@@ -554,17 +631,18 @@ def floquet_even(
             block = monodromy_block(propagate(stiffness, index, half_period, steps))
             if extrapolate:
                 coarse = monodromy_block(propagate(stiffness, index, half_period, coarse_steps))
-        unextrapolated = block
-        if extrapolate:
-            difference = block - coarse
-            block_error = np.abs(difference).max(axis=(-2, -1)) / (2.0**ORDER - 1.0)
-            block = block + difference / (2.0**ORDER - 1.0)
-        if floquet_kernel.ENABLED and n:
-            # the same QR algorithm compiled (eigvals costs 1.1 us a 3 x 3 matrix)
-            z = floquet_kernel.eigenvalues(block)
-        else:
-            # complex even when LAPACK finds every root real (it then returns floats)
-            z = np.linalg.eigvals(block).astype(complex)
+        if not fused:
+            unextrapolated = block
+            if extrapolate:
+                difference = block - coarse
+                block_error = np.abs(difference).max(axis=(-2, -1)) / (2.0**ORDER - 1.0)
+                block = block + difference / (2.0**ORDER - 1.0)
+            if floquet_kernel.ENABLED and n:
+                # the same QR algorithm compiled (eigvals costs 1.1 us a 3 x 3 matrix)
+                z = floquet_kernel.eigenvalues(block)
+            else:
+                # complex even when LAPACK finds every root real (it then returns floats)
+                z = np.linalg.eigvals(block).astype(complex)
     # sort roots by real part so neighbouring points list them alike
     z = np.take_along_axis(z, np.argsort(z.real, axis=-1), axis=-1)
     multipliers = multipliers_from_z(z)

@@ -33,6 +33,7 @@ from __future__ import annotations
 import ctypes
 import importlib.util
 import threading
+from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
@@ -83,6 +84,15 @@ def _load() -> ctypes.CDLL:
             roots = library.stabmap_eigenvalues
             roots.restype = ctypes.c_int64
             roots.argtypes = [ctypes.c_int64, ctypes.c_int64, _POINTER, _POINTER]
+            classify = library.stabmap_classify
+            classify.restype = None
+            classify.argtypes = [ctypes.c_int64, ctypes.c_int64, *[_POINTER] * 5,
+                                 ctypes.c_double, *[_POINTER] * 5]
+            fused = library.stabmap_floquet_even
+            fused.restype = ctypes.c_int64
+            fused.argtypes = [ctypes.c_int64, ctypes.c_int64, *[_POINTER] * 10,
+                              ctypes.c_int64, ctypes.c_double, ctypes.c_int64,
+                              *[_POINTER] * 5]
             _library = library
         return _library
 
@@ -134,47 +144,174 @@ def half_period_maps(mean: np.ndarray, amplitude: np.ndarray, frequency: np.ndar
     """
     library = _load()
     kernel = library.stabmap_half_period_maps
-    group_size = int(library.stabmap_lanes())
-    mean = np.ascontiguousarray(mean, dtype=np.float64)
-    amplitude = np.ascontiguousarray(amplitude, dtype=np.float64)
-    frequency = np.ascontiguousarray(frequency, dtype=np.float64)
-    span = np.ascontiguousarray(span, dtype=np.float64)
-    steps = np.ascontiguousarray(steps, dtype=np.int64)
-    n, m = mean.shape[0], mean.shape[-1]
-    if amplitude.shape != mean.shape or not (frequency.shape == span.shape == steps.shape
-                                             == (n,)):
-        raise ValueError("half_period_maps: mean, amplitude (n, m, m) and frequency, span, "
-                         "steps (n,) expected")
-    if n and int(steps.min()) < 1:
-        raise ValueError("half_period_maps: steps must be at least 1")
-    # lanes of a group run as many steps as the longest: group like counts
-    order = np.argsort(steps, kind="stable").astype(np.int64, copy=False)
-    # with threads, group g goes to thread g mod threads (similar loads)
-    threads = min(kernel_threads(), -(-n // (4 * group_size)))
-    pieces = [order]
-    if threads > 1:
-        group = np.arange(n) // group_size % threads
-        pieces = [order[group == t] for t in range(threads)]
-    nodes_array = np.ascontiguousarray(nodes, dtype=np.float64)
-    weights_array = np.ascontiguousarray(weights, dtype=np.float64)
-    coefficients = np.ascontiguousarray(coefficients, dtype=np.float64)
+    batch = _Batch(mean, amplitude, frequency, span, steps, nodes, weights, coefficients)
+    n, m = batch.n, batch.m
     maps = np.empty((n, 2 * m, 2 * m))
 
     def run(piece: np.ndarray) -> int:
         # each point's map is written to its own row of maps: no reordering
-        return int(kernel(piece.size, m, piece.ctypes.data, mean.ctypes.data,
-                          amplitude.ctypes.data, frequency.ctypes.data, span.ctypes.data,
-                          steps.ctypes.data, nodes_array.ctypes.data,
-                          weights_array.ctypes.data, coefficients.ctypes.data,
-                          coefficients.shape[0] // 2, float(scaled_norm), maps.ctypes.data))
+        return int(kernel(piece.size, m, piece.ctypes.data, *batch.pointers(batch.steps),
+                          float(scaled_norm), maps.ctypes.data))
 
-    if threads > 1:
-        codes = list(_pool(threads).map(run, pieces))
-    else:
-        codes = [run(order)]
-    if any(codes):
+    if any(batch.run(run)):
         raise MemoryError("half_period_maps: the kernel could not allocate its scratch arrays")
     return maps
+
+
+def floquet_even(mean: np.ndarray, amplitude: np.ndarray, frequency: np.ndarray,
+                 span: np.ndarray, steps: np.ndarray, coarse_steps: np.ndarray,
+                 coarse_block: np.ndarray | None, nodes: tuple[float, float],
+                 weights: tuple[float, float], coefficients: np.ndarray,
+                 scaled_norm: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Monodromy blocks, Richardson estimate and eigenvalues in one compiled call.
+
+    The arithmetic of :func:`stabmap.numerics.floquet.floquet_even` on the
+    compiled route, which called :func:`half_period_maps`,
+    :func:`monodromy_blocks` (fine and coarse) and :func:`eigenvalues` with
+    numpy's elementwise extrapolation between them: the same operations in
+    the same order (bitwise the same results), with the GIL released for all
+    of them instead of five short calls with numpy holding it in between.
+
+    Parameters
+    ----------
+    mean, amplitude, frequency, span, steps, nodes, weights, coefficients, scaled_norm
+        As :func:`half_period_maps` (``span`` the half period).
+    coarse_steps
+        Steps of the coarse integration, shape (n,), at least 1.
+    coarse_block
+        ``M11`` at ``coarse_steps`` when the caller has it, shape (n, m, m):
+        the coarse integration is then skipped; None to integrate it.
+
+    Returns
+    -------
+    block, error, z
+        The unextrapolated ``M11`` at ``steps``, shape (n, m, m); the
+        estimate ``max |M_h - M_2h| / (2^4 - 1)``, shape (n,); the
+        eigenvalues of the extrapolated ``M_h + (M_h - M_2h) / (2^4 - 1)``,
+        shape (n, m), complex, unsorted (NaN where QR did not converge).
+    """
+    library = _load()
+    kernel = library.stabmap_floquet_even
+    batch = _Batch(mean, amplitude, frequency, span, steps, nodes, weights, coefficients)
+    n, m = batch.n, batch.m
+    coarse_steps = np.ascontiguousarray(coarse_steps, dtype=np.int64)
+    if coarse_steps.shape != (n,) or (n and int(coarse_steps.min()) < 1):
+        raise ValueError("floquet_even: coarse_steps (n,), at least 1, expected")
+    if coarse_block is None:
+        coarse = np.empty((n, m, m))
+    else:
+        coarse = np.array(coarse_block, dtype=np.float64, order="C")  # a copy: never written
+        if coarse.shape != (n, m, m):
+            raise ValueError("floquet_even: coarse_block (n, m, m) expected")
+    maps = np.empty((n, 2 * m, 2 * m))
+    block = np.empty((n, m, m))
+    error = np.empty(n)
+    values = np.empty((n, m), dtype=np.complex128)
+    # after the fine steps' pointer: the coarse steps (the C signature's order)
+    pointers = batch.pointers(batch.steps)
+
+    def run(piece: np.ndarray) -> int:
+        return int(kernel(piece.size, m, piece.ctypes.data, *pointers[:5],
+                          coarse_steps.ctypes.data, *pointers[5:], float(scaled_norm),
+                          int(coarse_block is not None), maps.ctypes.data, block.ctypes.data,
+                          coarse.ctypes.data, error.ctypes.data, values.ctypes.data))
+
+    if any(code < 0 for code in batch.run(run)):
+        raise MemoryError("floquet_even: the kernel could not allocate its scratch arrays")
+    return block, error, values
+
+
+def classify(z: np.ndarray, modulus: np.ndarray, distance: np.ndarray, gap: np.ndarray,
+             z_error: np.ndarray, floor: float
+             ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Tolerance, Mettler type, margin, edge indicator and ``1 + max|Z|``, compiled.
+
+    The arithmetic of :func:`stabmap.numerics.floquet.classify` on its numpy
+    route (``z_tolerance``, ``region_type``, ``stability_margin``,
+    ``edge_indicator``) after the elementwise parts numpy computes first,
+    bitwise the same: about 70 numpy calls a batch become one.
+
+    Parameters
+    ----------
+    z
+        Roots ``Z``, shape (n, m), complex.
+    modulus
+        ``|Z_i|`` (numpy's ``abs``), shape (n, m).
+    distance
+        Distance of each root from [-1, 1]
+        (:func:`stabmap.numerics.floquet.instability_distance`), shape (n, m).
+    gap
+        ``|Z_i - Z_j|``, shape (n, m, m) (any values on the diagonal).
+    z_error
+        Error estimates, shape (n,), NaN where unknown.
+    floor
+        Relative round-off floor of the tolerance.
+
+    Returns
+    -------
+    tolerance, kind, margin, indicator, scale
+        Shape (n,) each; ``kind`` int8.
+    """
+    z = np.ascontiguousarray(z, dtype=np.complex128)
+    n, m = z.shape
+    modulus = np.ascontiguousarray(modulus, dtype=np.float64)
+    distance = np.ascontiguousarray(distance, dtype=np.float64)
+    gap = np.ascontiguousarray(gap, dtype=np.float64)
+    z_error = np.ascontiguousarray(z_error, dtype=np.float64)
+    if not (modulus.shape == distance.shape == (n, m) and gap.shape == (n, m, m)
+            and z_error.shape == (n,)):
+        raise ValueError("classify: z, modulus, distance (n, m), gap (n, m, m), z_error (n,)")
+    tolerance, margin, indicator, scale = (np.empty(n) for _ in range(4))
+    kind = np.empty(n, dtype=np.int8)
+    _load().stabmap_classify(n, m, z.ctypes.data, modulus.ctypes.data, distance.ctypes.data,
+                             gap.ctypes.data, z_error.ctypes.data, float(floor),
+                             tolerance.ctypes.data, kind.ctypes.data, margin.ctypes.data,
+                             indicator.ctypes.data, scale.ctypes.data)
+    return tolerance, kind, margin, indicator, scale
+
+
+class _Batch:
+    """The checked, contiguous inputs of a kernel call and its split over threads."""
+
+    def __init__(self, mean: np.ndarray, amplitude: np.ndarray, frequency: np.ndarray,
+                 span: np.ndarray, steps: np.ndarray, nodes: tuple[float, float],
+                 weights: tuple[float, float], coefficients: np.ndarray):
+        self.mean = np.ascontiguousarray(mean, dtype=np.float64)
+        self.amplitude = np.ascontiguousarray(amplitude, dtype=np.float64)
+        self.frequency = np.ascontiguousarray(frequency, dtype=np.float64)
+        self.span = np.ascontiguousarray(span, dtype=np.float64)
+        self.steps = np.ascontiguousarray(steps, dtype=np.int64)
+        self.n, self.m = self.mean.shape[0], self.mean.shape[-1]
+        n = self.n
+        if self.amplitude.shape != self.mean.shape or not (
+                self.frequency.shape == self.span.shape == self.steps.shape == (n,)):
+            raise ValueError("half_period_maps: mean, amplitude (n, m, m) and frequency, span, "
+                             "steps (n,) expected")
+        if n and int(self.steps.min()) < 1:
+            raise ValueError("half_period_maps: steps must be at least 1")
+        self.nodes = np.ascontiguousarray(nodes, dtype=np.float64)
+        self.weights = np.ascontiguousarray(weights, dtype=np.float64)
+        self.coefficients = np.ascontiguousarray(coefficients, dtype=np.float64)
+
+    def pointers(self, steps: np.ndarray) -> list[int]:
+        """mean, amplitude, frequency, span, steps, nodes, weights, coefficients, blocks."""
+        return [self.mean.ctypes.data, self.amplitude.ctypes.data, self.frequency.ctypes.data,
+                self.span.ctypes.data, steps.ctypes.data, self.nodes.ctypes.data,
+                self.weights.ctypes.data, self.coefficients.ctypes.data,
+                self.coefficients.shape[0] // 2]
+
+    def run(self, call: Callable[[np.ndarray], int]) -> list[int]:
+        """``call(order piece)`` on each thread's share of the points; the return codes."""
+        group_size = int(_load().stabmap_lanes())
+        n = self.n
+        # lanes of a group run as many steps as the longest: group like counts
+        order = np.argsort(self.steps, kind="stable").astype(np.int64, copy=False)
+        # with threads, group g goes to thread g mod threads (similar loads)
+        threads = min(kernel_threads(), -(-n // (4 * group_size)))
+        if threads <= 1:
+            return [call(order)]
+        group = np.arange(n) // group_size % threads
+        return list(_pool(threads).map(call, [order[group == t] for t in range(threads)]))
 
 
 def monodromy_blocks(half_period_maps: np.ndarray) -> np.ndarray:

@@ -187,3 +187,80 @@ def test_compiled_eigenvalues_match_lapack(modes: int) -> None:
     pair = floquet_kernel.eigenvalues(np.array([[[0.0, 1.0, 0.0], [-1.0, 0.0, 0.0],
                                                  [0.0, 0.0, 2.0]]]))
     np.testing.assert_array_equal(pair, [[1j, -1j, 2.0]])
+
+
+def _floquet_one_call_at_a_time(stiffness: fl.CosineStiffness, period: np.ndarray,
+                                steps: np.ndarray, coarse_block: np.ndarray | None
+                                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The compiled route of floquet_even as it was: five kernel calls, numpy between."""
+    half = 0.5 * period
+    args = ((fl._GAUSS_NODES), (fl._ALPHA_1, fl._ALPHA_2), fl._QUADRATIC_COEFFICIENTS,
+            fl._SCALED_NORM)
+    system = (stiffness.mean, stiffness.amplitude, stiffness.frequency, half)
+    block = floquet_kernel.monodromy_blocks(floquet_kernel.half_period_maps(
+        *system, steps, *args))
+    coarse = coarse_block if coarse_block is not None else floquet_kernel.monodromy_blocks(
+        floquet_kernel.half_period_maps(*system, np.maximum(steps // 2, 1), *args))
+    difference = block - coarse
+    error = np.abs(difference).max(axis=(-2, -1)) / 15.0
+    return block, error, floquet_kernel.eigenvalues(block + difference / 15.0)
+
+
+@needs_kernel
+@pytest.mark.parametrize("modes", [1, 2, 3, 5])
+def test_fused_floquet_call_is_bitwise_the_calls_one_by_one(
+        modes: int, monkeypatch: pytest.MonkeyPatch) -> None:
+    """One compiled call for maps, blocks, Richardson and QR: the same bits as five."""
+    from stabmap.numerics.threads import allow_kernel_threads
+
+    mean, amplitude, frequency, span, steps = _system(300, modes, seed=30 + modes)
+    stiffness = fl.cosine_stiffness(mean, amplitude, frequency)
+    period = 2.0 * span
+    steps = 2 * steps  # even, as half_period_steps gives
+    monkeypatch.setattr(floquet_kernel, "ENABLED", True)
+    block, error, z = _floquet_one_call_at_a_time(stiffness, period, steps, None)
+    result = fl.floquet_even(stiffness, period, steps)
+    np.testing.assert_array_equal(result.block, block)
+    np.testing.assert_array_equal(result.z_error, error)
+    np.testing.assert_array_equal(result.z, np.take_along_axis(z, np.argsort(z.real, axis=-1),
+                                                               axis=-1))
+    # a step doubling with the coarse block given, in kernel threads too
+    retry = fl.floquet_even(stiffness, period, 2 * steps, coarse_block=result.block)
+    again = _floquet_one_call_at_a_time(stiffness, period, 2 * steps, result.block)
+    np.testing.assert_array_equal(retry.block, again[0])
+    np.testing.assert_array_equal(retry.z_error, again[1])
+    with allow_kernel_threads(2):
+        threaded = fl.floquet_even(stiffness, period, steps)
+    np.testing.assert_array_equal(threaded.z, result.z)
+    np.testing.assert_array_equal(threaded.z_error, result.z_error)
+
+
+@needs_kernel
+@pytest.mark.parametrize("modes", [1, 2, 3, 4])
+def test_compiled_classification_is_bitwise_numpys(modes: int,
+                                                   monkeypatch: pytest.MonkeyPatch) -> None:
+    """classify: region type, margin, indicator and scale as numpy's functions give them,
+    bit for bit, at ties, on the boundary, with NaN and inf roots and unknown errors."""
+    rng = np.random.default_rng(modes)
+    n = 4000
+    z = (rng.choice([-1.0, 1.0, 0.0, 0.5], (n, modes)) + rng.normal(0, 1e-9, (n, modes))
+         * rng.integers(0, 2, (n, modes)))
+    z = z + 1j * rng.normal(0, 1e-9, (n, modes)) * rng.integers(0, 2, (n, modes))
+    z[::7] = rng.normal(0, 1.5, (len(z[::7]), modes)) + 1j * rng.normal(0, 0.3,
+                                                                       (len(z[::7]), modes))
+    z[::11, 0] = z[::11, -1]  # equal roots (zero gaps, argmax ties)
+    z[5::97, 0] = np.nan
+    z[9::89, -1] = np.inf
+    z[3::13] = z[3::13].real + 1j * np.abs(z[3::13].imag) * np.where(
+        np.arange(modes) % 2, -1.0, 1.0)  # conjugate-like pairs
+    z_error = rng.choice([1e-12, 1e-9, 1e-7, np.nan, np.inf], n)
+    with np.errstate(invalid="ignore"):  # inf - inf in the gaps: NaN, as intended
+        monkeypatch.setattr(floquet_kernel, "ENABLED", True)
+        compiled = fl.classify(z, z_error)
+        monkeypatch.setattr(floquet_kernel, "ENABLED", False)
+        reference = fl.classify(z, z_error)
+        tolerance = fl.z_tolerance(z_error, z)
+        np.testing.assert_array_equal(reference.kind, fl.region_type(z, tolerance))
+    for name in ("tolerance", "kind", "margin", "indicator", "scale"):
+        np.testing.assert_array_equal(getattr(compiled, name), getattr(reference, name),
+                                      err_msg=name)

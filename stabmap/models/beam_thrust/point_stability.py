@@ -25,14 +25,11 @@ from stabmap.models.beam_thrust.pulsating_options import MAX_FREQUENCY_RATIO, Pu
 from stabmap.models.beam_thrust.units import nondimensional_points
 from stabmap.models.structure import StructureBasis, axial_resonance
 from stabmap.numerics.floquet import (
+    classify,
     cosine_stiffness,
-    edge_indicator,
     floquet_even,
     growth_rate_from_z,
     half_period_steps,
-    region_type,
-    stability_margin,
-    z_tolerance,
 )
 from stabmap.numerics.hill import hill_floquet, hill_harmonics, hill_matrix_size
 
@@ -237,20 +234,20 @@ def evaluate_points(points: Mapping[str, np.ndarray], solver: PulsatingOptions
         if index.size == 0:
             continue
         result = method(mean, amplitude, frequency, solver)
-        tolerance = z_tolerance(result.z_error, result.z)
+        # tolerance, region type, margin and indicator in one pass (compiled)
+        classes = classify(result.z, result.z_error)
         # the same function of the same z as growth_rate_from_z, computed once
         growth[index] = (result.growth_rate if result.growth_rate is not None
                          else growth_rate_from_z(result.z, result.period))
-        kind[index] = region_type(result.z, tolerance)
-        stable[index] = kind[index] == 0
-        margin[index] = stability_margin(result.z, tolerance)
+        kind[index] = classes.kind
+        stable[index] = classes.kind == 0
+        margin[index] = classes.margin
         z_error[index] = result.z_error
-        edge[index] = edge_indicator(result.z, tolerance)
+        edge[index] = classes.indicator
         largest[index] = np.exp(growth[index] * result.period)
         # relative to max|Z|: deep inside a region |Z| is large and so is
         # its absolute error, without doubt about the classification
-        scale = 1.0 + np.abs(result.z).max(axis=-1)
-        converged = result.z_error <= solver.max_z_error * scale
+        converged = result.z_error <= solver.max_z_error * classes.scale
         status[index[~converged]] = STATUS_NOT_CONVERGED
     return {
         "growth_rate": growth,
