@@ -254,6 +254,8 @@ def _check_modes(modes: int) -> int:
 def _group_by_modes(modes: np.ndarray) -> list[tuple[int, np.ndarray]]:
     """(N, indices) for each distinct mode count in a batch (a handful)."""
     modes = np.asarray(modes).astype(int)
+    if modes.size and (modes == modes.flat[0]).all():  # a sweep's usual case: one N
+        return [(int(modes.flat[0]), np.arange(modes.size))]
     # return_counts: a plain np.unique imports numpy.ma (its masked-array
     # check, numpy 2.3+), 13-30 ms of every run's start-up
     distinct = np.unique(modes, return_counts=True)[0]

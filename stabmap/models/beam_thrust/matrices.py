@@ -149,15 +149,24 @@ def constant_thrust_matrix(
         np.atleast_1d(np.asarray(control_gain, dtype=float)),
         np.atleast_1d(np.asarray(sensor_station, dtype=float)),
     )
-    projection = _projection(modes, basis)
-    inverse_mass = projection["inverse_mass"]
-    base = inverse_mass @ projection["elastic"] / LAMBDA1_4
-    axial = inverse_mass @ projection["axial"] / LAMBDA1_4
+    base, axial = _constant_parts(modes, basis)
     control = _control_term(modes, sensor_station, basis) / LAMBDA1_4
     full = base[None] + thrust[:, None, None] * (
         axial[None] + control_gain[:, None, None] * control
     )
     return _reduce(full, modes, basis)
+
+
+@lru_cache(maxsize=64)
+def _constant_parts(modes: int, basis: str) -> tuple[np.ndarray, np.ndarray]:
+    """M⁻¹ E / λ1⁴ and M⁻¹ A / λ1⁴ of :func:`constant_thrust_matrix` (read-only)."""
+    projection = _projection(modes, basis)
+    inverse_mass = projection["inverse_mass"]
+    base = inverse_mass @ projection["elastic"] / LAMBDA1_4
+    axial = inverse_mass @ projection["axial"] / LAMBDA1_4
+    base.flags.writeable = False
+    axial.flags.writeable = False
+    return base, axial
 
 
 def longitudinal_force_shape(xi: np.ndarray, frequency_ratio: np.ndarray) -> np.ndarray:

@@ -86,9 +86,13 @@ def _hill_affordable(mean: np.ndarray, amplitude: np.ndarray, frequency: np.ndar
 
 
 def _floquet_method(mean: np.ndarray, amplitude: np.ndarray, frequency: np.ndarray,
-                    solver: PulsatingOptions) -> PointStability:
+                    solver: PulsatingOptions, steps: np.ndarray | None = None
+                    ) -> PointStability:
+    """Floquet characteristics by the monodromy; ``steps`` as :func:`_floquet_steps`
+    gives them (computed here when not given)."""
     period = 2.0 * np.pi / frequency
-    steps = _floquet_steps(mean, amplitude, frequency, solver)
+    if steps is None:
+        steps = _floquet_steps(mean, amplitude, frequency, solver)
     stiffness = cosine_stiffness(mean, amplitude, frequency)
     result = floquet_even(stiffness, period, steps)
     z, z_error, growth = result.z.copy(), result.z_error.copy(), result.growth_rate.copy()
@@ -227,13 +231,20 @@ def evaluate_points(points: Mapping[str, np.ndarray], solver: PulsatingOptions
         index, mean, amplitude = index[finite], mean[finite], amplitude[finite]
         frequency = omega[keep][finite]
         # over the step / matrix budget: not computed, never a made-up monodromy
-        affordable = AFFORDABLE[solver.method](mean, amplitude, frequency, solver)
+        extra: dict[str, np.ndarray] = {}
+        if solver.method == "floquet":
+            # the step counts decide the budget and are the method's own: once
+            steps = _floquet_steps(mean, amplitude, frequency, solver)
+            affordable = steps <= solver.max_steps
+            extra["steps"] = steps[affordable]
+        else:
+            affordable = AFFORDABLE[solver.method](mean, amplitude, frequency, solver)
         status[index[~affordable]] = STATUS_NOT_CONVERGED
         index, mean, amplitude = index[affordable], mean[affordable], amplitude[affordable]
         frequency = frequency[affordable]
         if index.size == 0:
             continue
-        result = method(mean, amplitude, frequency, solver)
+        result = method(mean, amplitude, frequency, solver, **extra)
         # tolerance, region type, margin and indicator in one pass (compiled)
         classes = classify(result.z, result.z_error)
         # the same function of the same z as growth_rate_from_z, computed once
