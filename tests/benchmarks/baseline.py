@@ -39,4 +39,23 @@ def baseline_tree(directory: Path, ref: str, name: str = "baseline") -> Path | N
                        for source in sources):
         for library in ours.glob("_floquet_kernel*.so"):
             shutil.copy2(library, numerics / library.name)
+    elif sources:
+        _build_kernels(directory, ref, name)
     return directory / name
+
+
+def _build_kernels(directory: Path, ref: str, name: str) -> None:
+    """Build the baseline's own C kernels (its sources differ from this tree's) with its
+    own setup.py, as ``make install`` would; a line says so if that fails."""
+    archive = directory / f"{name}_setup.tar"
+    done = subprocess.run(["git", "-C", str(ROOT), "archive", "-o", str(archive), ref,
+                           "setup.py"], capture_output=True)
+    if done.returncode != 0:
+        print(f"  (baseline {ref}: no setup.py, its numpy route runs)")
+        return
+    with tarfile.open(archive) as tar:
+        tar.extractall(directory / name, filter="data")
+    built = subprocess.run([sys.executable, "setup.py", "-q", "build_ext", "--inplace"],
+                           cwd=directory / name, capture_output=True, text=True)
+    if built.returncode != 0:
+        print(f"  (baseline {ref}: its kernels did not build, its numpy route runs)")

@@ -14,8 +14,10 @@ baselines measured in the same run.  Then: the grid evaluation alone per
 point (2048 random Fig. 7 points, one core, in subprocesses alternating with
 the numba baseline; here on both routes, C kernel and numpy), against a naive
 per-point ``solve_ivp`` monodromy, with the largest difference in Z; the
-split of one run into grid and edges; and the cold start (the first run after
-install, before Python has cached the package's byte code) against a warm one.
+split of one run into grid and edges; the grid stage alone at jobs 1 and 2 with
+its 2-job speed-up, against main (``STABMAP_BENCH_ONLY=grid`` runs only that);
+and the cold start (the first run after install, before Python has cached the
+package's byte code) against a warm one.
 
     .venv/bin/python tests/benchmarks/bench_floquet.py
 """
@@ -370,6 +372,83 @@ def edges_split(directory: Path) -> None:
             print(line)
 
 
+# the grid stage alone (the engine's collection of every chunk, checkpoint
+# saves included; finalize skipped) in one process, best of `repeat` fresh engines
+_GRID_STAGE_WORKER = """
+import json, sys, time
+from pathlib import Path
+from stabmap.case import load_case
+from stabmap.sweep.engine import Engine
+
+case_file, jobs, repeat = sys.argv[1], int(sys.argv[2]), int(sys.argv[3])
+best = {"wall": float("inf"), "cpu": float("inf")}
+
+class GridDone(Exception):
+    pass
+
+for attempt in range(repeat + 1):  # the first loads the kernel and warms the caches
+    engine = Engine(load_case(case_file), jobs=jobs)
+    collect = engine._collect
+
+    def timed_collect(*args, **kwargs):
+        cpu, wall = time.process_time(), time.perf_counter()
+        collect(*args, **kwargs)
+        if attempt:
+            best["cpu"] = min(best["cpu"], time.process_time() - cpu)
+            best["wall"] = min(best["wall"], time.perf_counter() - wall)
+        raise GridDone
+
+    engine._collect = timed_collect
+    try:
+        engine.run(Path(case_file).with_suffix(f".grid{jobs}.h5"))
+    except GridDone:
+        pass
+    engine.discard_checkpoint()
+print(json.dumps(best))
+"""
+
+
+def _grid_stage_run(case_file: Path, jobs: int, tree: Path | None) -> dict[str, float]:
+    """Best wall and CPU of the grid stage in a fresh process of ``tree`` (None: this one)."""
+    env = dict(os.environ)
+    if tree is not None:
+        env["PYTHONPATH"] = str(tree)
+    done = subprocess.run([sys.executable, "-c", _GRID_STAGE_WORKER, str(case_file), str(jobs),
+                           str(REPEAT)], env=env, capture_output=True, text=True,
+                          cwd=tree or ROOT)
+    if done.returncode != 0:
+        raise RuntimeError(f"grid stage failed: {done.stderr[-500:]}")
+    return json.loads(done.stdout.strip().splitlines()[-1])
+
+
+def grid_stage(directory: Path) -> None:
+    """The grid stage (chunks in threads, issue 13's 2-job speed-up) at jobs 1 and 2,
+    wall and CPU, this tree against main (``MAIN_REF``) in the same run, alternating."""
+    tree = baseline_tree(directory, MAIN_REF, "grid_main") if MAIN_REF else None
+    trees = {"this tree": None} | ({f"main ({MAIN_REF})": tree} if tree is not None else {})
+    print(f"grid stage in-process (engine, checkpoint saves included; best of {REPEAT} in "
+          f"each of {REPEAT} alternating processes), load average "
+          f"{os.getloadavg()[0]:.1f} at the start:")
+    for label, case in (("12,000-point chart", CHART_12K), ("Fig. 7 (48,000 points)", _fig7(2))):
+        case_file = directory / f"grid_{case['name']}.yaml"
+        case_file.write_text(yaml.safe_dump(case))
+        size = int(np.prod([axis["num"] for axis in case["sweep"].values()]))
+        best: dict[tuple[str, int], dict[str, float]] = {}
+        for _ in range(REPEAT):
+            for jobs in (1, 2):
+                for name, path in trees.items():
+                    run = _grid_stage_run(case_file, jobs, path)
+                    old = best.get((name, jobs), {"wall": np.inf, "cpu": np.inf})
+                    best[name, jobs] = {key: min(old[key], run[key]) for key in old}
+        for name in trees:
+            one, two = best[name, 1], best[name, 2]
+            print(f"  {label}, {name}: jobs 1 wall {one['wall']:.3f} s, CPU {one['cpu']:.3f} s "
+                  f"({one['cpu'] / size * 1e6:.1f} us per point); jobs 2 wall "
+                  f"{two['wall']:.3f} s, CPU {two['cpu']:.3f} s; 2-job speed-up "
+                  f"x{one['wall'] / two['wall']:.2f} (wall)")
+    print(f"  load average {os.getloadavg()[0]:.1f} at the end")
+
+
 def cold_start(directory: Path) -> None:
     """First run after install (no byte code cached for stabmap) against a warm run.
 
@@ -400,7 +479,11 @@ def main() -> None:
           f"release {BASELINE_REF}, main with numba {NUMBA_REF}, main {MAIN_REF or '(none)'}")
     with tempfile.TemporaryDirectory() as name:
         directory = Path(name)
-        only_edges = os.environ.get("STABMAP_BENCH_ONLY") == "edges"
+        only = os.environ.get("STABMAP_BENCH_ONLY")
+        if only == "grid":
+            grid_stage(directory)
+            return
+        only_edges = only == "edges"
         if not only_edges:
             baselines = {}
             release = _baseline_tree(directory, BASELINE_REF, "release")
@@ -415,6 +498,7 @@ def main() -> None:
             start_up(directory, baselines)
             whole_runs(directory, baselines)
             split(directory)
+            grid_stage(directory)
         edges_split(directory)
         if only_edges:
             return
