@@ -512,3 +512,26 @@ def test_analyses_share_parameter_names_and_defaults():
     # a sweep of something that cannot change the result is refused
     assert sweepable["constant"] == {"modes", "thrust", "control_gain", "sensor_station"}
     assert sweepable["critical"] == {"modes", "control_gain", "sensor_station"}
+
+
+def test_pulsating_matrix_of_repeated_rows_is_bitwise_each_point_alone(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """G is computed once per distinct (sigma, gain, station) of a batch and cached: the
+    same bits as every point alone, cached or not, with -0.0 apart from 0.0."""
+    from stabmap.models.beam_thrust import matrices
+
+    rng = np.random.default_rng(7)
+    n = 120
+    sigma = rng.choice([0.0, 0.01, 0.3, 1.7], n)
+    gain = rng.choice([1.0, 0.0, -0.0], n)
+    station = rng.choice([0.5, 0.2], n)
+    thrust = rng.uniform(0.5, 30.0, n)
+    batch = pulsating_thrust_matrix(3, thrust, gain, station, sigma)
+    again = pulsating_thrust_matrix(3, thrust, gain, station, sigma)  # from the cache
+    np.testing.assert_array_equal(again, batch)
+    for k in range(0, n, 7):
+        alone = pulsating_thrust_matrix(3, thrust[k:k + 1], gain[k:k + 1], station[k:k + 1],
+                                        sigma[k:k + 1])
+        assert alone.tobytes() == batch[k:k + 1].tobytes()
+    monkeypatch.setattr(matrices, "_CACHED_LOADS_BYTES", 0)  # computed, not kept
+    assert pulsating_thrust_matrix(3, thrust, gain, station, sigma).tobytes() == batch.tobytes()

@@ -266,16 +266,23 @@ def pulsating_thrust_matrix(
     # G / T̄0 depends on (σ̄, Kθ, ξ_G) alone: a chart's chunk has a few hundred
     # distinct σ̄ for 750 points, and every chunk of a sweep the same ones
     rows, inverse = _distinct_rows(frequency_ratio, control_gain, sensor_station)
-    loads = _pulsating_loads(modes, basis, rows.tobytes())
+    size = _projection(modes, basis)["inverse_mass"].shape[0]
+    # only batches of loads up to 1 MB are kept (16 MB for the whole cache)
+    cached = rows.shape[0] * size * size * 8 <= _CACHED_LOADS_BYTES
+    compute = _pulsating_loads if cached else _pulsating_loads.__wrapped__
+    loads = compute(modes, basis, rows.tobytes())
     with np.errstate(invalid="ignore", over="ignore"):
         full = thrust[:, None, None] * loads[inverse] / LAMBDA1_4
     return _reduce(full, modes, basis)
 
 
+_CACHED_LOADS_BYTES = 2**20
+
 # a chart's chunks repeat the same distinct (σ̄, Kθ, ξ_G) rows: cached per
 # process, keyed on their bits (a pure function; lru_cache is thread-safe, and
-# a race only computes an entry twice).  16 entries of at most a few hundred
-# kilobytes; a finalize probe round rarely repeats its rows and just misses.
+# a race only computes an entry twice).  16 entries of at most 1 MB (larger
+# batches are computed, not kept); a finalize probe round rarely repeats its
+# rows and just misses.
 @lru_cache(maxsize=16)
 def _pulsating_loads(modes: int, basis: str, rows: bytes) -> np.ndarray:
     """M⁻¹ (B + Kθ C) of :func:`pulsating_thrust_matrix` at distinct rows (σ̄, Kθ, ξ_G).
