@@ -25,14 +25,11 @@ from stabmap.models.beam_thrust.pulsating_options import MAX_FREQUENCY_RATIO, Pu
 from stabmap.models.beam_thrust.units import nondimensional_points
 from stabmap.models.structure import StructureBasis, axial_resonance
 from stabmap.numerics.floquet import (
+    classify,
     cosine_stiffness,
-    edge_indicator,
     floquet_even,
     growth_rate_from_z,
     half_period_steps,
-    region_type,
-    stability_margin,
-    z_tolerance,
 )
 from stabmap.numerics.hill import hill_floquet, hill_harmonics, hill_matrix_size
 
@@ -89,9 +86,13 @@ def _hill_affordable(mean: np.ndarray, amplitude: np.ndarray, frequency: np.ndar
 
 
 def _floquet_method(mean: np.ndarray, amplitude: np.ndarray, frequency: np.ndarray,
-                    solver: PulsatingOptions) -> PointStability:
+                    solver: PulsatingOptions, steps: np.ndarray | None = None
+                    ) -> PointStability:
+    """Floquet characteristics by the monodromy; ``steps`` as :func:`_floquet_steps`
+    gives them (computed here when not given)."""
     period = 2.0 * np.pi / frequency
-    steps = _floquet_steps(mean, amplitude, frequency, solver)
+    if steps is None:
+        steps = _floquet_steps(mean, amplitude, frequency, solver)
     stiffness = cosine_stiffness(mean, amplitude, frequency)
     result = floquet_even(stiffness, period, steps)
     z, z_error, growth = result.z.copy(), result.z_error.copy(), result.growth_rate.copy()
@@ -230,27 +231,34 @@ def evaluate_points(points: Mapping[str, np.ndarray], solver: PulsatingOptions
         index, mean, amplitude = index[finite], mean[finite], amplitude[finite]
         frequency = omega[keep][finite]
         # over the step / matrix budget: not computed, never a made-up monodromy
-        affordable = AFFORDABLE[solver.method](mean, amplitude, frequency, solver)
+        extra: dict[str, np.ndarray] = {}
+        if solver.method == "floquet":
+            # the step counts decide the budget and are the method's own: once
+            steps = _floquet_steps(mean, amplitude, frequency, solver)
+            affordable = steps <= solver.max_steps
+            extra["steps"] = steps[affordable]
+        else:
+            affordable = AFFORDABLE[solver.method](mean, amplitude, frequency, solver)
         status[index[~affordable]] = STATUS_NOT_CONVERGED
         index, mean, amplitude = index[affordable], mean[affordable], amplitude[affordable]
         frequency = frequency[affordable]
         if index.size == 0:
             continue
-        result = method(mean, amplitude, frequency, solver)
-        tolerance = z_tolerance(result.z_error, result.z)
+        result = method(mean, amplitude, frequency, solver, **extra)
+        # tolerance, region type, margin and indicator in one pass (compiled)
+        classes = classify(result.z, result.z_error)
         # the same function of the same z as growth_rate_from_z, computed once
         growth[index] = (result.growth_rate if result.growth_rate is not None
                          else growth_rate_from_z(result.z, result.period))
-        kind[index] = region_type(result.z, tolerance)
-        stable[index] = kind[index] == 0
-        margin[index] = stability_margin(result.z, tolerance)
+        kind[index] = classes.kind
+        stable[index] = classes.kind == 0
+        margin[index] = classes.margin
         z_error[index] = result.z_error
-        edge[index] = edge_indicator(result.z, tolerance)
+        edge[index] = classes.indicator
         largest[index] = np.exp(growth[index] * result.period)
         # relative to max|Z|: deep inside a region |Z| is large and so is
         # its absolute error, without doubt about the classification
-        scale = 1.0 + np.abs(result.z).max(axis=-1)
-        converged = result.z_error <= solver.max_z_error * scale
+        converged = result.z_error <= solver.max_z_error * classes.scale
         status[index[~converged]] = STATUS_NOT_CONVERGED
     return {
         "growth_rate": growth,
