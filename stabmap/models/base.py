@@ -139,6 +139,67 @@ Evaluator = Callable[[Mapping[str, np.ndarray]], dict[str, np.ndarray]]
 
 
 @dataclass(frozen=True)
+class EarlyTask:
+    """A piece of finalize work the engine may run before finalize: ``function(*arguments)``.
+
+    ``key`` names the task: the same key always means the same function on the
+    same arguments (the engine hands finalize the result under that key).
+    ``function`` is module-level and its arguments and result picklable (it
+    runs on a worker).
+    """
+
+    key: str
+    function: Callable[..., Any]
+    arguments: tuple[Any, ...] = ()
+
+
+def run_tasks(planned: Sequence[EarlyTask],
+              tasks: Callable[[Callable[..., Any], list[tuple[Any, ...]]], list[Any]] | None = None,
+              early: Mapping[str, tuple[bool, Any]] | None = None) -> list[Any]:
+    """The results of ``planned``, in order: those the engine already ran (``early``,
+    ``evaluate.early``), the others through ``tasks`` (``evaluate.tasks``) or here.
+
+    A task that raised, early or now, raises here (the first in the order of
+    ``planned``), as it would have run in finalize.  The results do not depend
+    on which tasks ran early: each is a pure function of its arguments.
+    """
+    outcomes: dict[int, tuple[bool, Any]] = {}
+    for position, task in enumerate(planned):
+        if early is not None and task.key in early:
+            outcomes[position] = early[task.key]
+    missing = [position for position in range(len(planned)) if position not in outcomes]
+    run = tasks or (lambda function, arguments: [function(*a) for a in arguments])
+    if missing:
+        done = run(_task_outcome, [(planned[i].function, planned[i].arguments) for i in missing])
+        outcomes.update(zip(missing, done, strict=True))
+    results = []
+    for position in range(len(planned)):
+        succeeded, value = outcomes[position]
+        if not succeeded:
+            raise value
+        results.append(value)
+    return results
+
+
+def _task_outcome(function: Callable[..., Any], arguments: tuple[Any, ...]) -> tuple[bool, Any]:
+    """``(True, function(*arguments))``, or ``(False, the exception)`` it raised.
+
+    An exception that does not pickle (it has to cross from a worker) is replaced
+    by a ``RuntimeError`` with its type and message.
+    """
+    try:
+        return True, function(*arguments)
+    except Exception as error:  # noqa: BLE001 - handed to finalize, which decides
+        import pickle
+
+        try:
+            pickle.loads(pickle.dumps(error))
+        except Exception:  # noqa: BLE001
+            error = RuntimeError(f"{type(error).__name__}: {error}")
+        return False, error
+
+
+@dataclass(frozen=True)
 class Analysis:
     """One analysis of one model.
 
@@ -174,7 +235,10 @@ class Analysis:
         runs independent pieces of finalize work, ``function(*args)`` for each
         tuple, on the run's workers, idle by then, and returns the results in
         order; ``function`` must be module-level and its arguments and result
-        picklable.  Finalize
+        picklable.  ``evaluate.early`` (optional) maps the keys of the
+        :attr:`early_tasks` the engine ran alongside the grid to
+        ``(succeeded, result or exception)``; :func:`run_tasks` takes those
+        and runs the rest.  Finalize
         variables replace grid variables of the same name.  ``axes`` and
         ``grid`` always come with every axis ascending (the engine sorts a
         descending axis and puts the finalize variables that carry an axis
@@ -193,6 +257,21 @@ class Analysis:
         and before any work, a case whose sweep the analysis (typically its
         finalize) cannot handle; raise ``ValueError("dotted.path: message")``
         naming the case-file field (``stabmap validate`` exits 2 with it).
+    early_tasks
+        Optional ``early_tasks(fixed, axes, solver, grid, known, submitted) ->
+        list[EarlyTask]``: finalize work that can start before the grid is
+        complete, longest first.  The engine calls it before the first chunk
+        and after each finished chunk, with ``grid`` as finalize gets it but
+        in the case's axis order (not sorted) and filled only where the bool
+        array ``known`` (the axis shape) is True, and ``submitted`` the keys
+        it already has; it runs the new tasks on the workers between the
+        chunks and hands their outcomes to finalize (``evaluate.early``).  A
+        task may be returned only once its arguments are those finalize will
+        plan with the whole grid (e.g. decided by the points already known);
+        finalize plans its tasks itself and runs any the engine did not
+        (:func:`run_tasks`), so the result is the same whether, when and
+        where a task ran.  Early outcomes are not checkpointed: a resumed
+        run computes them again.
     releases_gil
         Optional ``releases_gil(solver) -> bool``: True if ``evaluate`` with
         these options spends most of its time in code that releases the GIL
@@ -215,5 +294,6 @@ class Analysis:
     description: str = ""
     check_sweep: Callable[[Mapping[str, Any], Mapping[str, np.ndarray], Any], None] | None = None
     releases_gil: Callable[[Any], bool] | None = None
+    early_tasks: Callable[..., Sequence[EarlyTask]] | None = None
     # What finalize does, as the progress display names it ("locating edges").
     finalize_stage: str = "finalizing"

@@ -105,7 +105,8 @@ class LokyExecutor:
                     # not entered as a context: on an abort joblib would start
                     # a fresh pool for the next call of a run that is stopping;
                     # loky's reusable pool serves the next stream all the same
-                    parallel = Parallel(n_jobs=self.jobs, return_as="generator_unordered")
+                    parallel = Parallel(n_jobs=self.jobs, return_as="generator_unordered",
+                                        pre_dispatch="n_jobs", batch_size=1)
                     # the call starts the pool and dispatches lazily, at most
                     # 2 * n_jobs tasks ahead
                     stream = parallel(delayed(_watched_call)(os.getpid(), function, *args)

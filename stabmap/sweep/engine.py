@@ -11,6 +11,7 @@ number of workers or the chunk size.
 
 from __future__ import annotations
 
+import collections
 import contextlib
 import json
 import os
@@ -35,8 +36,10 @@ from stabmap.models.base import (
     STATUS_OK,
     Analysis,
     Coordinate,
+    EarlyTask,
     Finalized,
     Variable,
+    _task_outcome,
 )
 from stabmap.numerics.threads import allow_kernel_threads, single_thread
 from stabmap.sweep.backends import Executor, ExecutorLost, LokyExecutor, ThreadExecutor
@@ -265,6 +268,84 @@ def _worker(analysis_key: tuple[str, str], fixed: Mapping[str, Any], solver: Any
     return index, evaluate_chunk(analysis, fixed, solver, points, descriptions, shapes)
 
 
+CHUNK, EARLY = "chunk", "early"  # what a run's stream carries
+
+
+def _stream_item(kind: str, *args: Any) -> tuple[str, Any]:
+    """One item of a run's stream on a worker: a chunk (``_worker``'s arguments)
+    or an early task (key, function, arguments), tagged with its kind."""
+    if kind == CHUNK:
+        return CHUNK, _worker(*args)
+    key, function, arguments = args
+    return EARLY, (key, _task_outcome(function, arguments))
+
+
+class _EarlyWork:
+    """The analysis's early tasks during the grid (``Analysis.early_tasks``).
+
+    Keeps the grid as it arrives (flat arrays, ``known`` points), asks the
+    analysis for the tasks that can start after each chunk, queues the new
+    ones for the stream (which hands them out before its next chunk) and
+    collects their outcomes for finalize.  A task queued after the stream has
+    handed out its last item never runs early: finalize runs it.
+    """
+
+    def __init__(self, engine: Engine) -> None:
+        self.engine = engine
+        self.planner = engine.analysis.early_tasks
+        size = engine.case.size if self.planner is not None else 0  # no copy without it
+        self.grid = {d.name: _empty(d, size, engine.shapes[d.name])
+                     for d in engine.grid_descriptions}
+        self.grid["status"] = np.zeros(size, dtype=np.int8)
+        self.known = np.zeros(size, dtype=bool)
+        self.queue: collections.deque[EarlyTask] = collections.deque()
+        self.submitted: set[str] = set()
+        self.done: dict[str, tuple[bool, Any]] = {}
+
+    def add(self, index: int, values: Mapping[str, np.ndarray]) -> None:
+        if self.planner is None:
+            return
+        start = index * self.engine.chunk
+        count = len(values["status"])
+        for name, array in self.grid.items():
+            array[start:start + count] = values[name]
+        self.known[start:start + count] = True
+
+    def plan(self) -> None:
+        """Queue the tasks the analysis can start now (none once it has failed)."""
+        if self.planner is None:
+            return
+        shape = self.engine.case.shape
+        grid = {name: array.reshape(shape + array.shape[1:]) for name, array in self.grid.items()}
+        case = self.engine.case
+        try:
+            with np.errstate(all="ignore"):
+                tasks = self.planner(case.fixed, dict(case.axes), case.solver, grid,
+                                     self.known.reshape(shape), frozenset(self.submitted))
+        except Exception:  # noqa: BLE001 - finalize plans again and reports it
+            self.planner = None
+            return
+        for task in tasks:
+            if task.key not in self.submitted:
+                self.submitted.add(task.key)
+                self.queue.append(task)
+
+    def items(self, chunks: Iterable[tuple[Any, ...]]) -> Iterator[tuple[Any, ...]]:
+        """The stream's arguments: queued early tasks first, then the next chunk."""
+        for chunk in chunks:
+            yield from self._drain()
+            yield (CHUNK, *chunk)
+        yield from self._drain()
+
+    def _drain(self) -> Iterator[tuple[Any, ...]]:
+        while True:
+            try:  # popleft is atomic: joblib may pull from its own thread
+                task = self.queue.popleft()
+            except IndexError:
+                return
+            yield (EARLY, task.key, task.function, task.arguments)
+
+
 def _indexed_task(index: int, function: Callable[..., Any], *args: Any) -> tuple[int, Any]:
     """``(index, function(*args))``: a finalize task on a worker, put back in place after."""
     return index, function(*args)
@@ -341,6 +422,7 @@ class Engine:
         self.stage = stage or (lambda name, done, total: None)
         self._finalize_points = 0
         self._run_executor: Executor | None = None  # while run() runs
+        self._early: _EarlyWork | None = None  # while run() runs
         axes = {name: values for name, values in case.axes.items()}
         try:  # a model refusing this combination of inputs: bad input, not a crash
             self.descriptions = self.analysis.outputs(case.fixed, axes, case.solver)
@@ -378,9 +460,13 @@ class Engine:
         executor = self.executor or local
         assert executor is not None
         self._run_executor = executor
+        self._early = _EarlyWork(self)
+        for index, values in finished.items():  # resumed chunks count as known
+            self._early.add(index, values)
+        self._early.plan()
         stream = executor.imap_unordered(
-            _worker, ((key, *common, p, self.grid_descriptions, self.shapes, i)
-                      for i, p in todo))
+            _stream_item, self._early.items(
+                (key, *common, p, self.grid_descriptions, self.shapes, i) for i, p in todo))
         try:
             # one BLAS limit for the whole run: set and restored per chunk and
             # per finalize batch it cost 0.2 ms each, 28 ms on a 12,000-point chart
@@ -425,14 +511,22 @@ class Engine:
         """Remove the chunk folder (call once the result is published)."""
         self._checkpoint.remove()
 
-    def _collect(self, stream: Iterator[tuple[int, dict[str, np.ndarray]]],
+    def _collect(self, stream: Iterator[tuple[str, Any]],
                  finished: dict[int, dict[str, np.ndarray]], total: int) -> None:
         done = sum(len(values["status"]) for values in finished.values())
-        for index, values in stream:
+        for kind, item in stream:
+            assert self._early is not None
+            if kind == EARLY:
+                key, outcome = item
+                self._early.done[key] = outcome
+                continue
+            index, values = item
             self._checkpoint.save(index, values)
             finished[index] = values
             done += len(values["status"])
             self.progress(done, total)
+            self._early.add(index, values)
+            self._early.plan()
 
     def _evaluator(self, parallel: bool
                    ) -> Callable[[Mapping[str, np.ndarray]], dict[str, np.ndarray]]:
@@ -500,6 +594,9 @@ class Engine:
             return [done[i] for i in range(len(arguments))]
 
         evaluate.tasks = tasks  # type: ignore[attr-defined]
+        # the outcomes of the early tasks, by key (models.base.run_tasks)
+        evaluate.early = (  # type: ignore[attr-defined]
+            dict(self._early.done) if self._early is not None else {})
         return evaluate
 
     def _shared(self, executor: ThreadExecutor, points: Mapping[str, np.ndarray],

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import functools
+from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
@@ -11,6 +13,7 @@ from stabmap.models.base import (
     STATUS_NOT_CONVERGED,
     STATUS_OK,
     Analysis,
+    EarlyTask,
     Finalized,
     Variable,
 )
@@ -20,7 +23,13 @@ from stabmap.models.wing_rock.aero import (
 )
 from stabmap.models.wing_rock.branches import store_branches
 from stabmap.models.wing_rock.cubic import cubic_model
-from stabmap.models.wing_rock.cycles import continue_cycles, p1_normal_form
+from stabmap.models.wing_rock.cycles import (
+    HOPF_TASK,
+    continuation_plan,
+    continue_cycles,
+    p1_normal_form,
+    simulated_start_keys,
+)
 from stabmap.models.wing_rock.equations import VEHICLE_FIELDS, ExactSystem, Vehicle, exact_system
 from stabmap.models.wing_rock.mts import averaged_p1, mts_amplitude, mts_coefficients, onset_angles
 from stabmap.models.wing_rock.parameters import (
@@ -240,18 +249,16 @@ def finalize_amplitude(
         model = cubic_model(aero, vehicle, np.radians(onsets[:1]))
         attributes["p1_at_onset"] = float(mts_coefficients(model).p1[0])
     finalized = Finalized(attributes=attributes)
-    if solver.continuation.enabled and onsets.size and set(axes) <= {"alpha0_deg"}:
-        upper = max(float(np.max(axes["alpha0_deg"])), float(onsets[0]) + 1.0)
-        starts = (
-            _asymmetric_start(aero, vehicle, values, axes, grid, solver)
-            if solver.continuation.asymmetric_branch
-            else []
-        )
+    if _continues(solver, axes) and onsets.size:
+        known = np.ones(np.shape(grid["status"]), dtype=bool)
+        starts = _simulated_starts(aero, vehicle, values, axes, grid, known, solver)
         try:
-            # the independent branches run on the run's workers (idle by now)
+            # the independent branches run on the run's workers (idle by now), those
+            # the engine started during the grid (early_amplitude_tasks) are taken as done
             found = continue_cycles(
-                aero, vehicle, float(onsets[0]), upper, solver.continuation, starts,
-                tasks=getattr(evaluate, "tasks", None),
+                aero, vehicle, float(onsets[0]), _upper_deg(axes, onsets), solver.continuation,
+                tasks=getattr(evaluate, "tasks", None), simulated_starts=starts or [],
+                early=getattr(evaluate, "early", None),
             )
         except Exception as error:  # noqa: BLE001 - any numerics failure is reported
             # the grid results stand on their own: a failed continuation is reported,
@@ -262,37 +269,123 @@ def finalize_amplitude(
     return finalized
 
 
-def _asymmetric_start(
-    aero: AeroModel,
-    vehicle: Vehicle,
-    values: dict[str, Any],
-    axes: dict[str, np.ndarray],
-    grid: dict[str, np.ndarray],
-    solver: AmplitudeOptions,
-) -> list[tuple[float, np.ndarray, float]]:
-    """A point on the first simulated asymmetric attractor (roll mean ≠ 0), if any.
+def _continues(solver: AmplitudeOptions, axes: Mapping[str, np.ndarray]) -> bool:
+    """Whether finalize continues the cycle branches (over α0 alone)."""
+    return bool(solver.continuation.enabled) and set(axes) <= {"alpha0_deg"}
 
-    The simulation is repeated at that one α0 to obtain a state on the attractor;
-    the continuation then follows the branch it belongs to.
+
+def _upper_deg(axes: Mapping[str, np.ndarray], onsets: np.ndarray) -> float:
+    """Upper α0 bound of the continuation [deg]: the sweep's, at least 1 deg past onset."""
+    return max(float(np.max(axes["alpha0_deg"])), float(onsets[0]) + 1.0)
+
+
+def early_amplitude_tasks(
+    fixed: dict[str, Any],
+    axes: dict[str, np.ndarray],
+    solver: AmplitudeOptions,
+    grid: dict[str, np.ndarray],
+    known: np.ndarray,
+    submitted: frozenset[str],
+) -> list[EarlyTask]:
+    """The continuations finalize will run that can start during the grid
+    (``Analysis.early_tasks``).
+
+    The Hopf branch depends on the model alone: it is returned at once.  The
+    branches through the first simulated asymmetric attractor are returned
+    once the points up to it are known (on an ascending α0 axis; on another
+    order finalize runs them).  Their arguments are those finalize plans with
+    the whole grid (:func:`finalize_amplitude`, the same functions).
     """
+    if not _continues(solver, axes):
+        return []
+    alpha0 = np.asarray(axes["alpha0_deg"], dtype=float)
+    # None: not decided by the points known so far (or not ascending: finalize's)
+    decided = (_simulated_starts(None, None, fixed, axes, grid, known, solver)
+               if np.all(np.diff(alpha0) > 0) else None)
+    if decided is None and np.all(np.diff(alpha0) > 0):
+        # the Hopf task waits for the asymmetric start: the grid's first points,
+        # which decide it, finish sooner on all the workers, and the branch down
+        # from it (as long as the Hopf task) is the longest wait after the grid
+        return []
+    wanted = {HOPF_TASK}
+    for alpha0_deg, _ in decided or []:
+        wanted.update(simulated_start_keys(alpha0_deg))
+    if wanted <= submitted:  # nothing new: spare the onset search
+        return []
+    values = _scalar_fixed(fixed, axes)
+    aero = resolve_aero(values["aero"])
+    vehicle = Vehicle.from_parameters(values)
+    lower, upper = solver.onset_search_deg
+    onsets = onset_angles(aero, vehicle, lower, upper)
+    if not onsets.size:
+        return []
+    starts = (_simulated_starts(aero, vehicle, values, axes, grid, known, solver)
+              if decided else [])
+    planned = continuation_plan(aero, vehicle, float(onsets[0]), _upper_deg(axes, onsets),
+                                solver.continuation, simulated_starts=starts or [])
+    return [task for task in planned if task.key not in submitted]
+
+
+def _simulated_starts(
+    aero: AeroModel | None,
+    vehicle: Vehicle | None,
+    values: dict[str, Any],
+    axes: Mapping[str, np.ndarray],
+    grid: Mapping[str, np.ndarray],
+    known: np.ndarray,
+    solver: AmplitudeOptions,
+) -> list[tuple[float, Any]] | None:
+    """The start on the first simulated asymmetric attractor (roll mean ≠ 0), if any:
+    [(α0 [deg], a picklable ``find()``)], [] if there is none, None while the
+    points known so far (``known``, ascending α0) cannot tell.
+
+    ``find()`` repeats the simulation at that one α0 to obtain a state on the
+    attractor (:func:`_simulated_cycle`); the continuation then follows the
+    branch it belongs to.  With ``aero`` None only the decision is made (the
+    start's ``find`` is None).
+    """
+    if not solver.continuation.asymmetric_branch:
+        return []
     if "roll_mean_simulated_deg" not in grid or not solver.simulate:
         return []
-    mean = np.abs(np.asarray(grid["roll_mean_simulated_deg"]))
-    amplitude = np.asarray(grid["amplitude_simulated_deg"])
-    ok = (np.asarray(grid["status"]) == STATUS_OK) & (mean > 0.1 * np.maximum(amplitude, 1e-9))
-    if not ok.any():
-        return []
-    alpha0_deg = float(np.asarray(axes["alpha0_deg"])[np.argmax(ok)])
-    initial = np.zeros((4, 1))
-    initial[0] = np.radians(values["initial_roll_deg"])
-    initial[2] = np.radians(values["initial_pitch_deg"])
-    run = settle_batch(
-        exact_system(aero, vehicle, np.radians([alpha0_deg])), initial, solver.simulation
+    known = np.asarray(known).ravel()
+    mean = np.abs(np.asarray(grid["roll_mean_simulated_deg"])).ravel()
+    amplitude = np.asarray(grid["amplitude_simulated_deg"]).ravel()
+    ok = known & (np.asarray(grid["status"]).ravel() == STATUS_OK) & (
+        mean > 0.1 * np.maximum(amplitude, 1e-9)
     )
+    if not ok.any():
+        return [] if known.all() else None
+    first = int(np.argmax(ok))
+    if not known[:first].all():
+        return None
+    alpha0_deg = float(np.asarray(axes["alpha0_deg"]).ravel()[first])
+    if aero is None or vehicle is None:
+        return [(alpha0_deg, None)]
+    find = functools.partial(_simulated_cycle, aero, vehicle, alpha0_deg,
+                             float(values["initial_roll_deg"]),
+                             float(values["initial_pitch_deg"]), solver.simulation)
+    return [(alpha0_deg, find)]
+
+
+def _simulated_cycle(
+    aero: AeroModel,
+    vehicle: Vehicle,
+    alpha0_deg: float,
+    initial_roll_deg: float,
+    initial_pitch_deg: float,
+    options: SimulationOptions,
+) -> tuple[float, np.ndarray, float] | None:
+    """(α0 [deg], final state (4,), period [s]) of the simulation from the case's initial
+    condition at one α0 (:func:`settle_batch`), None if it found no roll frequency."""
+    initial = np.zeros((4, 1))
+    initial[0] = np.radians(initial_roll_deg)
+    initial[2] = np.radians(initial_pitch_deg)
+    run = settle_batch(exact_system(aero, vehicle, np.radians([alpha0_deg])), initial, options)
     frequency = run.measures.roll_frequency[0]
     if not np.isfinite(frequency):
-        return []
-    return [(alpha0_deg, run.final_state[:, 0], 2 * np.pi / frequency)]
+        return None
+    return alpha0_deg, run.final_state[:, 0], 2 * np.pi / frequency
 
 
 AMPLITUDE = Analysis(
@@ -303,6 +396,7 @@ AMPLITUDE = Analysis(
     evaluate=evaluate_amplitude,
     solver_options=AmplitudeOptions,
     finalize=finalize_amplitude,
+    early_tasks=early_amplitude_tasks,
     finalize_stage="locating the onset, continuing orbits",
     prepare=prepare,
     status_codes=STATUS_CODES,

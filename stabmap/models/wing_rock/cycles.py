@@ -11,12 +11,13 @@ References
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
+from stabmap.models.base import EarlyTask
 from stabmap.models.wing_rock.aero import (
     AeroModel,
 )
@@ -307,14 +308,22 @@ def _roll_measure(states: np.ndarray) -> np.ndarray:
     )
 
 
+# A start of a branch through a known cycle: (α0 [deg], state (4,), period [s]),
+# or a module-level callable (e.g. a functools.partial) that finds one, or None
+CycleStart = tuple[float, np.ndarray, float]
+HOPF_TASK = "hopf"
+
+
 def continue_cycles(
     aero: AeroModel,
     vehicle: Vehicle,
     onset_deg: float,
     upper_deg: float,
     options: ContinuationOptions,
-    extra_starts: list[tuple[float, np.ndarray, float]] | None = None,
+    extra_starts: list[CycleStart] | None = None,
     tasks: Callable[[Callable[..., Any], list[tuple[Any, ...]]], list[Any]] | None = None,
+    simulated_starts: list[tuple[float, Callable[[], CycleStart | None]]] | None = None,
+    early: Mapping[str, tuple[bool, Any]] | None = None,
 ) -> dict[str, Any]:
     """Periodic-orbit branches in α0 from the Hopf point, and from extra starting cycles.
 
@@ -335,10 +344,18 @@ def continue_cycles(
         ``tasks(function, arguments) -> results in order``, e.g. the engine's
         ``evaluate.tasks`` (the run's workers).  The Hopf branch with its
         period doubling and each direction of each extra start are
-        independent sequential continuations, one task each; None: one after
-        the other here.  Each task builds its own :class:`ParameterisedSystem`
-        (a pure function of the inputs), so the branches are bitwise the same
-        either way.
+        independent sequential continuations, one task each
+        (:func:`continuation_plan`); None: one after the other here.  Each
+        task builds its own :class:`ParameterisedSystem` and locates the Hopf
+        point itself (a pure function of the inputs), so the branches are
+        bitwise the same either way.
+    simulated_starts
+        (α0 [deg], ``find()``) after the extra starts: ``find()`` (module-level,
+        picklable) returns the starting cycle or None, and runs inside the
+        two tasks of that start (e.g. a simulation to the attractor).
+    early
+        Outcomes of tasks of :func:`continuation_plan` already run, by key
+        (the engine's ``evaluate.early``): those are not run again.
 
     Returns
     -------
@@ -347,43 +364,127 @@ def continue_cycles(
         the Hopf branch, the extra starts' branches (up, then down), then the
         period-doubled branch.
     """
-    from stabmap.numerics.hopf import locate_hopf
-    from stabmap.numerics.periodic_orbits import find_periodic_orbit
+    from stabmap.models.base import run_tasks
 
-    rhs = ParameterisedSystem(aero, vehicle)
-    settings = _Settings.of(rhs, aero, options)
-    hopf = locate_hopf(
-        rhs, np.zeros(4), onset_deg - 0.5, onset_deg + 0.5, vectorized=True, jacobian=rhs.jacobian
-    )
-    bounds = (hopf.parameter, upper_deg)
-    work: list[tuple[Any, ...]] = []
-    if hopf.status == 0:
-        work.append((aero, vehicle, options, bounds, ("hopf", hopf)))
-    for alpha0_deg, state, period in extra_starts or []:
-        orbit = find_periodic_orbit(rhs, state, period, alpha0_deg, **settings.shooting)
-        if orbit.status != 0:
-            continue
-        for direction in (1.0, -1.0):
-            start = ("cycle", alpha0_deg, orbit.state, orbit.period, direction)
-            work.append((aero, vehicle, options, bounds, start))
-    run = tasks or (lambda function, arguments: [function(*a) for a in arguments])
+    planned = continuation_plan(aero, vehicle, onset_deg, upper_deg, options, extra_starts,
+                                simulated_starts)
     # handed out longest first, as workers free up: the Hopf branch with its
     # period doubling and the branches down take 4-5 s each in the diagram,
     # the branch up ends after about 12 orbits (1.3 s) and fills a gap
-    order = sorted(range(len(work)), key=lambda i: work[i][4][0] == "cycle" and work[i][4][4] > 0)
-    done = run(_continuation_task, [work[i] for i in order]) if work else []
-    results = [done[order.index(i)] for i in range(len(work))]
-    found: list[tuple[Any, str]] = [item for branches, _ in results for item in branches]
-    doubled = [item for _, branches in results for item in branches]
-    primary_found = bool(work) and work[0][4][0] == "hopf" and bool(results[0][0])
-    if options.period_doubled_branch and found and not primary_found:
+    results = dict(zip([task.key for task in planned],
+                       run_tasks(planned, tasks, early), strict=True))
+    hopf, primary, doubled = results.pop(HOPF_TASK)
+    found: list[tuple[Any, str]] = list(primary)
+    for task in sorted((task for task in planned if task.key != HOPF_TASK),
+                       key=lambda task: task.arguments[-1]):  # plan order: up, then down
+        found.extend(results[task.key])
+    if options.period_doubled_branch and found and not primary:
         # no Hopf branch: the period doubling is looked for on the first branch found
-        doubled = _period_doubled_branch(rhs, found[0][0], options, settings)
+        rhs = ParameterisedSystem(aero, vehicle)
+        doubled = _period_doubled_branch(rhs, found[0][0], options,
+                                         _Settings.of(rhs, aero, options))
     return {
         "hopf": hopf,
         "branches": [branch for branch, _ in found + doubled],
         "origins": [origin for _, origin in found + doubled],
     }
+
+
+def continuation_plan(
+    aero: AeroModel,
+    vehicle: Vehicle,
+    onset_deg: float,
+    upper_deg: float,
+    options: ContinuationOptions,
+    extra_starts: list[CycleStart] | None = None,
+    simulated_starts: list[tuple[float, Callable[[], CycleStart | None]]] | None = None,
+) -> list[EarlyTask]:
+    """The independent continuations of :func:`continue_cycles`, longest first.
+
+    The Hopf branch with its period doubling (key ``"hopf"``), then for each
+    start the branch down, then for each start the branch up (the short
+    ones).  The last argument of a cycle task is its plan position (up before
+    down, start by start), the order of the branches in the result.
+    """
+    common = (aero, vehicle, options, onset_deg, upper_deg)
+    planned = [EarlyTask(HOPF_TASK, _hopf_task, common)]
+    starts: list[tuple[list[str], Any]] = [
+        ([f"start {number}, {way}" for way in ("up", "down")], start)
+        for number, start in enumerate(extra_starts or [])]
+    starts += [(simulated_start_keys(alpha0_deg), find)
+               for alpha0_deg, find in simulated_starts or []]
+    cycles: list[EarlyTask] = []
+    for number, (keys, start) in enumerate(starts):
+        for offset, direction in enumerate((1.0, -1.0)):
+            cycles.append(EarlyTask(keys[offset], _cycle_task,
+                                    (*common, start, direction, 2 * number + offset)))
+    planned += sorted(cycles, key=lambda task: task.arguments[-2] > 0)  # down first
+    return planned
+
+
+def simulated_start_keys(alpha0_deg: float) -> list[str]:
+    """The task keys (up, down) of the branches through the simulated cycle at α0 [deg]."""
+    return [f"simulated cycle at {alpha0_deg!r} deg, {way}" for way in ("up", "down")]
+
+
+def _located_hopf(rhs: ParameterisedSystem, onset_deg: float) -> Any:
+    """The Hopf point on the exact system near the onset estimate (±0.5 deg)."""
+    from stabmap.numerics.hopf import locate_hopf
+
+    return locate_hopf(
+        rhs, np.zeros(4), onset_deg - 0.5, onset_deg + 0.5, vectorized=True, jacobian=rhs.jacobian
+    )
+
+
+def _hopf_task(
+    aero: AeroModel,
+    vehicle: Vehicle,
+    options: ContinuationOptions,
+    onset_deg: float,
+    upper_deg: float,
+) -> tuple[Any, list[tuple[Any, str]], list[tuple[Any, str]]]:
+    """The Hopf point, the primary branch and the period-doubled branch born on it
+    (module-level: a task on a worker).  Returns (HopfPoint, branches, doubled
+    branches), each branch as (branch, origin)."""
+    hopf = _located_hopf(ParameterisedSystem(aero, vehicle), onset_deg)
+    if hopf.status != 0:
+        return hopf, [], []
+    primary, doubled = _continuation_task(aero, vehicle, options, (hopf.parameter, upper_deg),
+                                          ("hopf", hopf))
+    return hopf, primary, doubled
+
+
+def _cycle_task(
+    aero: AeroModel,
+    vehicle: Vehicle,
+    options: ContinuationOptions,
+    onset_deg: float,
+    upper_deg: float,
+    start: CycleStart | Callable[[], CycleStart | None],
+    direction: float,
+    position: int,
+) -> list[tuple[Any, str]]:
+    """The branch through one starting cycle in one direction (a task on a worker).
+
+    The cycle is shot from ``start`` (called first if it is a function) and
+    the branch continued between the Hopf point and ``upper_deg``; no branch
+    if the start or its shooting fails.  ``position`` orders the result only.
+    """
+    from stabmap.numerics.periodic_orbits import find_periodic_orbit
+
+    del position
+    cycle = start() if callable(start) else start
+    if cycle is None:
+        return []
+    alpha0_deg, state, period = cycle
+    rhs = ParameterisedSystem(aero, vehicle)
+    settings = _Settings.of(rhs, aero, options)
+    hopf = _located_hopf(rhs, onset_deg)
+    orbit = find_periodic_orbit(rhs, state, period, alpha0_deg, **settings.shooting)
+    if orbit.status != 0:
+        return []
+    return _continuation_task(aero, vehicle, options, (hopf.parameter, upper_deg),
+                              ("cycle", alpha0_deg, orbit.state, orbit.period, direction))[0]
 
 
 def _continuation_task(
@@ -393,7 +494,7 @@ def _continuation_task(
     bounds: tuple[float, float],
     start: tuple[Any, ...],
 ) -> tuple[list[tuple[Any, str]], list[tuple[Any, str]]]:
-    """One independent piece of :func:`continue_cycles` (module-level: it runs on a worker).
+    """One independent continuation (run inside :func:`_hopf_task`, :func:`_cycle_task`).
 
     ``start`` is ``("hopf", HopfPoint)``, the primary branch and then the
     period-doubled branch born on it, or ``("cycle", α0 [deg], state, period,
