@@ -11,6 +11,10 @@ reports not converged, a == 23 reports singular parameters, a == 29 returns
 +inf; every chunk sleeps ``solver.delay`` seconds and finalize sleeps
 ``solver.finalize_delay`` seconds (for kill-and-resume trials).
 
+'toy'/'early' has the outputs of 'map' and two early tasks
+(``Analysis.early_tasks``): one that needs no grid point and one decided by
+the points with a <= 5.
+
 A second analysis 'toy'/'threads' reports, at every point, the largest thread
 count of any BLAS library loaded in the process that evaluated it.
 """
@@ -168,7 +172,77 @@ THREADS = Analysis(model="toy", name="threads", parameters=PARAMETERS,
                    solver_options=ThreadsSolver)
 
 
-KEYS = {("toy", "map"): "MAP", ("toy", "threads"): "THREADS"}
+class EarlySolver(_RegistersInWorker):
+    delay: float = 0.0
+    harmonics: int = 3
+    early_fails: bool = False  # the grid-dependent task raises
+    planner_fails: bool = False  # early_tasks itself raises (finalize plans alone)
+
+
+EARLY_THRESHOLD = 5.0  # the grid task needs the points with a <= this
+
+
+def model_task(a_max: float, harmonics: int) -> np.ndarray:
+    """A task that needs no grid point: a pure function of the case."""
+    return np.cumsum(np.sin(np.arange(1.0, 200.0) * a_max)) / harmonics
+
+
+def grid_task(growth: np.ndarray, fails: bool) -> float:
+    """A task decided by the first grid points (their growth rates)."""
+    if fails:
+        raise ValueError(f"injected early failure at {growth.size} points")
+    return float(np.sum(np.sqrt(np.abs(growth)) * np.arange(1, growth.size + 1)))
+
+
+def plan_early(axes, solver, grid, known, submitted=frozenset()):
+    """The toy's tasks: ``model`` at once, ``grid`` once every point with
+    a <= EARLY_THRESHOLD is known (on an ascending first axis), else None."""
+    from stabmap.models.base import EarlyTask
+
+    a = np.asarray(axes["a"], dtype=float)
+    tasks = []
+    if "model" not in submitted:
+        tasks.append(EarlyTask("model", model_task, (float(np.max(a)), solver.harmonics)))
+    rows = a <= EARLY_THRESHOLD
+    if np.all(np.diff(a) > 0) and np.asarray(known)[rows].all():
+        growth = np.asarray(grid["growth_rate"])[rows].ravel()
+        tasks.append(EarlyTask(f"grid {growth.size}", grid_task, (growth, solver.early_fails)))
+    return tasks
+
+
+def early_tasks(fixed, axes, solver, grid, known, submitted):
+    if solver.planner_fails:
+        raise RuntimeError("injected planner failure")
+    return plan_early(axes, solver, grid, known, submitted)
+
+
+def finalize_early(axes, fixed, solver, grid, evaluate):
+    from stabmap.models.base import run_tasks
+
+    planned = plan_early(axes, solver, grid, np.ones(np.shape(grid["status"]), dtype=bool))
+    early = getattr(evaluate, "early", None) or {}
+    attributes = {"early_keys": sorted(early), "toy_total": float(np.nansum(grid["growth_rate"]))}
+    try:
+        model, from_grid = run_tasks(planned, getattr(evaluate, "tasks", None), early)
+    except ValueError as error:
+        attributes["early_error"] = str(error)
+        model, from_grid = np.zeros(1), float("nan")
+    attributes["grid_task"] = from_grid
+    return Finalized(
+        variables={"model_task": model},
+        descriptions=[Variable("model_task", "1", "the model task's result",
+                               dims=("task_index",), grid=False, allow_nonfinite=True)],
+        coordinates=[Coordinate("task_index", np.arange(model.size), "1", "index")],
+        attributes=attributes,
+    )
+
+
+EARLY = Analysis(model="toy", name="early", parameters=PARAMETERS, outputs=outputs,
+                 evaluate=evaluate, solver_options=EarlySolver, coordinates=coordinates,
+                 finalize=finalize_early, early_tasks=early_tasks, status_codes={})
+
+
+KEYS = {("toy", "map"): "MAP", ("toy", "threads"): "THREADS", ("toy", "early"): "EARLY"}
 
 
 def register() -> None:

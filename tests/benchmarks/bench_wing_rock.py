@@ -107,13 +107,18 @@ def stages(jobs: int = 1) -> dict[str, float]:
     Hopf point, the periodic-orbit branches and their bifurcations).  CPU is
     this process's: with ``jobs`` 1 the whole cost of each stage; with 2 the
     walls are the ones that matter (the grid and the branches on the workers).
+    A tree with early tasks (``Analysis.early_tasks``) runs continuations
+    during the grid: with one job their CPU is moved from ``simulation`` to
+    ``continuation`` (``early`` on its own), with 2 jobs the grid's wall
+    includes them (``grid_wall``) and ``continuation_wall`` is what is left.
     """
     from stabmap.case import load_case
+    from stabmap.sweep import engine as engine_module
     from stabmap.sweep.engine import Engine
 
     case = load_case(CASE)
     engine = Engine(case, jobs=jobs)
-    marks: dict[str, float] = {}
+    marks: dict[str, float] = {"early": 0.0}
     collect, assemble = engine._collect, engine._assemble
 
     def timed(name, function):  # noqa: ANN001, ANN202
@@ -125,6 +130,16 @@ def stages(jobs: int = 1) -> dict[str, float]:
             return value
         return run
 
+    item = getattr(engine_module, "_stream_item", None)
+    if item is not None:  # in process (one job) the early tasks run inside _collect
+        def counted(kind, *args):  # noqa: ANN001, ANN002, ANN202
+            start = time.process_time()
+            value = item(kind, *args)
+            if kind == engine_module.EARLY:
+                marks["early"] += time.process_time() - start
+            return value
+
+        engine_module._stream_item = counted
     engine._collect = timed("simulation", collect)  # type: ignore[method-assign]
     engine._assemble = timed("continuation", assemble)  # type: ignore[method-assign]
     start = time.perf_counter()
@@ -132,6 +147,10 @@ def stages(jobs: int = 1) -> dict[str, float]:
         engine.run(Path(directory) / "diagram.h5")
     marks["wall"] = time.perf_counter() - start
     marks["points"] = case.size
+    marks["grid_wall"] = marks["simulation_wall"]
+    if jobs == 1:
+        marks["simulation"] -= marks["early"]
+        marks["continuation"] += marks["early"]
     return marks
 
 
@@ -196,25 +215,34 @@ def diagram() -> None:
         cpu = min(r[1] for r in runs[name])
         simulation = min(s["simulation"] for s in split[name])
         continuation = min(s["continuation"] for s in split[name])
+        early = min(s.get("early", 0.0) for s in split[name])
         points = split[name][0]["points"]
-        best[name] = (wall, cpu, simulation, continuation)
-        print(f"  {name}: --jobs 2 wall {wall:.1f} s, CPU {cpu:.1f} s; one job, CPU: simulation "
-              f"{simulation:.1f} s ({simulation / points * 1e3:.0f} ms per alpha0), "
-              f"continuation and finalize {continuation:.1f} s")
-        grid_wall = min(s["simulation_wall"] for s in walls[name])
+        grid_wall = min(s.get("grid_wall", s["simulation_wall"]) for s in walls[name])
         finalize_wall = min(s["continuation_wall"] for s in walls[name])
-        print(f"    2 jobs in one engine, wall: simulation {grid_wall:.1f} s, "
-              f"continuation and finalize {finalize_wall:.1f} s")
+        engine_wall = min(s["wall"] for s in walls[name])
+        best[name] = (wall, cpu, simulation, continuation, engine_wall)
+        print(f"  {name}: stabmap run --jobs 2: wall {wall:.1f} s (all repeats: "
+              f"{', '.join(f'{r[0]:.1f}' for r in runs[name])}), CPU of all processes "
+              f"{cpu:.1f} s")
+        per_point = simulation / points * 1e3
+        print(f"    one job, CPU: simulation {simulation:.1f} s = {per_point:.0f} ms "
+              f"per simulated alpha0 ({points:.0f}); continuation and finalize {continuation:.1f} s"
+              f" (of which run during the grid {early:.1f} s)")
+        print(f"    2 jobs in one engine, wall: whole {engine_wall:.1f} s = grid {grid_wall:.1f} s "
+              f"(with the early continuations) + finalize {finalize_wall:.1f} s")
     if "baseline" in best:
         ours, base = best["this tree"], best["baseline"]
-        ratios = ", ".join(f"{label} x{b / o:.1f}" for label, o, b in zip(
-            ("wall", "CPU", "simulation", "continuation"), ours, base, strict=True))
+        ratios = ", ".join(f"{label} x{b / o:.2f}" for label, o, b in zip(
+            ("run wall", "run CPU", "simulation CPU", "continuation CPU", "engine wall (2 jobs)"),
+            ours, base, strict=True))
         print(f"  baseline / this tree: {ratios}")
+    print(f"  load average at the end {os.getloadavg()[0]:.1f}")
 
 
 if __name__ == "__main__":
     if "--stages" in sys.argv:
         print(json.dumps(stages(int(sys.argv[sys.argv.index("--stages") + 1]))))
     else:
-        main()
+        if "--diagram" not in sys.argv:  # --diagram: the bifurcation diagram alone
+            main()
         diagram()

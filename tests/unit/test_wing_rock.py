@@ -849,3 +849,57 @@ def test_variational_right_hand_side_is_bitwise_the_generic_one(with_sensitivity
         if with_sensitivity:
             parts.append(matrix @ y[20:] + sensitivity)
         assert np.array_equal(fast(0.0, y), np.concatenate(parts))
+
+
+def _early_case(asymmetric_branch=True):
+    fixed = {p.name: p.default for p in parameters.PARAMETERS if p.name != "alpha0_deg"}
+    fixed["aero"] = "appendix-b-uniform"
+    options = parameters.AmplitudeOptions(
+        continuation=parameters.ContinuationOptions(asymmetric_branch=asymmetric_branch))
+    alpha0 = np.array([29.0, 30.0, 31.0, 32.0])
+    # a symmetric cycle at 29 and 30 deg, the first asymmetric one at 31
+    grid = {"status": np.zeros(4, dtype=np.int8),
+            "amplitude_simulated_deg": np.array([8.0, 9.0, 10.0, 11.0]),
+            "roll_mean_simulated_deg": np.array([0.0, 0.01, 3.0, 4.0])}
+    return fixed, {"alpha0_deg": alpha0}, options, grid
+
+
+def test_early_continuations_wait_for_the_points_that_decide_them():
+    """The Hopf task goes with the branches through the first asymmetric attractor, once
+    the points up to it are known; the tasks are those finalize plans with the whole grid
+    (same keys and arguments), and none is returned twice."""
+    fixed, axes, options, grid = _early_case()
+    early = wr_amplitude.early_amplitude_tasks
+    known = np.array([True, True, False, False])
+    assert early(fixed, axes, options, grid, known, frozenset()) == []  # not decided yet
+    known[2] = True
+    tasks = early(fixed, axes, options, grid, known, frozenset())
+    keys = [task.key for task in tasks]
+    assert keys == ["hopf", "simulated cycle at 31.0 deg, down",
+                    "simulated cycle at 31.0 deg, up"]
+    assert early(fixed, axes, options, grid, known, frozenset(keys)) == []
+    # finalize's plan with every point known: the same tasks
+    values = wr_amplitude._scalar_fixed(fixed, axes)
+    aero, vehicle = resolve_aero(values["aero"]), equations.Vehicle.from_parameters(values)
+    onsets = mts.onset_angles(aero, vehicle, *options.onset_search_deg)
+    starts = wr_amplitude._simulated_starts(aero, vehicle, values, axes, grid,
+                                            np.ones(4, dtype=bool), options)
+    planned = cycles.continuation_plan(aero, vehicle, float(onsets[0]),
+                                       wr_amplitude._upper_deg(axes, onsets),
+                                       options.continuation, simulated_starts=starts)
+    assert [task.key for task in planned] == keys
+    for ours, theirs in zip(tasks, planned, strict=True):
+        assert ours.function is theirs.function
+        assert repr(ours.arguments) == repr(theirs.arguments)
+
+
+def test_early_hopf_task_at_once_when_nothing_else_can_come():
+    fixed, axes, options, grid = _early_case(asymmetric_branch=False)
+    nothing = np.zeros(4, dtype=bool)
+    tasks = wr_amplitude.early_amplitude_tasks(fixed, axes, options, grid, nothing, frozenset())
+    assert [task.key for task in tasks] == ["hopf"]
+    fixed, axes, options, grid = _early_case()
+    descending = {"alpha0_deg": axes["alpha0_deg"][::-1]}
+    tasks = wr_amplitude.early_amplitude_tasks(fixed, descending, options, grid, nothing,
+                                               frozenset())
+    assert [task.key for task in tasks] == ["hopf"]  # finalize decides the rest
