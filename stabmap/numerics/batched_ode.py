@@ -48,7 +48,8 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.integrate._ivp import dop853_coefficients as _dop853
+
+from stabmap.numerics.dop853_tableau import dop853_coefficients as _dop853
 
 __all__ = [
     "STATUS_DIVERGED",

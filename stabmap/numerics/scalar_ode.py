@@ -32,7 +32,6 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.integrate._ivp import dop853_coefficients as _dop853
 
 from stabmap.numerics.batched_ode import (
     _ERROR_ESTIMATOR_ORDER,
@@ -45,6 +44,7 @@ from stabmap.numerics.batched_ode import (
     STATUS_OK,
     STATUS_STEP_UNDERFLOW,
 )
+from stabmap.numerics.dop853_tableau import dop853_coefficients as _dop853
 
 __all__ = ["ScalarSystem", "integrate_point"]
 

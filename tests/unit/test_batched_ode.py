@@ -211,3 +211,25 @@ def test_plain_float_point_stops_on_divergence_as_the_batch() -> None:
                                              divergence_bound=2.0, divergence_components=(0,))
         assert status == batch.status[j]
         assert np.array_equal(states, batch.y[:, j])
+
+
+def test_dop853_tableau_is_scipy_s_without_importing_scipy_integrate():
+    """The integrators' coefficients are scipy's own arrays, bit for bit, loaded
+    without the scipy.integrate package (0.85 s of start-up per process)."""
+    import subprocess
+    import sys
+
+    from scipy.integrate._ivp import dop853_coefficients as theirs
+
+    from stabmap.numerics.dop853_tableau import dop853_coefficients as ours
+
+    names = [name for name in dir(theirs) if name.isupper()]
+    assert {"A", "B", "C", "E3", "E5", "D", "N_STAGES"} <= set(names)
+    for name in names:
+        mine, scipy_s = np.asarray(getattr(ours, name)), np.asarray(getattr(theirs, name))
+        assert mine.dtype == scipy_s.dtype and mine.tobytes() == scipy_s.tobytes(), name
+    code = ("import sys, stabmap.numerics.scalar_ode, stabmap.models.wing_rock.amplitude; "
+            "print(sorted(m for m in sys.modules if m.startswith('scipy.integrate')))")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          check=True)
+    assert done.stdout.strip() == "[]"
