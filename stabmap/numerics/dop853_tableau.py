@@ -35,9 +35,9 @@ def _load() -> ModuleType:
             module = importlib.util.module_from_spec(spec)
             spec.loader.exec_module(module)
             return module
-    from scipy.integrate._ivp import dop853_coefficients as module
+    from scipy.integrate._ivp import dop853_coefficients
 
-    return module
+    return dop853_coefficients
 
 
 dop853_coefficients = _load()
