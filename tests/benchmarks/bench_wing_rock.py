@@ -239,8 +239,120 @@ def diagram() -> None:
     print(f"  load average at the end {os.getloadavg()[0]:.1f}")
 
 
+def timeline() -> dict:
+    """The 2-job engine in this process with every task timed inside its worker.
+
+    Works on this tree and on a baseline without early tasks.  Returns the
+    wall clock of the engine's stages, each task's (label, start, end, CPU
+    in the worker) and a replay of the tasks on two free workers: the tasks'
+    CPU durations handed out in the order the run handed them out (chunks in
+    order, early tasks once chunk 7 is in, finalize tasks after the grid), a
+    load-free estimate of the engine's wall time.
+    """
+    from stabmap.case import load_case
+    from stabmap.sweep import backends
+    from stabmap.sweep import engine as engine_module
+
+    origin, cpu_origin = time.perf_counter(), time.process_time()
+    log: list[tuple[str, int, float, float, float]] = []
+
+    def traced(function, label):  # noqa: ANN001, ANN202
+        def run(*args):  # noqa: ANN002, ANN202
+            start, cpu = time.perf_counter(), time.process_time()
+            value = function(*args)
+            return ("traced", value, (label(args), os.getpid(), start,
+                                      time.perf_counter(), time.process_time() - cpu))
+        return run
+
+    if hasattr(engine_module, "_stream_item"):
+        engine_module._stream_item = traced(  # type: ignore[assignment]
+            engine_module._stream_item,
+            lambda a: f"{a[0]} {a[-1] if a[0] == 'chunk' else a[1]}")
+    else:
+        engine_module._worker = traced(engine_module._worker,  # type: ignore[assignment]
+                                       lambda a: f"chunk {a[-1]}")
+    engine_module._indexed_task = traced(engine_module._indexed_task,  # type: ignore[assignment]
+                                         lambda a: f"task {a[0]}")
+    stream = backends.LokyExecutor.imap_unordered
+
+    def untraced(self, function, arguments):  # noqa: ANN001, ANN202
+        for item in stream(self, function, arguments):
+            if isinstance(item, tuple) and len(item) == 3 and item[0] == "traced":
+                log.append(item[2])
+                item = item[1]
+            yield item
+
+    backends.LokyExecutor.imap_unordered = untraced  # type: ignore[method-assign]
+    case = load_case(CASE)
+    engine = engine_module.Engine(case, jobs=2)
+    ready = time.perf_counter() - origin
+    with tempfile.TemporaryDirectory() as directory:
+        engine.run(Path(directory) / "diagram.h5")
+    end = time.perf_counter() - origin
+    workers: dict[int, float] = {}
+    for _, pid, _, _, cpu in log:
+        workers[pid] = workers.get(pid, 0.0) + cpu
+    tasks = [(label, start - origin, stop - origin, cpu)
+             for label, _, start, stop, cpu in sorted(log, key=lambda entry: entry[2])]
+    return {"engine_ready": ready, "first_task": tasks[0][1], "end": end,
+            "main_cpu": time.process_time() - cpu_origin,
+            "worker_cpu": sorted(workers.values()), "tasks": tasks,
+            "replay": _replay(tasks), "load": os.getloadavg()[0]}
+
+
+def _replay(tasks: list[tuple[str, float, float, float]], gate: str = "chunk 7") -> float:
+    """Makespan on two free workers of ``tasks`` (CPU durations) handed out greedily:
+    chunks in order, early tasks (in the order they started) ahead of the next chunk
+    once ``gate`` (the chunk that decides them) is done, finalize tasks after the grid."""
+    cost = {label: cpu for label, _, _, cpu in tasks}
+    queue = sorted((t[0] for t in tasks if t[0].startswith("chunk")),
+                   key=lambda label: int(label.split()[1]))
+    early = [t[0] for t in tasks if t[0].startswith("early")]
+    workers, done = [0.0, 0.0], {}
+    while queue or early:
+        worker = min(range(2), key=lambda k: workers[k])
+        if early and done.get(gate, float("inf")) <= workers[worker]:
+            queue, early = early + queue, []
+        if not queue:  # the early tasks wait for the gate
+            workers[worker] = done[gate]
+            continue
+        label = queue.pop(0)
+        workers[worker] += cost[label]
+        done[label] = workers[worker]
+    workers = [max(workers)] * 2
+    for label in [t[0] for t in tasks if t[0].startswith("task")]:
+        worker = min(range(2), key=lambda k: workers[k])
+        workers[worker] += cost[label]
+    return max(workers)
+
+
+def timelines() -> None:
+    """:func:`timeline` of this tree and of the baseline, alternating, in fresh interpreters."""
+    with tempfile.TemporaryDirectory() as folder:
+        tree = _baseline_tree(Path(folder))
+        trees = {"this tree": None, "baseline": tree} if tree else {"this tree": None}
+        for _ in range(REPEAT):
+            for name, path in trees.items():
+                done = subprocess.run([sys.executable, __file__, "--timeline-run"],
+                                      env=_environment(path), capture_output=True, text=True,
+                                      cwd=path or ROOT, check=True)
+                marks = json.loads(done.stdout.strip().splitlines()[-1])
+                cpu = sum(t[3] for t in marks["tasks"])
+                print(f"  {name} (load {marks['load']:.1f}): engine ready "
+                      f"{marks['engine_ready']:.2f} s, first task {marks['first_task']:.1f} s, "
+                      f"end {marks['end']:.1f} s wall; tasks {cpu:.1f} s CPU, per worker "
+                      f"{', '.join(f'{w:.1f}' for w in marks['worker_cpu'])} s; replayed on "
+                      f"2 free workers {marks['replay']:.1f} s (perfect split {cpu / 2:.1f} s)")
+                for label, start, stop, seconds in marks["tasks"]:
+                    print(f"      {label:45s} {start:6.2f} -> {stop:6.2f} s, {seconds:.2f} s CPU")
+
+
 if __name__ == "__main__":
-    if "--stages" in sys.argv:
+    if "--timeline-run" in sys.argv:
+        print(json.dumps(timeline()))
+    elif "--timeline" in sys.argv:
+        timelines()
+    elif "--stages" in sys.argv:
         print(json.dumps(stages(int(sys.argv[sys.argv.index("--stages") + 1]))))
     else:
         if "--diagram" not in sys.argv:  # --diagram: the bifurcation diagram alone
