@@ -301,28 +301,24 @@ def timeline() -> dict:
 
 
 def _replay(tasks: list[tuple[str, float, float, float]], gate: str = "chunk 7") -> float:
-    """Makespan on two free workers of ``tasks`` (CPU durations) handed out greedily:
-    chunks in order, early tasks (in the order they started) ahead of the next chunk
-    once ``gate`` (the chunk that decides them) is done, finalize tasks after the grid."""
-    cost = {label: cpu for label, _, _, cpu in tasks}
-    queue = sorted((t[0] for t in tasks if t[0].startswith("chunk")),
-                   key=lambda label: int(label.split()[1]))
-    early = [t[0] for t in tasks if t[0].startswith("early")]
+    """Makespan on two free workers of ``tasks`` (CPU durations), handed out in the
+    order they started, each to the first free worker: a load-free estimate.
+
+    A task waits for what it needs: the branches through the simulated cycle for
+    ``gate`` (the chunk whose points decide them), finalize's tasks for the
+    whole grid.
+    """
     workers, done = [0.0, 0.0], {}
-    while queue or early:
+    for label, _, _, cpu in tasks:  # in the order they started
         worker = min(range(2), key=lambda k: workers[k])
-        if early and done.get(gate, float("inf")) <= workers[worker]:
-            queue, early = early + queue, []
-        if not queue:  # the early tasks wait for the gate
-            workers[worker] = done[gate]
-            continue
-        label = queue.pop(0)
-        workers[worker] += cost[label]
+        ready = 0.0
+        if label.startswith("early simulated"):
+            ready = done.get(gate, 0.0)
+        elif label.startswith("task"):
+            ready = max((end for name, end in done.items() if name.startswith("chunk")),
+                        default=0.0)
+        workers[worker] = max(workers[worker], ready) + cpu
         done[label] = workers[worker]
-    workers = [max(workers)] * 2
-    for label in [t[0] for t in tasks if t[0].startswith("task")]:
-        worker = min(range(2), key=lambda k: workers[k])
-        workers[worker] += cost[label]
     return max(workers)
 
 
