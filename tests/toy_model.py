@@ -173,6 +173,12 @@ THREADS = Analysis(model="toy", name="threads", parameters=PARAMETERS,
 
 
 class EarlySolver(_RegistersInWorker):
+    """Registers 'toy'/'early' too where it is unpickled (a worker)."""
+
+    def __setstate__(self, state: Any) -> None:
+        super().__setstate__(state)
+        register_early()
+
     delay: float = 0.0
     harmonics: int = 3
     early_fails: bool = False  # the grid-dependent task raises
@@ -242,7 +248,19 @@ EARLY = Analysis(model="toy", name="early", parameters=PARAMETERS, outputs=outpu
                  finalize=finalize_early, early_tasks=early_tasks, status_codes={})
 
 
-KEYS = {("toy", "map"): "MAP", ("toy", "threads"): "THREADS", ("toy", "early"): "EARLY"}
+KEYS = {("toy", "map"): "MAP", ("toy", "threads"): "THREADS"}
+# registered only by the early-task tests (register_early): the other tests
+# list the toy's analyses in their expected messages
+EARLY_KEY = ("toy", "early")
+
+
+def register_early() -> None:
+    """Add 'toy'/'early' (and :func:`register`'s analyses) to the registries."""
+    from stabmap import plots
+
+    register()
+    models.ANALYSES[EARLY_KEY] = "tests.toy_model:EARLY"
+    plots.PLOTS[EARLY_KEY] = "tests.toy_model:plot_toy"
 
 
 def register() -> None:
@@ -258,7 +276,7 @@ def unregister() -> None:
     """Remove what :func:`register` added."""
     from stabmap import plots
 
-    for key in KEYS:
+    for key in (*KEYS, EARLY_KEY):
         models.ANALYSES.pop(key, None)
         plots.PLOTS.pop(key, None)
 

@@ -37,6 +37,7 @@ solver: {SOLVER}
 @pytest.fixture(autouse=True)
 def _toy() -> Iterator[None]:
     with registered():
+        toy_model.register_early()
         yield
 
 
