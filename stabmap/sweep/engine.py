@@ -290,9 +290,9 @@ class _EarlyWork:
     handed out its last item never runs early: finalize runs it.
     """
 
-    def __init__(self, engine: Engine) -> None:
+    def __init__(self, engine: Engine, enabled: bool = True) -> None:
         self.engine = engine
-        self.planner = engine.analysis.early_tasks
+        self.planner = engine.analysis.early_tasks if enabled else None
         size = engine.case.size if self.planner is not None else 0  # no copy without it
         self.grid = {d.name: _empty(d, size, engine.shapes[d.name])
                      for d in engine.grid_descriptions}
@@ -460,7 +460,11 @@ class Engine:
         executor = self.executor or local
         assert executor is not None
         self._run_executor = executor
-        self._early = _EarlyWork(self)
+        # in this process one after the other (one local job) an early task
+        # gains nothing and would hold the progress display mid-grid: finalize
+        # runs it, with the same result
+        in_process = isinstance(executor, LokyExecutor) and executor.jobs == 1
+        self._early = _EarlyWork(self, enabled=not in_process)
         for index, values in finished.items():  # resumed chunks count as known
             self._early.add(index, values)
         self._early.plan()

@@ -88,14 +88,22 @@ class ShufflingExecutor:
         """Nothing to release."""
 
 
+def _in_order(case, **options: Any) -> Engine:
+    """An engine on an executor that runs the stream in order, in this process
+    (one local job runs no early tasks: finalize does)."""
+    return Engine(case, jobs=2, chunk_size=3, executor=ShufflingExecutor(0, window=1),
+                  **options)
+
+
 def test_early_tasks_run_during_the_grid_and_give_finalize_s_result(
         tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     case = _case()
-    early = Engine(case, jobs=1, chunk_size=3).run(tmp_path / "early.h5")
+    assert Engine(case, jobs=1).run(tmp_path / "one.h5").attributes["early_keys"] == []
+    early = _in_order(case).run(tmp_path / "early.h5")
     # the grid task (a <= 5: 10 points) is decided by the first 4 chunks of 3
     assert early.attributes["early_keys"] == ["grid 10", "model"]
     _without_early_tasks(monkeypatch)
-    alone = Engine(_case(), jobs=1, chunk_size=3).run(tmp_path / "alone.h5")
+    alone = _in_order(_case()).run(tmp_path / "alone.h5")
     assert alone.attributes["early_keys"] == []
     _same(early, alone)
 
@@ -155,7 +163,7 @@ def test_resume_after_an_interruption_with_early_tasks(tmp_path: Path) -> None:
 def test_a_failing_early_task_fails_in_finalize_as_it_would_there(
         tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     solver = "{early_fails: true}"
-    early = Engine(_case(solver), jobs=1, chunk_size=3).run(tmp_path / "early.h5")
+    early = _in_order(_case(solver)).run(tmp_path / "early.h5")
     assert early.attributes["early_keys"] == ["grid 10", "model"]
     assert early.attributes["early_error"] == "injected early failure at 10 points"
     _without_early_tasks(monkeypatch)
@@ -164,8 +172,7 @@ def test_a_failing_early_task_fails_in_finalize_as_it_would_there(
 
 
 def test_a_failing_planner_leaves_the_work_to_finalize(tmp_path: Path) -> None:
-    failing = Engine(_case("{planner_fails: true}"), jobs=1, chunk_size=3)
-    result = failing.run(tmp_path / "out.h5")
+    result = _in_order(_case("{planner_fails: true}")).run(tmp_path / "out.h5")
     assert result.attributes["early_keys"] == []
     reference = Engine(_case(), jobs=1, chunk_size=3).run(tmp_path / "reference.h5")
     _same(reference, result)
@@ -173,7 +180,7 @@ def test_a_failing_planner_leaves_the_work_to_finalize(tmp_path: Path) -> None:
 
 def test_a_descending_axis_runs_the_grid_task_in_finalize(tmp_path: Path) -> None:
     text = EARLY.replace("{start: 1, stop: 20, num: 20}", "{start: 20, stop: 1, num: 20}")
-    result = Engine(_case(text=text), jobs=1, chunk_size=3).run(tmp_path / "out.h5")
+    result = _in_order(_case(text=text)).run(tmp_path / "out.h5")
     assert result.attributes["early_keys"] == ["model"]
     reference = Engine(_case(), jobs=1, chunk_size=3).run(tmp_path / "reference.h5")
     assert result.attributes["grid_task"] == reference.attributes["grid_task"]
