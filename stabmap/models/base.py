@@ -271,7 +271,8 @@ class Analysis:
         finalize plans its tasks itself and runs any the engine did not
         (:func:`run_tasks`), so the result is the same whether, when and
         where a task ran.  Early outcomes are not checkpointed: a resumed
-        run computes them again.
+        run computes them again.  With one local job (all in this process)
+        the engine runs none: finalize does.
     releases_gil
         Optional ``releases_gil(solver) -> bool``: True if ``evaluate`` with
         these options spends most of its time in code that releases the GIL
