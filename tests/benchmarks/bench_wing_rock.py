@@ -107,13 +107,18 @@ def stages(jobs: int = 1) -> dict[str, float]:
     Hopf point, the periodic-orbit branches and their bifurcations).  CPU is
     this process's: with ``jobs`` 1 the whole cost of each stage; with 2 the
     walls are the ones that matter (the grid and the branches on the workers).
+    A tree with early tasks (``Analysis.early_tasks``) runs continuations
+    during the grid: with one job their CPU is moved from ``simulation`` to
+    ``continuation`` (``early`` on its own), with 2 jobs the grid's wall
+    includes them (``grid_wall``) and ``continuation_wall`` is what is left.
     """
     from stabmap.case import load_case
+    from stabmap.sweep import engine as engine_module
     from stabmap.sweep.engine import Engine
 
     case = load_case(CASE)
     engine = Engine(case, jobs=jobs)
-    marks: dict[str, float] = {}
+    marks: dict[str, float] = {"early": 0.0}
     collect, assemble = engine._collect, engine._assemble
 
     def timed(name, function):  # noqa: ANN001, ANN202
@@ -125,6 +130,16 @@ def stages(jobs: int = 1) -> dict[str, float]:
             return value
         return run
 
+    item = getattr(engine_module, "_stream_item", None)
+    if item is not None:  # in process (one job) the early tasks run inside _collect
+        def counted(kind, *args):  # noqa: ANN001, ANN002, ANN202
+            start = time.process_time()
+            value = item(kind, *args)
+            if kind == engine_module.EARLY:
+                marks["early"] += time.process_time() - start
+            return value
+
+        engine_module._stream_item = counted
     engine._collect = timed("simulation", collect)  # type: ignore[method-assign]
     engine._assemble = timed("continuation", assemble)  # type: ignore[method-assign]
     start = time.perf_counter()
@@ -132,6 +147,10 @@ def stages(jobs: int = 1) -> dict[str, float]:
         engine.run(Path(directory) / "diagram.h5")
     marks["wall"] = time.perf_counter() - start
     marks["points"] = case.size
+    marks["grid_wall"] = marks["simulation_wall"]
+    if jobs == 1:
+        marks["simulation"] -= marks["early"]
+        marks["continuation"] += marks["early"]
     return marks
 
 
@@ -196,25 +215,142 @@ def diagram() -> None:
         cpu = min(r[1] for r in runs[name])
         simulation = min(s["simulation"] for s in split[name])
         continuation = min(s["continuation"] for s in split[name])
+        early = min(s.get("early", 0.0) for s in split[name])
         points = split[name][0]["points"]
-        best[name] = (wall, cpu, simulation, continuation)
-        print(f"  {name}: --jobs 2 wall {wall:.1f} s, CPU {cpu:.1f} s; one job, CPU: simulation "
-              f"{simulation:.1f} s ({simulation / points * 1e3:.0f} ms per alpha0), "
-              f"continuation and finalize {continuation:.1f} s")
-        grid_wall = min(s["simulation_wall"] for s in walls[name])
+        grid_wall = min(s.get("grid_wall", s["simulation_wall"]) for s in walls[name])
         finalize_wall = min(s["continuation_wall"] for s in walls[name])
-        print(f"    2 jobs in one engine, wall: simulation {grid_wall:.1f} s, "
-              f"continuation and finalize {finalize_wall:.1f} s")
+        engine_wall = min(s["wall"] for s in walls[name])
+        best[name] = (wall, cpu, simulation, continuation, engine_wall)
+        print(f"  {name}: stabmap run --jobs 2: wall {wall:.1f} s (all repeats: "
+              f"{', '.join(f'{r[0]:.1f}' for r in runs[name])}), CPU of all processes "
+              f"{cpu:.1f} s")
+        per_point = simulation / points * 1e3
+        print(f"    one job, CPU: simulation {simulation:.1f} s = {per_point:.0f} ms "
+              f"per simulated alpha0 ({points:.0f}); continuation and finalize {continuation:.1f} s"
+              f" (of which run during the grid {early:.1f} s)")
+        print(f"    2 jobs in one engine, wall: whole {engine_wall:.1f} s = grid {grid_wall:.1f} s "
+              f"(with the early continuations) + finalize {finalize_wall:.1f} s")
     if "baseline" in best:
         ours, base = best["this tree"], best["baseline"]
-        ratios = ", ".join(f"{label} x{b / o:.1f}" for label, o, b in zip(
-            ("wall", "CPU", "simulation", "continuation"), ours, base, strict=True))
+        ratios = ", ".join(f"{label} x{b / o:.2f}" for label, o, b in zip(
+            ("run wall", "run CPU", "simulation CPU", "continuation CPU", "engine wall (2 jobs)"),
+            ours, base, strict=True))
         print(f"  baseline / this tree: {ratios}")
+    print(f"  load average at the end {os.getloadavg()[0]:.1f}")
+
+
+def timeline() -> dict:
+    """The 2-job engine in this process with every task timed inside its worker.
+
+    Works on this tree and on a baseline without early tasks.  Returns the
+    wall clock of the engine's stages, each task's (label, start, end, CPU
+    in the worker) and a replay of the tasks on two free workers: the tasks'
+    CPU durations handed out in the order the run handed them out (chunks in
+    order, early tasks once chunk 7 is in, finalize tasks after the grid), a
+    load-free estimate of the engine's wall time.
+    """
+    from stabmap.case import load_case
+    from stabmap.sweep import backends
+    from stabmap.sweep import engine as engine_module
+
+    origin, cpu_origin = time.perf_counter(), time.process_time()
+    log: list[tuple[str, int, float, float, float]] = []
+
+    def traced(function, label):  # noqa: ANN001, ANN202
+        def run(*args):  # noqa: ANN002, ANN202
+            start, cpu = time.perf_counter(), time.process_time()
+            value = function(*args)
+            return ("traced", value, (label(args), os.getpid(), start,
+                                      time.perf_counter(), time.process_time() - cpu))
+        return run
+
+    if hasattr(engine_module, "_stream_item"):
+        engine_module._stream_item = traced(  # type: ignore[assignment]
+            engine_module._stream_item,
+            lambda a: f"{a[0]} {a[-1] if a[0] == 'chunk' else a[1]}")
+    else:
+        engine_module._worker = traced(engine_module._worker,  # type: ignore[assignment]
+                                       lambda a: f"chunk {a[-1]}")
+    engine_module._indexed_task = traced(engine_module._indexed_task,  # type: ignore[assignment]
+                                         lambda a: f"task {a[0]}")
+    stream = backends.LokyExecutor.imap_unordered
+
+    def untraced(self, function, arguments):  # noqa: ANN001, ANN202
+        for item in stream(self, function, arguments):
+            if isinstance(item, tuple) and len(item) == 3 and item[0] == "traced":
+                log.append(item[2])
+                item = item[1]
+            yield item
+
+    backends.LokyExecutor.imap_unordered = untraced  # type: ignore[method-assign]
+    case = load_case(CASE)
+    engine = engine_module.Engine(case, jobs=2)
+    ready = time.perf_counter() - origin
+    with tempfile.TemporaryDirectory() as directory:
+        engine.run(Path(directory) / "diagram.h5")
+    end = time.perf_counter() - origin
+    workers: dict[int, float] = {}
+    for _, pid, _, _, cpu in log:
+        workers[pid] = workers.get(pid, 0.0) + cpu
+    tasks = [(label, start - origin, stop - origin, cpu)
+             for label, _, start, stop, cpu in sorted(log, key=lambda entry: entry[2])]
+    return {"engine_ready": ready, "first_task": tasks[0][1], "end": end,
+            "main_cpu": time.process_time() - cpu_origin,
+            "worker_cpu": sorted(workers.values()), "tasks": tasks,
+            "replay": _replay(tasks), "load": os.getloadavg()[0]}
+
+
+def _replay(tasks: list[tuple[str, float, float, float]], gate: str = "chunk 7") -> float:
+    """Makespan on two free workers of ``tasks`` (CPU durations), handed out in the
+    order they started, each to the first free worker: a load-free estimate.
+
+    A task waits for what it needs: the branches through the simulated cycle for
+    ``gate`` (the chunk whose points decide them), finalize's tasks for the
+    whole grid.
+    """
+    workers, done = [0.0, 0.0], {}
+    for label, _, _, cpu in tasks:  # in the order they started
+        worker = min(range(2), key=lambda k: workers[k])
+        ready = 0.0
+        if label.startswith("early simulated"):
+            ready = done.get(gate, 0.0)
+        elif label.startswith("task"):
+            ready = max((end for name, end in done.items() if name.startswith("chunk")),
+                        default=0.0)
+        workers[worker] = max(workers[worker], ready) + cpu
+        done[label] = workers[worker]
+    return max(workers)
+
+
+def timelines() -> None:
+    """:func:`timeline` of this tree and of the baseline, alternating, in fresh interpreters."""
+    with tempfile.TemporaryDirectory() as folder:
+        tree = _baseline_tree(Path(folder))
+        trees = {"this tree": None, "baseline": tree} if tree else {"this tree": None}
+        for _ in range(REPEAT):
+            for name, path in trees.items():
+                done = subprocess.run([sys.executable, __file__, "--timeline-run"],
+                                      env=_environment(path), capture_output=True, text=True,
+                                      cwd=path or ROOT, check=True)
+                marks = json.loads(done.stdout.strip().splitlines()[-1])
+                cpu = sum(t[3] for t in marks["tasks"])
+                print(f"  {name} (load {marks['load']:.1f}): engine ready "
+                      f"{marks['engine_ready']:.2f} s, first task {marks['first_task']:.1f} s, "
+                      f"end {marks['end']:.1f} s wall; tasks {cpu:.1f} s CPU, per worker "
+                      f"{', '.join(f'{w:.1f}' for w in marks['worker_cpu'])} s; replayed on "
+                      f"2 free workers {marks['replay']:.1f} s (perfect split {cpu / 2:.1f} s)")
+                for label, start, stop, seconds in marks["tasks"]:
+                    print(f"      {label:45s} {start:6.2f} -> {stop:6.2f} s, {seconds:.2f} s CPU")
 
 
 if __name__ == "__main__":
-    if "--stages" in sys.argv:
+    if "--timeline-run" in sys.argv:
+        print(json.dumps(timeline()))
+    elif "--timeline" in sys.argv:
+        timelines()
+    elif "--stages" in sys.argv:
         print(json.dumps(stages(int(sys.argv[sys.argv.index("--stages") + 1]))))
     else:
-        main()
+        if "--diagram" not in sys.argv:  # --diagram: the bifurcation diagram alone
+            main()
         diagram()
