@@ -535,3 +535,45 @@ def test_pulsating_matrix_of_repeated_rows_is_bitwise_each_point_alone(
         assert alone.tobytes() == batch[k:k + 1].tobytes()
     monkeypatch.setattr(matrices, "_CACHED_LOADS_BYTES", 0)  # computed, not kept
     assert pulsating_thrust_matrix(3, thrust, gain, station, sigma).tobytes() == batch.tobytes()
+
+
+@pytest.mark.parametrize("basis", ["free-free", "shear-enriched"])
+@pytest.mark.parametrize("modes", [1, 2, 4])
+def test_matrices_reordered_before_the_products_are_bitwise_the_full_formula(
+        modes: int, basis: str, monkeypatch: pytest.MonkeyPatch) -> None:
+    """F and G are formed on the reduced, reordered entries and their per-station
+    set-up is cached: the same bits as the products in the full basis order, then
+    reduced (the formula as first written), cached or not."""
+    from stabmap.models.beam_thrust import basis as basis_module
+    from stabmap.models.beam_thrust import matrices
+
+    rng = np.random.default_rng(11)
+    n = 90
+    thrust = rng.uniform(0.5, 30.0, n)
+    gain = rng.choice([1.0, 0.0, -0.0, -2.5], n)
+    station = rng.choice([0.5, 0.2, 0.0, 1.0], n)
+    sigma = rng.choice([0.0, 0.01, 0.3, 1.7], n)
+    projection = basis_module._projection(modes, basis)
+    left = projection["inverse_mass"] @ projection["end"]
+    control = left[None, :, None] * basis_module._basis(modes, station, 1, basis)[:, None, :]
+    inverse_mass = projection["inverse_mass"]
+    base = inverse_mass @ projection["elastic"] / LAMBDA1_4
+    axial = inverse_mass @ projection["axial"] / LAMBDA1_4
+    full = base[None] + thrust[:, None, None] * (
+        axial[None] + gain[:, None, None] * (control / LAMBDA1_4))
+    expected_f = basis_module._reduce(full, modes, basis)
+    shape = matrices.longitudinal_force_shape(projection["nodes"], sigma)
+    products = projection["slope_products"]
+    quadrature = (shape[:, None, :] @ products.reshape(products.shape[0], -1)).reshape(
+        n, *products.shape[1:])
+    loads = inverse_mass @ (np.outer(projection["end"], projection["end_slope"])[None]
+                            - quadrature) + gain[:, None, None] * control
+    expected_g = basis_module._reduce(thrust[:, None, None] * loads / LAMBDA1_4, modes, basis)
+    for limit in (matrices._CACHED_LOADS_BYTES, 0):  # cached, then computed and not kept
+        monkeypatch.setattr(matrices, "_CACHED_LOADS_BYTES", limit)
+        for _ in range(2):
+            f = constant_thrust_matrix(modes, thrust, gain, station, basis=basis)
+            g = pulsating_thrust_matrix(modes, thrust, gain, station, sigma, basis=basis)
+            assert f.tobytes() == expected_f.tobytes()
+            assert g.tobytes() == expected_g.tobytes()
+            assert f.flags.c_contiguous and g.flags.c_contiguous

@@ -240,8 +240,18 @@ def shear_function(modes: int, xi: np.ndarray, derivative: int = 0) -> np.ndarra
 
 def _reduce(full: np.ndarray, modes: int, basis: str = BASIS_FREE_FREE) -> np.ndarray:
     """Drop q_A and reorder (q_A, q_B, q1..qN[, qS]) -> (q1..qN[, qS], q_B), last two axes."""
+    rows, columns = _reduce_order(modes, basis)
+    return full[..., rows, columns]
+
+
+@lru_cache(maxsize=64)
+def _reduce_order(modes: int, basis: str) -> tuple[np.ndarray, np.ndarray]:
+    """The row and column indices of :func:`_reduce` (read-only)."""
     order = np.r_[2 : coordinate_count(modes, basis) + 1, 1]
-    return full[..., order[:, None], order[None, :]]
+    rows, columns = order[:, None], order[None, :]
+    rows.flags.writeable = False
+    columns.flags.writeable = False
+    return rows, columns
 
 
 def _check_modes(modes: int) -> int:

@@ -10,6 +10,7 @@ E. Beal, "Dynamic stability of a flexible missile under constant and pulsating t
 from __future__ import annotations
 
 from functools import lru_cache
+from typing import Any
 
 import numpy as np
 
@@ -36,13 +37,50 @@ def _control_term(modes: int, sensor_station: np.ndarray,
     From the gimbal force T Kθ y'(ξ_G) δ(ξ − 1) of Eq. (9), whose Galerkin
     weight b_i(1) takes the delta at the end with full weight as Eq. (18) does.
     """
-    projection = _projection(modes, basis)
-    left = projection["inverse_mass"] @ projection["end"]
-    # b'(ξ_G) at each distinct station only (a sweep's station is mostly one
+    # b'(ξG) at each distinct station only (a sweep's station is mostly one
     # fixed value: 750 identical mode evaluations a chunk were 0.5 us a point)
     stations, inverse = _distinct_rows(np.atleast_1d(np.asarray(sensor_station, dtype=float)))
-    right = _basis(modes, stations[:, 0], 1, basis)[inverse]
-    return left[None, :, None] * right[:, None, :]
+    return _cached_rows(_station_products, modes, basis, stations)[inverse]
+
+
+def _cached_rows(function: Any, modes: int, basis: str, rows: np.ndarray) -> np.ndarray:
+    """``function(modes, basis, rows.tobytes())``, from its ``lru_cache`` for small ``rows``.
+
+    Batches of rows whose (k, m+1, m+1) output exceeds ``_CACHED_LOADS_BYTES``
+    are computed, not kept.
+    """
+    size = _projection(modes, basis)["inverse_mass"].shape[0]
+    cached = rows.shape[0] * size * size * 8 <= _CACHED_LOADS_BYTES
+    compute = function if cached else function.__wrapped__
+    result: np.ndarray = compute(modes, basis, rows.tobytes())
+    return result
+
+
+# the fixed parameters' products, per distinct station set: the set-up every
+# call paid (a finalize probe round is 14-18 calls; 0.2 ms each for the mode
+# evaluations at the station); pure, lru_cache is thread-safe
+@lru_cache(maxsize=64)
+def _station_products(modes: int, basis: str, stations: bytes) -> np.ndarray:
+    """M⁻¹ b(1) b'(ξ_G)ᵀ at distinct stations (the bytes of a float64 array, shape (k, 1)).
+
+    Read-only, shape (k, m+1, m+1), full basis order (q_A, q_B, q1..).
+    """
+    projection = _projection(modes, basis)
+    left = projection["inverse_mass"] @ projection["end"]
+    right = _basis(modes, np.frombuffer(stations, dtype=np.float64), 1, basis)
+    products = left[None, :, None] * right[:, None, :]
+    products.flags.writeable = False
+    return products
+
+
+@lru_cache(maxsize=64)
+def _reduced_control(modes: int, basis: str, stations: bytes) -> np.ndarray:
+    """:func:`_station_products` / λ1⁴ without q_A, reordered as F (read-only)."""
+    table = np.frombuffer(stations, dtype=np.float64).reshape(-1, 1)
+    control = _reduce(_cached_rows(_station_products, modes, basis, table) / LAMBDA1_4,
+                      modes, basis)
+    control.flags.writeable = False
+    return control
 
 
 def _distinct_rows(*columns: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -149,21 +187,23 @@ def constant_thrust_matrix(
         np.atleast_1d(np.asarray(control_gain, dtype=float)),
         np.atleast_1d(np.asarray(sensor_station, dtype=float)),
     )
+    # reordered before the elementwise products, not after: the same operations
+    # on the same values (so the same bits), on (N+1)² entries instead of (N+2)²
     base, axial = _constant_parts(modes, basis)
-    control = _control_term(modes, sensor_station, basis) / LAMBDA1_4
-    full = base[None] + thrust[:, None, None] * (
+    stations, inverse = _distinct_rows(sensor_station)
+    control = _cached_rows(_reduced_control, modes, basis, stations)[inverse]
+    return base[None] + thrust[:, None, None] * (
         axial[None] + control_gain[:, None, None] * control
     )
-    return _reduce(full, modes, basis)
 
 
 @lru_cache(maxsize=64)
 def _constant_parts(modes: int, basis: str) -> tuple[np.ndarray, np.ndarray]:
-    """M⁻¹ E / λ1⁴ and M⁻¹ A / λ1⁴ of :func:`constant_thrust_matrix` (read-only)."""
+    """M⁻¹ E / λ1⁴ and M⁻¹ A / λ1⁴ of :func:`constant_thrust_matrix`, reduced (read-only)."""
     projection = _projection(modes, basis)
     inverse_mass = projection["inverse_mass"]
-    base = inverse_mass @ projection["elastic"] / LAMBDA1_4
-    axial = inverse_mass @ projection["axial"] / LAMBDA1_4
+    base = _reduce(inverse_mass @ projection["elastic"] / LAMBDA1_4, modes, basis)
+    axial = _reduce(inverse_mass @ projection["axial"] / LAMBDA1_4, modes, basis)
     base.flags.writeable = False
     axial.flags.writeable = False
     return base, axial
@@ -266,14 +306,12 @@ def pulsating_thrust_matrix(
     # G / T̄0 depends on (σ̄, Kθ, ξ_G) alone: a chart's chunk has a few hundred
     # distinct σ̄ for 750 points, and every chunk of a sweep the same ones
     rows, inverse = _distinct_rows(frequency_ratio, control_gain, sensor_station)
-    size = _projection(modes, basis)["inverse_mass"].shape[0]
-    # only batches of loads up to 1 MB are kept (16 MB for the whole cache)
-    cached = rows.shape[0] * size * size * 8 <= _CACHED_LOADS_BYTES
-    compute = _pulsating_loads if cached else _pulsating_loads.__wrapped__
-    loads = compute(modes, basis, rows.tobytes())
+    # only batches of loads up to 1 MB are kept (16 MB for the whole cache);
+    # the loads come reordered (elementwise products after the reordering:
+    # the same bits)
+    loads = _cached_rows(_pulsating_loads, modes, basis, rows)
     with np.errstate(invalid="ignore", over="ignore"):
-        full = thrust[:, None, None] * loads[inverse] / LAMBDA1_4
-    return _reduce(full, modes, basis)
+        return thrust[:, None, None] * loads[inverse] / LAMBDA1_4
 
 
 _CACHED_LOADS_BYTES = 2**20
@@ -288,7 +326,8 @@ def _pulsating_loads(modes: int, basis: str, rows: bytes) -> np.ndarray:
     """M⁻¹ (B + Kθ C) of :func:`pulsating_thrust_matrix` at distinct rows (σ̄, Kθ, ξ_G).
 
     ``rows`` is the bytes of a float64 array of shape (k, 3); returns the
-    read-only loads, shape (k, m+1, m+1), in the full basis order (q_A, q_B, q1..).
+    read-only loads, shape (k, m, m), without q_A and reordered as G
+    (q1..qN[, q_S], q_B).
     """
     table = np.frombuffer(rows, dtype=np.float64).reshape(-1, 3)
     frequency_ratio, control_gain, sensor_station = table[:, 0], table[:, 1], table[:, 2]
@@ -310,5 +349,6 @@ def _pulsating_loads(modes: int, basis: str, rows: bytes) -> np.ndarray:
         loads = projection["inverse_mass"] @ axial + control_gain[:, None, None] * (
             _control_term(modes, sensor_station, basis)
         )
+    loads = _reduce(loads, modes, basis)
     loads.flags.writeable = False
     return loads
