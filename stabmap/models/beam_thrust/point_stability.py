@@ -95,7 +95,8 @@ def _floquet_method(mean: np.ndarray, amplitude: np.ndarray, frequency: np.ndarr
         steps = _floquet_steps(mean, amplitude, frequency, solver)
     stiffness = cosine_stiffness(mean, amplitude, frequency)
     result = floquet_even(stiffness, period, steps)
-    z, z_error, growth = result.z.copy(), result.z_error.copy(), result.growth_rate.copy()
+    # the result's own fresh arrays, updated in place below (no other reference)
+    z, z_error, growth = result.z, result.z_error, result.growth_rate
     block = result.block
     assert block is not None  # floquet_even always returns it
     # points whose error estimate is too large (strong modulation near a
