@@ -23,10 +23,10 @@ Pure: no file I/O, no case loader.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
-from functools import cached_property, lru_cache
-from typing import Annotated, Any
+from functools import cached_property, lru_cache, wraps
+from typing import Annotated, Any, TypeVar
 
 import numpy as np
 import pydantic
@@ -46,6 +46,7 @@ from stabmap.numerics.beam_elements import (
     refined_mesh,
 )
 from stabmap.numerics.beam_modes import free_free_eigenvalues
+from stabmap.numerics.threads import single_thread
 
 LAMBDA1 = float(free_free_eigenvalues(1)[0])
 LAMBDA1_4 = LAMBDA1**4
@@ -245,13 +246,15 @@ class StructureModel:
 
     def free_free_modes(self, count: int) -> tuple[np.ndarray, np.ndarray]:
         """Lowest ``count`` elastic modes: ω² [rad²/s²] (count,), shapes (d, count), φᵀMφ = I."""
-        return beam_free_free_modes(self.beam, count, self.rigid_modes())
+        with single_thread():  # LAPACK's eigensolver on two threads: other bits
+            return beam_free_free_modes(self.beam, count, self.rigid_modes())
 
     def axial_frequencies(self, count: int) -> np.ndarray:
         """Lowest ``count`` free-free longitudinal frequencies ω_L [rad/s] (needs EA)."""
         if self.bar is None:
             raise ValueError("structure.axial_stiffness: needed for longitudinal frequencies")
-        return bar_free_free_frequencies(self.bar, count)
+        with single_thread():
+            return bar_free_free_frequencies(self.bar, count)
 
 
 def _coefficient(structure: Structure, name: str) -> PiecewiseLinear:
@@ -272,6 +275,24 @@ def breakpoints(structure: Structure) -> np.ndarray:
                            [p.station for p in structure.point_masses]])
 
 
+_Result = TypeVar("_Result")
+
+
+def _one_blas_thread(function: Callable[..., _Result]) -> Callable[..., _Result]:
+    """``function`` with BLAS/LAPACK held to one thread, as the grid is.
+
+    The finite-element model is built and projected once, before the grid,
+    outside the engine's limit: on two threads its values depended on the
+    machine's core count and differed in round-off between the console (which
+    starts OpenBLAS with one thread) and the Python API.
+    """
+    @wraps(function)
+    def held(*args: Any) -> _Result:
+        with single_thread():
+            return function(*args)
+    return held
+
+
 def build(structure: Structure, elements: int = DEFAULT_ELEMENTS) -> StructureModel:
     """Assemble the finite-element model and mass properties of ``structure``.
 
@@ -290,6 +311,7 @@ def build(structure: Structure, elements: int = DEFAULT_ELEMENTS) -> StructureMo
 
 
 @lru_cache(maxsize=16)
+@_one_blas_thread
 def _build(text: str, elements: int) -> StructureModel:
     # cached by the JSON text: a Structure holds lists and is not hashable
     structure = Structure.model_validate_json(text)
@@ -499,6 +521,7 @@ def thrust_projection(structure: Structure, modes: int = DEFAULT_MODES,
 
 
 @lru_cache(maxsize=16)
+@_one_blas_thread
 def _thrust_projection(text: str, modes: int, elements: int,
                        enriched: bool) -> ThrustProjection:
     structure = Structure.model_validate_json(text)
@@ -626,6 +649,7 @@ def first_bending_mode(structure: Structure, elements: int = DEFAULT_ELEMENTS) -
 
 
 @lru_cache(maxsize=16)
+@_one_blas_thread
 def _first_bending_mode(text: str, elements: int) -> BendingMode:
     model = build(Structure.model_validate_json(text), elements)
     omega_sq, shapes = model.free_free_modes(1)

@@ -26,6 +26,8 @@ from typing import Any
 
 import numpy as np
 
+from stabmap.numerics.threads import hold_new_libraries
+
 __all__ = [
     "BarMatrices",
     "BeamMatrices",
@@ -46,6 +48,7 @@ def _linalg() -> Any:
     (through the parameter schema) and should not pay scipy's start-up."""
     import scipy.linalg
 
+    hold_new_libraries()  # scipy's own OpenBLAS, loaded now, inside a limit
     return scipy.linalg
 
 

@@ -98,6 +98,19 @@ def single_thread() -> Iterator[None]:
                 _limited.clear()
 
 
+def hold_new_libraries() -> None:
+    """Inside :func:`single_thread`: hold the libraries an import just loaded.
+
+    Called after a lazy import of a compiled library (``scipy.linalg``): the
+    entry scan did not see it, and its first calls inside the limit ran on
+    every core, with other bits than the later ones (a structure's first
+    free-free modes).  Outside a limit it does nothing.
+    """
+    with _lock:
+        if _depth > 0 and len(sys.modules) != _scanned_modules:
+            _limit_new_libraries()
+
+
 # per thread: the thread that raised it (the run's main thread in finalize)
 # splits its batches; worker threads, each already given a share of the
 # points, keep 1 and never start threads of their own on top
