@@ -163,3 +163,31 @@ def test_a_run_is_the_same_on_both_routes(tmp_path: Path) -> None:
         assert sorted(first) == sorted(second)
         for name in first:
             np.testing.assert_array_equal(first[name][()], second[name][()], name)
+
+
+def test_blas_threads_do_not_depend_on_how_the_options_are_spelled(tmp_path: Path) -> None:
+    """``--jobs 1`` runs on the fast path, ``-j1`` is handed to typer: both are
+    one console command line and give the same numbers.  A structure case's
+    finite-element set-up runs BLAS outside ``single_thread``, so the console
+    must hold OpenBLAS to one thread on both routes (it did on the fast path
+    only: 3664 of 3666 ``omega_sq_real`` differed, by up to 0.12)."""
+    import os
+
+    import h5py
+
+    case = Path(__file__).parents[2] / "configs" / "sounding_rocket_frequencies.yaml"
+    environment = {key: value for key, value in os.environ.items()
+                   if key != "OPENBLAS_NUM_THREADS"}
+    spellings = (["--jobs", "1"], ["-j1"])
+    assert parse_run(["run", str(case), *spellings[0]]) is not None
+    assert parse_run(["run", str(case), *spellings[1]]) is None
+    for index, jobs in enumerate(spellings):
+        process = subprocess.run(
+            [sys.executable, "-c", ROUTES[0], "run", str(case), "--no-plot", "-q", *jobs,
+             "-o", str(tmp_path / f"run{index}.h5")],
+            cwd=tmp_path, capture_output=True, text=True, env=environment)
+        assert process.returncode == 0, process.stderr
+    with h5py.File(tmp_path / "run0.h5") as first, h5py.File(tmp_path / "run1.h5") as second:
+        assert sorted(first) == sorted(second)
+        for name in first:
+            np.testing.assert_array_equal(first[name][()], second[name][()], name)
