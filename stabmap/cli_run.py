@@ -513,13 +513,6 @@ def without_pydantic_plugins() -> None:
 
 def main() -> None:
     """The ``stabmap`` command: a plain ``run`` here, everything else by typer."""
-    options = parse_run(sys.argv[1:])
-    if options is None:
-        from stabmap.cli import app
-
-        app()
-        return
-    without_pydantic_plugins()  # as the typer app's callback does
     # Before numpy is imported: OpenBLAS starts a thread per further core at
     # load (import numpy 140 instead of 200 ms of CPU, that thread's spinning
     # included).  The grid and finalize evaluate with BLAS held to one thread
@@ -528,8 +521,17 @@ def main() -> None:
     # (models/structure.py: build) ran outside that limit on every core:
     # configs/sounding_rocket_frequencies.yaml took 8-9 s of CPU, now 4 s, its
     # numbers changed in round-off (1e-7 relative) and are now the same on
-    # every machine, whatever its cores.  A value in the environment wins.
+    # every machine, whatever its cores.  Set before the route is chosen, so
+    # that a command line typer parses (``-j1``) computes what its plain
+    # spelling (``--jobs 1``) does.  A value in the environment wins.
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+    options = parse_run(sys.argv[1:])
+    if options is None:
+        from stabmap.cli import app
+
+        app()
+        return
+    without_pydantic_plugins()  # as the typer app's callback does
     stage = Stage()
     try:
         with collector_paused():
