@@ -191,3 +191,24 @@ def test_blas_threads_do_not_depend_on_how_the_options_are_spelled(tmp_path: Pat
         assert sorted(first) == sorted(second)
         for name in first:
             np.testing.assert_array_equal(first[name][()], second[name][()], name)
+
+
+def test_a_shell_completion_request_is_typers_on_both_routes(tmp_path: Path) -> None:
+    """With click's completion variable set (``_STABMAP_COMPLETE``) typer answers
+    the completion request and runs nothing; the fast path ran the case."""
+    import os
+
+    script = Path(sys.executable).parent / "stabmap"
+    if not script.exists():
+        pytest.skip("no console script next to this interpreter")
+    (tmp_path / "case.yaml").write_text(CASE)
+    environment = {**os.environ, "_STABMAP_COMPLETE": "bash_complete",
+                   "COMP_WORDS": "stabmap run ", "COMP_CWORD": "2"}
+    answers = []
+    for extra in ([], ["--no-plot"]):  # the fast path's line, one typer parses (repeated)
+        process = subprocess.run([str(script), "run", "case.yaml", "--no-plot", *extra],
+                                 cwd=tmp_path, capture_output=True, text=True,
+                                 env=environment)
+        answers.append((process.returncode, process.stdout, process.stderr))
+    assert answers[0] == answers[1]
+    assert not (tmp_path / "one.h5").exists()
