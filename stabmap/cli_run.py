@@ -511,6 +511,15 @@ def without_pydantic_plugins() -> None:
     sys.modules[PYDANTIC_LOADER] = stand_in
 
 
+def completion_requested() -> bool:
+    """Whether click's shell-completion variable is set (``_STABMAP_COMPLETE``
+    for the console script; click derives it from the program name, so any
+    ``_..._COMPLETE``): typer answers such a request instead of running the
+    command line, so the fast path hands it over."""
+    return any(name.startswith("_") and name.endswith("_COMPLETE") and value
+               for name, value in os.environ.items())
+
+
 def main() -> None:
     """The ``stabmap`` command: a plain ``run`` here, everything else by typer."""
     # Before numpy is imported: OpenBLAS starts a thread per further core at
@@ -525,7 +534,7 @@ def main() -> None:
     # that a command line typer parses (``-j1``) computes what its plain
     # spelling (``--jobs 1``) does.  A value in the environment wins.
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
-    options = parse_run(sys.argv[1:])
+    options = None if completion_requested() else parse_run(sys.argv[1:])
     if options is None:
         from stabmap.cli import app
 
