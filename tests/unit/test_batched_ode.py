@@ -233,3 +233,32 @@ def test_dop853_tableau_is_scipy_s_without_importing_scipy_integrate():
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                           check=True)
     assert done.stdout.strip() == "[]"
+
+
+@pytest.mark.parametrize("text", [
+    "from ._tables import A, B, C, D, E3, E5\n",  # a relative import (another layout)
+    "import numpy as np\nN_STAGES = 12\n",  # a file without the tableau's names
+])
+def test_dop853_tableau_of_another_scipy_layout_is_scipy_s_import(tmp_path, monkeypatch, text):
+    """A coefficient file that does not run alone, or lacks the names the
+    integrators read, falls back to scipy's own import (the same arrays), not
+    an ImportError naming a stabmap module or an AttributeError at import."""
+    import importlib.util
+
+    from scipy.integrate._ivp import dop853_coefficients as theirs
+
+    from stabmap.numerics import dop853_tableau
+
+    fake = tmp_path / "scipy"
+    (fake / "integrate" / "_ivp").mkdir(parents=True)
+    (fake / "__init__.py").write_text("")
+    (fake / "integrate" / "_ivp" / "dop853_coefficients.py").write_text(text)
+    real_find_spec = importlib.util.find_spec
+
+    def find_spec(name, *args, **kwargs):
+        if name == "scipy":
+            return importlib.util.spec_from_file_location("scipy", fake / "__init__.py")
+        return real_find_spec(name, *args, **kwargs)
+
+    monkeypatch.setattr(importlib.util, "find_spec", find_spec)
+    assert dop853_tableau._load() is theirs
