@@ -535,3 +535,25 @@ def test_pulsating_matrix_of_repeated_rows_is_bitwise_each_point_alone(
         assert alone.tobytes() == batch[k:k + 1].tobytes()
     monkeypatch.setattr(matrices, "_CACHED_LOADS_BYTES", 0)  # computed, not kept
     assert pulsating_thrust_matrix(3, thrust, gain, station, sigma).tobytes() == batch.tobytes()
+
+
+def test_pulsating_point_with_an_unbounded_error_estimate_is_not_ok():
+    """A point whose roots overflow (thrust_ratio 1e308, Hill's method: |Z| and the
+    error estimate inf) is recorded in ``status``: ``inf <= max_z_error * inf``
+    passed the convergence test and the point came out status 0, stable, with a
+    NaN growth rate, margin and indicator."""
+    from stabmap.models.beam_thrust.point_stability import evaluate_points
+    from stabmap.models.beam_thrust.pulsating_options import PulsatingOptions
+
+    points = {"thrust": np.array([10.0, 10.0]), "control_gain": np.array([1.0, 1.0]),
+              "sensor_station": np.array([1.0, 1.0]), "thrust_ratio": np.array([1e308, 0.1]),
+              "forcing_frequency": np.array([1.0, 1.0]),
+              "longitudinal_frequency": np.array([100.0, 100.0]), "modes": np.array([1, 1])}
+    with np.errstate(all="ignore"):
+        outputs = evaluate_points(points, PulsatingOptions(method="hill"))
+    assert outputs["status"][0] != 0
+    ok = outputs["status"] == 0
+    assert ok[1]
+    for name in ("growth_rate", "stability_margin", "z_error", "edge_indicator",
+                 "max_multiplier"):
+        assert np.isfinite(outputs[name][ok]).all(), name
