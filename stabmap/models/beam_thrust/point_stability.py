@@ -258,7 +258,9 @@ def evaluate_points(points: Mapping[str, np.ndarray], solver: PulsatingOptions
         largest[index] = np.exp(growth[index] * result.period)
         # relative to max|Z|: deep inside a region |Z| is large and so is
         # its absolute error, without doubt about the classification
-        converged = result.z_error <= solver.max_z_error * classes.scale
+        # (an unbounded estimate or roots, inf <= inf, is no convergence)
+        converged = ((result.z_error <= solver.max_z_error * classes.scale)
+                     & np.isfinite(result.z_error) & np.isfinite(classes.scale))
         status[index[~converged]] = STATUS_NOT_CONVERGED
     return {
         "growth_rate": growth,
