@@ -599,6 +599,23 @@ static int eigenvalues(double *a, const int64_t n, double *wr, double *wi)
 }
 #undef ENTRY
 
+/* Eigenvalues of one m x m block (row-major) into out, m (real, imaginary)
+ * pairs, through the 1-based work matrix a ((m+1)^2) and wr, wi (m+1 each).
+ * Returns eigenvalues()'s status. */
+static int block_eigenvalues(const double *block, const int64_t m, double *a, double *wr,
+                             double *wi, double *out)
+{
+    for (int64_t i = 0; i < m; ++i)
+        for (int64_t j = 0; j < m; ++j)
+            a[(i + 1) * (m + 1) + j + 1] = block[i * m + j];
+    const int status = eigenvalues(a, m, wr, wi);
+    for (int64_t i = 0; i < m; ++i) {
+        out[2 * i] = wr[i + 1];
+        out[2 * i + 1] = wi[i + 1];
+    }
+    return status;
+}
+
 /* Eigenvalues of every matrix of blocks (count, m x m, row-major) into
  * values (count, m) of (real, imaginary) pairs.  Returns the number of
  * matrices whose iteration did not converge (their values NaN), or -1 if
@@ -612,19 +629,9 @@ EXPORT int64_t stabmap_eigenvalues(int64_t count, int64_t m, const double *block
         return -1;
     double *wr = a + (n + 1) * (n + 1), *wi = wr + (n + 1);
     int64_t failed = 0;
-    for (int64_t p = 0; p < count; ++p) {
-        const double *block = blocks + p * m * m;
-        for (int64_t i = 0; i < m; ++i)
-            for (int64_t j = 0; j < m; ++j)
-                a[(i + 1) * (n + 1) + j + 1] = block[i * m + j];
-        if (eigenvalues(a, n, wr, wi) != 0)
+    for (int64_t p = 0; p < count; ++p)
+        if (block_eigenvalues(blocks + p * m * m, n, a, wr, wi, values + 2 * p * m) != 0)
             ++failed;
-        double *out = values + 2 * p * m;
-        for (int64_t i = 0; i < m; ++i) {
-            out[2 * i] = wr[i + 1];
-            out[2 * i + 1] = wi[i + 1];
-        }
-    }
     free(a);
     return failed;
 }
@@ -706,16 +713,8 @@ EXPORT int64_t stabmap_floquet_even(int64_t n, int64_t m, const int64_t *order,
             extrapolated[e] = fine[e] + difference / 15.0;
         }
         error[p] = largest / 15.0;
-        for (int64_t i = 0; i < m; ++i)
-            for (int64_t j = 0; j < m; ++j)
-                a[(i + 1) * (m + 1) + j + 1] = extrapolated[i * m + j];
-        if (eigenvalues(a, m, wr, wi) != 0)
+        if (block_eigenvalues(extrapolated, m, a, wr, wi, values + 2 * p * m) != 0)
             ++failed;
-        double *out = values + 2 * p * m;
-        for (int64_t i = 0; i < m; ++i) {
-            out[2 * i] = wr[i + 1];
-            out[2 * i + 1] = wi[i + 1];
-        }
     }
 done:
     free(lu);
