@@ -39,6 +39,7 @@ __all__ = [
     "bar_free_free_frequencies",
     "beam_free_free_modes",
     "load_fraction_ahead",
+    "load_linear_algebra",
     "refined_mesh",
     "refine_until_converged",
 ]
@@ -50,6 +51,16 @@ def _linalg() -> Any:
 
     hold_new_libraries()  # scipy's own OpenBLAS, loaded now, inside a limit
     return scipy.linalg
+
+
+def load_linear_algebra() -> None:
+    """Import the eigensolver's library now (scipy.linalg), not at first use.
+
+    For a caller about to start threads that will need it: loaded by two
+    threads at once inside the one-thread BLAS limit, scipy's OpenBLAS kept
+    two threads (docs/reliability.md, section 3).
+    """
+    _linalg()
 
 
 #: Gauss-Legendre points per element: exact to polynomial degree 7 (see module notes).

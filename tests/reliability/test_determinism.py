@@ -6,12 +6,16 @@ named dims and coords, and it converts to a pandas DataFrame.
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
 from pathlib import Path
 
 import h5py
 import numpy as np
 import pytest
 import xarray
+import yaml
 from typer.testing import CliRunner
 
 from stabmap.cli import app
@@ -40,9 +44,15 @@ RUNS = {
 def _data(path: Path) -> dict[str, tuple[str, tuple[int, ...], bytes]]:
     """Every dataset's dtype, shape and raw bytes: bit-for-bit identity."""
     with h5py.File(path, "r") as handle:
-        return {name: (str(handle[name].dtype), handle[name].shape,
-                       np.ascontiguousarray(handle[name][()]).tobytes())
+        return {name: (str(handle[name].dtype), handle[name].shape, _bytes(handle[name][()]))
                 for name in handle}
+
+
+def _bytes(value: np.ndarray) -> bytes:
+    # strings (object arrays) by their text: their raw bytes are pointers
+    if value.dtype.kind == "O":
+        return repr(value.tolist()).encode()
+    return np.ascontiguousarray(value).tobytes()
 
 
 @pytest.fixture(scope="module")
@@ -105,3 +115,31 @@ def test_xarray_opens_with_named_dims_and_coords(outputs: dict[str, Path]) -> No
         assert len(spectrum) == 63 * 3 * 4
         whole = dataset.to_dataframe()  # every variable, broadcast over all dims
         assert len(whole) == 63 * 3 * 4 * 2
+
+
+STRUCTURE_ROOT = Path(__file__).resolve().parents[2]
+API_RUN = "import sys, stabmap; stabmap.run(sys.argv[1], output=sys.argv[2])"
+
+
+def test_a_structure_case_through_the_api_is_the_console_run(tmp_path: Path) -> None:
+    """A pulsating structure case in a fresh process through ``stabmap.run``
+    gives the console's bytes.  The API's two grid threads first imported
+    scipy.linalg at once, inside the one-thread BLAS limit; scipy's OpenBLAS
+    kept two threads and the structure's modes moved by 3e-10, the stability
+    margin by up to 1.6e-3 (the console starts OpenBLAS with one thread)."""
+    case = yaml.safe_load((STRUCTURE_ROOT / "configs" / "sounding_rocket_pulsating.yaml")
+                          .read_text())
+    case["sweep"] = {"thrust": {"start": 1.0e5, "stop": 1.1e6, "num": 2},
+                     "forcing_frequency": {"start": 0.5, "stop": 45.0, "num": 12}}
+    case.pop("output")
+    case_file = tmp_path / "structure.yaml"
+    case_file.write_text(yaml.safe_dump(case))
+    environment = {name: value for name, value in os.environ.items()
+                   if not name.endswith("_NUM_THREADS")}
+    console, api = tmp_path / "console.h5", tmp_path / "api.h5"
+    subprocess.run([sys.executable, "-m", "stabmap", "run", str(case_file), "-o",
+                    str(console), "--jobs", "2", "--no-plot", "--quiet"], check=True,
+                   env=environment, cwd=tmp_path)
+    subprocess.run([sys.executable, "-c", API_RUN, str(case_file), str(api)], check=True,
+                   env=environment, cwd=tmp_path)
+    assert _data(api) == _data(console)

@@ -11,6 +11,7 @@ from stabmap.models.base import (
     Parameter,
 )
 from stabmap.models.structure import DEFAULT_MODES, Structure
+from stabmap.numerics.beam_elements import load_linear_algebra
 from stabmap.numerics.beam_modes import (
     free_free_eigenvalues,
 )
@@ -107,4 +108,8 @@ def prepare(fixed: dict[str, Any]) -> dict[str, Any]:
     if fixed.get("basis", "free-free") != "free-free":
         raise ValueError("parameters.basis: a structure has its own basis (its free-free "
                          "modes and an end-shear function); expected no basis")
+    # scipy.linalg (the structure's eigensolver) loaded here, in the run's main
+    # thread: first imported by two grid threads at once, its OpenBLAS stayed on
+    # two threads under the one-thread limit and the modes moved by 3e-10
+    load_linear_algebra()
     return fixed
