@@ -524,15 +524,11 @@ def main() -> None:
     """The ``stabmap`` command: a plain ``run`` here, everything else by typer."""
     # Before numpy is imported: OpenBLAS starts a thread per further core at
     # load (import numpy 140 instead of 200 ms of CPU, that thread's spinning
-    # included).  The grid and finalize evaluate with BLAS held to one thread
-    # anyway (numerics/threads.py: single_thread), bitwise as before
-    # (tests/cli/test_fast_path.py).  A structure's finite-element set-up
-    # (models/structure.py: build) ran outside that limit on every core:
-    # configs/sounding_rocket_frequencies.yaml took 8-9 s of CPU, now 4 s, its
-    # numbers changed in round-off (1e-7 relative) and are now the same on
-    # every machine, whatever its cores.  Set before the route is chosen, so
-    # that a command line typer parses (``-j1``) computes what its plain
-    # spelling (``--jobs 1``) does.  A value in the environment wins.
+    # included).  Every computation runs with BLAS held to one thread anyway
+    # (numerics/threads.py: single_thread), so the numbers do not change.  Set
+    # before the route is chosen, so that a command line typer parses (``-j1``)
+    # starts as its plain spelling (``--jobs 1``) does.  A value in the
+    # environment wins.
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     options = None if completion_requested() else parse_run(sys.argv[1:])
     if options is None:

@@ -23,10 +23,10 @@ Pure: no file I/O, no case loader.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from dataclasses import dataclass
-from functools import cached_property, lru_cache, wraps
-from typing import Annotated, Any, TypeVar
+from functools import cached_property, lru_cache
+from typing import Annotated, Any
 
 import numpy as np
 import pydantic
@@ -46,7 +46,7 @@ from stabmap.numerics.beam_elements import (
     refined_mesh,
 )
 from stabmap.numerics.beam_modes import free_free_eigenvalues
-from stabmap.numerics.threads import single_thread
+from stabmap.numerics.threads import one_blas_thread, single_thread
 
 LAMBDA1 = float(free_free_eigenvalues(1)[0])
 LAMBDA1_4 = LAMBDA1**4
@@ -275,24 +275,6 @@ def breakpoints(structure: Structure) -> np.ndarray:
                            [p.station for p in structure.point_masses]])
 
 
-_Result = TypeVar("_Result")
-
-
-def _one_blas_thread(function: Callable[..., _Result]) -> Callable[..., _Result]:
-    """``function`` with BLAS/LAPACK held to one thread, as the grid is.
-
-    The finite-element model is built and projected once, before the grid,
-    outside the engine's limit: on two threads its values depended on the
-    machine's core count and differed in round-off between the console (which
-    starts OpenBLAS with one thread) and the Python API.
-    """
-    @wraps(function)
-    def held(*args: Any) -> _Result:
-        with single_thread():
-            return function(*args)
-    return held
-
-
 def build(structure: Structure, elements: int = DEFAULT_ELEMENTS) -> StructureModel:
     """Assemble the finite-element model and mass properties of ``structure``.
 
@@ -311,7 +293,7 @@ def build(structure: Structure, elements: int = DEFAULT_ELEMENTS) -> StructureMo
 
 
 @lru_cache(maxsize=16)
-@_one_blas_thread
+@one_blas_thread
 def _build(text: str, elements: int) -> StructureModel:
     # cached by the JSON text: a Structure holds lists and is not hashable
     structure = Structure.model_validate_json(text)
@@ -521,7 +503,7 @@ def thrust_projection(structure: Structure, modes: int = DEFAULT_MODES,
 
 
 @lru_cache(maxsize=16)
-@_one_blas_thread
+@one_blas_thread
 def _thrust_projection(text: str, modes: int, elements: int,
                        enriched: bool) -> ThrustProjection:
     structure = Structure.model_validate_json(text)
@@ -649,7 +631,7 @@ def first_bending_mode(structure: Structure, elements: int = DEFAULT_ELEMENTS) -
 
 
 @lru_cache(maxsize=16)
-@_one_blas_thread
+@one_blas_thread
 def _first_bending_mode(text: str, elements: int) -> BendingMode:
     model = build(Structure.model_validate_json(text), elements)
     omega_sq, shapes = model.free_free_modes(1)

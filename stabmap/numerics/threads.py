@@ -20,10 +20,11 @@ from __future__ import annotations
 import os
 import sys
 import threading
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
+from functools import wraps
 from importlib.machinery import EXTENSION_SUFFIXES
-from typing import Any
+from typing import Any, TypeVar
 
 from threadpoolctl import ThreadpoolController
 
@@ -96,6 +97,23 @@ def single_thread() -> Iterator[None]:
                 while _limiters:  # the last held first
                     _limiters.pop().restore_original_limits()
                 _limited.clear()
+
+
+_Result = TypeVar("_Result")
+
+
+def one_blas_thread(function: Callable[..., _Result]) -> Callable[..., _Result]:
+    """``function`` run inside :func:`single_thread` (a decorator).
+
+    For work done once outside the engine's limit whose bits must not depend
+    on the machine's cores or on the route (console or Python API): a
+    structure's finite-element model and its projections.
+    """
+    @wraps(function)
+    def held(*args: Any) -> _Result:
+        with single_thread():
+            return function(*args)
+    return held
 
 
 def hold_new_libraries() -> None:
