@@ -599,3 +599,45 @@ def test_pulsating_point_with_an_unbounded_error_estimate_is_not_ok():
     for name in ("growth_rate", "stability_margin", "z_error", "edge_indicator",
                  "max_multiplier"):
         assert np.isfinite(outputs[name][ok]).all(), name
+
+
+PULSATING_CHART = """\
+model: beam-thrust
+analysis: pulsating
+parameters: {modes: 2, control_gain: 1.0, sensor_station: 0.5, thrust_ratio: 0.1,
+             longitudinal_frequency: 100.0}
+sweep:
+  thrust: {start: 2.0, stop: 20.0, num: 3}
+  forcing_frequency: {start: 0.5, stop: 4.0, num: 24}
+solver: {method: floquet}
+"""
+
+
+def test_pulsating_critical_thrust_runs_on_a_worker_during_the_grid(tmp_path, monkeypatch):
+    """The critical-thrust attribute is an early task: with two jobs it is not
+    computed in finalize's thread, and its bits are those of finalize's own call
+    (one job) and of ``critical_thrust`` itself."""
+    import threading
+
+    from stabmap.case import load_case_text
+    from stabmap.models.beam_thrust import loci, pulsating
+    from stabmap.sweep.engine import Engine
+
+    calls: list[str] = []
+
+    def counted(*args, **kwargs):
+        calls.append(threading.current_thread().name)
+        return loci.critical_thrust(*args, **kwargs)
+
+    monkeypatch.setattr(pulsating, "critical_thrust", counted)
+    values = {}
+    for jobs in (1, 2):
+        calls.clear()
+        case = load_case_text(PULSATING_CHART, "chart.yaml")
+        result = Engine(case, jobs=jobs).run(tmp_path / f"chart{jobs}.h5")
+        values[jobs] = result.attributes["critical_thrust"]
+        main_calls = [name for name in calls if name == threading.main_thread().name]
+        assert len(main_calls) == (1 if jobs == 1 else 0)
+    expected = loci.critical_thrust(2, 1.0, 0.5)
+    assert np.float64(values[1]).tobytes() == np.float64(expected).tobytes()
+    assert np.float64(values[2]).tobytes() == np.float64(expected).tobytes()

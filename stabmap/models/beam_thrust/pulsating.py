@@ -35,8 +35,10 @@ from stabmap.models.base import (
     STATUS_OK,
     Analysis,
     Coordinate,
+    EarlyTask,
     Finalized,
     Variable,
+    run_tasks,
 )
 from stabmap.models.beam_thrust.basis import basis_of
 from stabmap.models.beam_thrust.edges import Probe, locate_intervals
@@ -116,7 +118,9 @@ def _finalize(axes: Mapping[str, np.ndarray], fixed: Mapping[str, Any],
     interval (grid brackets and loci); the intervals assigned to loci; the
     output variables.
     """
-    attributes = _critical_thrust_attribute(fixed)
+    # usually computed on a worker during the grid (early_tasks)
+    critical, = run_tasks(_critical_tasks(fixed), None, getattr(evaluate, "early", None))
+    attributes = dict(critical)
     model = structure_model(fixed)
     if model is not None:
         attributes.update(reference_attributes(model))
@@ -139,6 +143,26 @@ def _finalize(axes: Mapping[str, np.ndarray], fixed: Mapping[str, Any],
                                "Hz" if model is not None else "1")
     finalized.coordinates += axis_coordinates(fixed, axes)
     return finalized
+
+
+_CRITICAL_TASK = "critical_thrust"
+
+
+def _critical_tasks(fixed: Mapping[str, Any]) -> list[EarlyTask]:
+    """The critical-thrust attribute as a task: it depends on the fixed parameters alone."""
+    return [EarlyTask(_CRITICAL_TASK, _critical_thrust_attribute, (dict(fixed),))]
+
+
+def early_tasks(fixed: Mapping[str, Any], axes: Mapping[str, np.ndarray],
+                solver: PulsatingOptions, grid: Mapping[str, np.ndarray], known: np.ndarray,
+                submitted: frozenset[str]) -> list[EarlyTask]:
+    """Finalize work that can run on the workers during the grid (``Analysis.early_tasks``).
+
+    The critical thrust of the constant-thrust system (eight spectrum calls,
+    7-9 ms of finalize's serial part on Fig. 7) needs none of the grid: it is
+    returned before the first chunk.
+    """
+    return [task for task in _critical_tasks(fixed) if task.key not in submitted]
 
 
 def _critical_thrust_attribute(fixed: Mapping[str, Any]) -> dict[str, Any]:
@@ -317,6 +341,7 @@ PULSATING = Analysis(
     finalize_stage="locating edges",
     status_codes=STATUS_CODES,
     check_sweep=check_sweep,
+    early_tasks=early_tasks,
     description=(
         "Floquet stability chart of q'' + (F + gamma cos(Omega tau) G) q = 0 (Beal 1965, "
         "Part II): growth rate, Mettler region type, located edges of every unstable "
