@@ -641,3 +641,38 @@ def test_pulsating_critical_thrust_runs_on_a_worker_during_the_grid(tmp_path, mo
     expected = loci.critical_thrust(2, 1.0, 0.5)
     assert np.float64(values[1]).tobytes() == np.float64(expected).tobytes()
     assert np.float64(values[2]).tobytes() == np.float64(expected).tobytes()
+
+
+@pytest.mark.parametrize("count", [2, 24])
+def test_interval_table_is_bitwise_the_row_by_row_table(count):
+    """All intervals at once give the row-by-row table: loci of each row, widths
+    summed in interval order on shared loci, truncation to ``count``."""
+    from stabmap.models.beam_thrust.loci import Loci, assign_loci
+    from stabmap.models.beam_thrust.pulsating import _interval_table
+
+    generator = np.random.default_rng(3)
+    rows, columns = 6, 5
+    frequency = np.sort(generator.uniform(0.0, 5.0, (rows, columns)), axis=1)
+    frequency[1, 2] = np.nan
+    loci = Loci([f"l{j}" for j in range(columns)], frequency, np.ones(columns, np.int8))
+    lower, upper = [], []
+    for r in range(rows):
+        size = 0 if r == 3 else int(generator.integers(1, 7))
+        lo = np.sort(generator.uniform(0.0, 5.0, size))
+        lower.append(lo)
+        upper.append(lo + generator.uniform(0.0, 0.2, size))
+    table = _interval_table(lower, upper, loci, count)
+    width = np.where(np.isfinite(frequency), 0.0, np.nan)
+    for r in range(rows):
+        k = min(lower[r].size, count)
+        assigned = assign_loci(lower[r], upper[r], frequency[r])
+        np.testing.assert_array_equal(table.lower[r, :k], lower[r][:k])
+        np.testing.assert_array_equal(table.upper[r, :k], upper[r][:k])
+        assert np.isnan(table.lower[r, k:]).all()
+        assert table.locus[r, :k].tolist() == assigned[:k].tolist()
+        assert (table.locus[r, k:] == -1).all()
+        for index, w in zip(assigned, upper[r] - lower[r], strict=True):
+            if index >= 0:
+                width[r, index] += w
+    assert table.locus_width.tobytes() == width.tobytes()
+    assert table.truncated == max(0, max(lo.size for lo in lower) - count)

@@ -282,3 +282,45 @@ def test_no_point_is_probed_twice() -> None:
     assert len(probed) == len(set(probed))
     assert [r.size for r in lower] == [0, 1, 0]
     assert abs(lower[1][0] - narrow[0]) <= 1e-10 and abs(upper[1][0] - narrow[1]) <= 1e-10
+
+
+def _row_by_row_merge(rows, row_parts, lo_parts, hi_parts, gap):  # noqa: ANN001, ANN202
+    """The merge one row at a time (the definition _merge_rows reproduces)."""
+    from stabmap.models.beam_thrust.edges import _merge_intervals
+
+    all_rows, all_lo, all_hi = (np.concatenate(p) for p in (row_parts, lo_parts, hi_parts))
+    merged = [_merge_intervals(all_lo[all_rows == r], all_hi[all_rows == r], gap)
+              for r in range(rows)]
+    return [m[0] for m in merged], [m[1] for m in merged]
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_merged_rows_are_bitwise_the_row_by_row_union(seed: int) -> None:
+    """All rows at once give the row-by-row union bit for bit: overlapping, touching
+    within the gap, equal lower edges, nested intervals, and rows with NaN,
+    reversed or zero edges (those go row by row)."""
+    from stabmap.models.beam_thrust.edges import _merge_rows
+
+    generator = np.random.default_rng(seed)
+    rows, gap = 7, 4e-8
+    parts = []
+    for _ in range(3):
+        count = int(generator.integers(0, 25))
+        row = generator.integers(0, rows, count)
+        lo = np.round(generator.uniform(0.1, 3.0, count), 2)  # ties
+        hi = lo + generator.choice([0.0, gap / 2, 0.01, 0.3], count)
+        parts.append((row, lo, hi))
+    if seed % 2:
+        row, lo, hi = parts[0]
+        if row.size:
+            lo[0], hi[-1] = np.nan, lo[-1] - 0.5  # NaN, reversed
+            hi[len(hi) // 2] = 0.0
+    row_parts, lo_parts, hi_parts = ([p[k] for p in parts] for k in range(3))
+    got = _merge_rows(rows, row_parts, lo_parts, hi_parts, gap)
+    expected = _row_by_row_merge(rows, row_parts, lo_parts, hi_parts, gap)
+    for side in range(2):
+        for mine, theirs in zip(got[side], expected[side], strict=True):
+            assert mine.dtype == theirs.dtype and mine.shape == theirs.shape
+            assert mine.tobytes() == theirs.tobytes()
+    empty = _merge_rows(3, [np.zeros(0, int)], [np.zeros(0)], [np.zeros(0)], gap)
+    assert [a.size for a in empty[0] + empty[1]] == [0] * 6

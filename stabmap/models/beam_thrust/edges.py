@@ -528,18 +528,45 @@ class _NarrowSearch:
 def _merge_rows(rows: int, row_parts: list[np.ndarray], lo_parts: list[np.ndarray],
                 hi_parts: list[np.ndarray], gap: float
                 ) -> tuple[list[np.ndarray], list[np.ndarray]]:
-    """Per row, the union of its intervals (from the grid and from the seeds)."""
+    """Per row, the union of its intervals (from the grid and from the seeds).
+
+    All rows at once: sorted by (row, lower edge), a new interval starts where
+    the lower edge lies beyond the running maximum of the upper edges (within
+    the row) by more than ``gap``.  That is :func:`_merge_intervals`, bit for
+    bit, where every interval is finite with ``lower <= upper`` and
+    ``upper != 0`` (then the union does not depend on the order of equal lower
+    edges); a row with any other interval goes through :func:`_merge_intervals`
+    itself.
+    """
     all_rows = np.concatenate(row_parts) if row_parts else np.zeros(0, int)
     all_lo = np.concatenate(lo_parts) if lo_parts else np.zeros(0)
     all_hi = np.concatenate(hi_parts) if hi_parts else np.zeros(0)
-    lower: list[np.ndarray] = []
-    upper: list[np.ndarray] = []
-    for r in range(rows):
+    if all_rows.size == 0:
+        return [np.zeros(0) for _ in range(rows)], [np.zeros(0) for _ in range(rows)]
+    order = np.lexsort((all_lo, all_rows))
+    row, lo, hi = all_rows[order], all_lo[order], all_hi[order]
+    counts = np.bincount(row, minlength=rows)
+    column = np.arange(row.size) - (np.cumsum(counts) - counts)[row]
+    width = int(counts.max())
+    lower = np.full((rows, width), np.nan)
+    upper = np.full((rows, width), -np.inf)
+    lower[row, column], upper[row, column] = lo, hi
+    valid = np.arange(width)[None, :] < counts[:, None]
+    reach = np.maximum.accumulate(upper, axis=1)
+    new = valid.copy()
+    new[:, 1:] &= lower[:, 1:] > reach[:, :-1] + gap
+    # the last interval of each merged one: the next starts anew or there is none
+    last = valid.copy()
+    last[:, :-1] &= new[:, 1:] | ~valid[:, 1:]
+    merged = new.sum(axis=1)
+    split = np.cumsum(merged)[:-1]
+    merged_lo = np.split(lower[new], split)
+    merged_hi = np.split(reach[last], split)
+    unordered = ~(np.isfinite(lo) & np.isfinite(hi) & (lo <= hi) & (hi != 0.0))
+    for r in np.nonzero(np.bincount(row[unordered], minlength=rows))[0]:
         mine = all_rows == r
-        lo, hi = _merge_intervals(all_lo[mine], all_hi[mine], gap)
-        lower.append(lo)
-        upper.append(hi)
-    return lower, upper
+        merged_lo[r], merged_hi[r] = _merge_intervals(all_lo[mine], all_hi[mine], gap)
+    return merged_lo, merged_hi
 
 
 def _median(values: np.ndarray) -> float:

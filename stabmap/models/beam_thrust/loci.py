@@ -163,12 +163,13 @@ def assign_loci(lower: np.ndarray, upper: np.ndarray, loci: np.ndarray) -> np.nd
     lower, upper
         Interval edges of one row, shape (k,).
     loci
-        Locus abscissae of that row, shape (L,).
+        Locus abscissae of that row, shape (L,), or of each interval's row,
+        shape (k, L).
     """
     if lower.size == 0 or loci.size == 0:
         return np.full(lower.shape, -1, dtype=np.int16)
-    distance = np.maximum(np.maximum(lower[:, None] - loci[None, :],
-                                     loci[None, :] - upper[:, None]), 0.0)
+    loci = loci if loci.ndim == 2 else loci[None, :]
+    distance = np.maximum(np.maximum(lower[:, None] - loci, loci - upper[:, None]), 0.0)
     distance = np.where(np.isfinite(distance), distance, np.inf)
     nearest = np.argmin(distance, axis=1)
     none = ~np.isfinite(distance[np.arange(lower.size), nearest])

@@ -249,22 +249,32 @@ def _row_loci(chart: _Chart, fixed: Mapping[str, Any], solver: PulsatingOptions
 
 def _interval_table(lower: list[np.ndarray], upper: list[np.ndarray], loci: Loci,
                     count: int) -> _IntervalTable:
-    """Pad each row's intervals to ``count`` and sum their widths on the loci."""
+    """Pad each row's intervals to ``count`` and sum their widths on the loci.
+
+    Every interval of every row at once: its locus as :func:`assign_loci` gives
+    it for its row (the same elementwise distances), and the widths added to
+    their loci in the order of the rows and intervals (``np.add.at`` adds
+    repeated indices in order), as row by row.
+    """
     rows = len(lower)
+    sizes = np.asarray([edges.size for edges in lower], dtype=int)
     lo = np.full((rows, count), np.nan)
     hi = np.full((rows, count), np.nan)
     locus_of = np.full((rows, count), -1, dtype=np.int16)
     width = np.where(np.isfinite(loci.frequency), 0.0, np.nan)
-    truncated = 0
-    for r in range(rows):
-        k = min(lower[r].size, count)
-        truncated = max(truncated, lower[r].size - count)
-        lo[r, :k], hi[r, :k] = lower[r][:k], upper[r][:k]
-        assigned = assign_loci(lower[r], upper[r], loci.frequency[r])
-        locus_of[r, :k] = assigned[:k]
-        for index, w in zip(assigned, upper[r] - lower[r], strict=True):
-            if index >= 0:
-                width[r, index] += w
+    truncated = max(0, int((sizes - count).max())) if rows else 0
+    if not sizes.sum():
+        return _IntervalTable(lo, hi, locus_of, width, truncated)
+    row = np.repeat(np.arange(rows), sizes)
+    column = np.arange(row.size) - np.repeat(np.cumsum(sizes) - sizes, sizes)
+    flat_lo, flat_hi = np.concatenate(lower), np.concatenate(upper)
+    assigned = assign_loci(flat_lo, flat_hi, loci.frequency[row])
+    kept = column < count
+    lo[row[kept], column[kept]] = flat_lo[kept]
+    hi[row[kept], column[kept]] = flat_hi[kept]
+    locus_of[row[kept], column[kept]] = assigned[kept]
+    on_locus = assigned >= 0
+    np.add.at(width, (row[on_locus], assigned[on_locus]), (flat_hi - flat_lo)[on_locus])
     return _IntervalTable(lo, hi, locus_of, width, truncated)
 
 
