@@ -324,3 +324,23 @@ def test_merged_rows_are_bitwise_the_row_by_row_union(seed: int) -> None:
             assert mine.tobytes() == theirs.tobytes()
     empty = _merge_rows(3, [np.zeros(0, int)], [np.zeros(0)], [np.zeros(0)], gap)
     assert [a.size for a in empty[0] + empty[1]] == [0] * 6
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_grid_intervals_are_row_intervals_flattened(seed: int) -> None:
+    """The grid's intervals as flat arrays: row_intervals' starts and ends, row by
+    row in its order (intervals open at either end of the axis included)."""
+    from stabmap.models.beam_thrust.edges import _grid_intervals
+    from stabmap.numerics.brackets import find_brackets, row_intervals
+
+    generator = np.random.default_rng(seed)
+    x = np.sort(generator.uniform(0.0, 7.0, 40))
+    flags = generator.uniform(size=(9, 40)) < 0.3
+    flags[2], flags[4] = True, False
+    brackets = find_brackets(x, flags)
+    edge = 0.5 * (brackets.lower + brackets.upper)
+    rows, starts, ends = _grid_intervals(x, flags, brackets, edge)
+    expected_starts, expected_ends = row_intervals(x, flags, brackets, edge)
+    assert rows.tolist() == [r for r, row in enumerate(expected_starts) for _ in row]
+    assert starts.tobytes() == np.concatenate(expected_starts).tobytes()
+    assert ends.tobytes() == np.concatenate(expected_ends).tobytes()

@@ -10,7 +10,7 @@ import numpy as np
 
 from stabmap.models.beam_thrust.pulsating_options import PulsatingOptions
 from stabmap.models.beam_thrust.refinement import EdgeRefiner, Outputs, Probe, signed
-from stabmap.numerics.brackets import find_brackets, row_intervals
+from stabmap.numerics.brackets import Brackets, find_brackets
 
 __all__ = ["Probe", "locate_intervals"]
 
@@ -110,10 +110,10 @@ def locate_intervals(
                                 spawned_x[:, 0], spawned_f[:, 0])
             spawned.append((spawned_rows, left, right))
     located = refiner.results()
-    starts, ends = row_intervals(x, unstable, grid, located[grid_index])
-    lo_parts: list[np.ndarray] = list(starts)
-    hi_parts: list[np.ndarray] = list(ends)
-    row_parts: list[np.ndarray] = [np.full(len(s), r) for r, s in enumerate(starts)]
+    grid_rows, starts, ends = _grid_intervals(x, unstable, grid, located[grid_index])
+    lo_parts: list[np.ndarray] = [starts]
+    hi_parts: list[np.ndarray] = [ends]
+    row_parts: list[np.ndarray] = [grid_rows]
     seeded_rows, seeded_lower, seeded_upper = search.intervals(located)
     lo_parts.append(seeded_lower)
     hi_parts.append(seeded_upper)
@@ -123,6 +123,30 @@ def locate_intervals(
         hi_parts.append(located[right])
         row_parts.append(spawned_rows)
     return _merge_rows(rows, row_parts, lo_parts, hi_parts, 4.0 * tol)
+
+
+def _grid_intervals(x: np.ndarray, unstable: np.ndarray, grid: Brackets, edge: np.ndarray
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(row, start, end) of the grid's unstable intervals, rows ascending: those of
+    :func:`stabmap.numerics.brackets.row_intervals`, in its order, as flat arrays.
+
+    An interval open at the first or last sample starts or ends there; the
+    rising edges start the others, the falling edges end them, in the order of
+    the brackets (rows in order, ascending in a row).
+    """
+    head = np.nonzero(unstable[:, 0])[0]
+    tail = np.nonzero(unstable[:, -1])[0]
+    rising, falling = np.nonzero(grid.rising)[0], np.nonzero(~grid.rising)[0]
+    # within a row: the head (key -1) first, then the brackets in order; the tail last
+    start_rows = np.concatenate([head, grid.row[rising]])
+    start_key = np.concatenate([np.full(head.size, -1), rising])
+    end_rows = np.concatenate([grid.row[falling], tail])
+    end_key = np.concatenate([falling, np.full(tail.size, grid.row.size)])
+    start_order = np.lexsort((start_key, start_rows))
+    end_order = np.lexsort((end_key, end_rows))
+    starts = np.concatenate([np.full(head.size, x[0]), edge[rising]])[start_order]
+    ends = np.concatenate([edge[falling], np.full(tail.size, x[-1])])[end_order]
+    return start_rows[start_order], starts.astype(float), ends.astype(float)
 
 
 def _grid_neighbour(x: np.ndarray, edge_values: np.ndarray, row: np.ndarray,
