@@ -201,15 +201,16 @@ def _around_lowest(x: np.ndarray, margin: np.ndarray, smooth: np.ndarray,
     """
     count = x.shape[0]
     arrays = (x, margin, smooth, indicator)
+    # v[rows, columns] is take_along_axis(v, columns, axis=1), at half its call cost
+    rows = np.arange(count)[:, None]
     order = np.argsort(x, axis=1, kind="stable")
-    x, margin, smooth, indicator = (np.take_along_axis(v, order, axis=1) for v in arrays)
+    x, margin, smooth, indicator = (v[rows, order] for v in arrays)
     dropped = ~np.isfinite(x) | np.concatenate([np.zeros((count, 1), bool),
                                                 x[:, 1:] == x[:, :-1]], axis=1)
     x = np.where(dropped, np.inf, x)
     margin = np.where(dropped, np.inf, margin)
     order = np.argsort(x, axis=1, kind="stable")
-    sorted_arrays = [np.take_along_axis(v, order, axis=1)
-                     for v in (x, margin, smooth, indicator)]
+    sorted_arrays = [v[rows, order] for v in (x, margin, smooth, indicator)]
     distinct = (~dropped).sum(axis=1)
     lowest = np.argmin(sorted_arrays[1], axis=1)
     at_left, at_right = lowest == 0, lowest == distinct - 1
@@ -217,7 +218,7 @@ def _around_lowest(x: np.ndarray, margin: np.ndarray, smooth: np.ndarray,
     first = np.where(at_left, 0, np.where(at_right, distinct - 2, lowest - 1))
     columns = first[:, None] + np.array([0, 1, 2])[None, :]
     columns[at_left | at_right, 2] = columns[at_left | at_right, 1]
-    out = [np.take_along_axis(v, columns, axis=1) for v in sorted_arrays]
+    out = [v[rows, columns] for v in sorted_arrays]
     end = at_left | at_right
     out[0][end, 1], out[1][end, 1], out[3][end, 1] = np.nan, np.inf, np.nan
     out[2][end] = np.nan
@@ -364,9 +365,9 @@ class _NarrowSearch:
         found = np.nonzero(hit)[0]
         if found.size:
             order = np.argsort(known_x[found], axis=1, kind="stable")
-            self._seed(window[found], np.take_along_axis(known_x[found], order, axis=1),
-                       np.take_along_axis(known_f[found], order, axis=1),
-                       np.take_along_axis(known_u[found], order, axis=1), refiner)
+            rows = found[:, None]
+            self._seed(window[found], known_x[rows, order], known_f[rows, order],
+                       known_u[rows, order], refiner)
         # the three points around the lowest margin among the bracket and the new points
         margins, smooth = _search_values(margin.reshape(shape), edge.reshape(shape))
         x6 = np.concatenate([self.points, self.probed], axis=1)
@@ -453,9 +454,8 @@ class _NarrowSearch:
             u = np.concatenate([self.samples_unstable[window[found]],
                                 np.ones((found.size, 1), bool)], axis=1)
             order = np.argsort(x, axis=1, kind="stable")
-            self._seed(window[found], np.take_along_axis(x, order, axis=1),
-                       np.take_along_axis(f, order, axis=1),
-                       np.take_along_axis(u, order, axis=1), refiner)
+            rows = np.arange(found.size)[:, None]
+            self._seed(window[found], x[rows, order], f[rows, order], u[rows, order], refiner)
             seeded = self._among(self.search, window[found])
             self.search, self.points = self.search[~seeded], self.points[~seeded]
             self.values, self.smooth = self.values[~seeded], self.smooth[~seeded]

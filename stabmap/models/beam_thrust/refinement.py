@@ -505,7 +505,7 @@ class EdgeRefiner:
         # the four points j-1 .. j+2 around the new bracket [j, j+1], shifted inside
         start = np.clip(change - 1, 0, columns - 4)
         four = start[:, None] + np.arange(4)[None, :]
-        px, pf = np.take_along_axis(x, four, axis=1), np.take_along_axis(values, four, axis=1)
+        px, pf = x[rows[:, None], four], values[rows[:, None], four]
         # Newton form through the first three, evaluated at the fourth
         with np.errstate(divide="ignore", invalid="ignore"):
             d1 = (pf[:, 1] - pf[:, 0]) / (px[:, 1] - px[:, 0])
