@@ -132,6 +132,8 @@ class EdgeRefiner:
     look_from_value: np.ndarray
     look_stable: np.ndarray
     look_stable_value: np.ndarray
+    history: np.ndarray
+    value_history: np.ndarray
 
     def __init__(self, xtol: float, max_extensions: int = 6) -> None:
         self.xtol = float(xtol)
@@ -141,12 +143,18 @@ class EdgeRefiner:
                  "extensions", "rounds", "end_step", "look_back", "look_end", "look_value",
                  "look_from", "look_from_value", "look_stable", "look_stable_value")
         self._fields = names
+        # each field is a view of the first ``count`` entries of its store, which
+        # grows by doubling: an add writes its brackets in place instead of
+        # concatenating 27 arrays (23 adds on Fig. 7)
+        self._count = 0
+        self._store: dict[str, np.ndarray] = {}
         for name in names:
             kind = int if name in ("row", "mode", "extensions", "rounds") else float
-            setattr(self, name, np.zeros(0, dtype=bool if name in ("rising", "end_step")
-                                         else kind))
-        self.history = np.zeros((_STALL_ROUNDS, 0))
-        self.value_history = np.zeros((_STALL_ROUNDS, 0))
+            self._store[name] = np.zeros(0, dtype=bool if name in ("rising", "end_step")
+                                         else kind)
+        for name in ("history", "value_history"):
+            self._store[name] = np.zeros((_STALL_ROUNDS, 0))
+        self._views()
         self._request: list[tuple[int, np.ndarray, np.ndarray]] = []
         self._spawned: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
 
@@ -190,14 +198,27 @@ class EdgeRefiner:
         exact_lo, exact_hi = (f_lo == 0.0) & ~stuck, (f_hi == 0.0) & ~stuck
         new["mode"] = np.where(exact_lo | exact_hi, _DONE, new["mode"])
         new["result"] = np.where(exact_lo, lower, np.where(exact_hi, upper, nan))
-        first = self.row.size
+        first = self._count
+        end = first + count
+        capacity = self._store["row"].size
+        if end > capacity:
+            capacity = max(end, 2 * capacity)
+            for name, stored in self._store.items():
+                grown = np.empty(stored.shape[:-1] + (capacity,), dtype=stored.dtype)
+                grown[..., :first] = stored[..., :first]
+                self._store[name] = grown
         for name in self._fields:
-            setattr(self, name, np.concatenate([getattr(self, name), new[name]]))
-        self.history = np.concatenate([self.history, np.full((_STALL_ROUNDS, count), np.inf)],
-                                      axis=1)
-        self.value_history = np.concatenate(
-            [self.value_history, np.full((_STALL_ROUNDS, count), np.inf)], axis=1)
-        return np.arange(first, first + count)
+            self._store[name][first:end] = new[name]
+        self._store["history"][:, first:end] = np.inf
+        self._store["value_history"][:, first:end] = np.inf
+        self._count = end
+        self._views()
+        return np.arange(first, end)
+
+    def _views(self) -> None:
+        """Every field as the view of its store's first ``_count`` entries."""
+        for name, stored in self._store.items():
+            setattr(self, name, stored[..., :self._count])
 
     def request(self) -> tuple[np.ndarray, np.ndarray]:
         """The (row, x) this round asks for; closes brackets that need no more points."""
