@@ -223,18 +223,27 @@ class EdgeRefiner:
     def request(self) -> tuple[np.ndarray, np.ndarray]:
         """The (row, x) this round asks for; closes brackets that need no more points."""
         self._request = []
+        # the tests on the iterating brackets only (most of a chart's are done after a
+        # few rounds), in ascending order as on the whole arrays
+        iterate = np.nonzero(self.mode == _ITERATE)[0]
+        lo, hi = self.lo[iterate], self.hi[iterate]
         # closed: no wider than xtol, or at adjacent floats
-        middle = 0.5 * self.lo + 0.5 * self.hi
-        closed = (self.mode == _ITERATE) & (
-            (self.hi - self.lo <= self.xtol) | ~((middle > self.lo) & (middle < self.hi)))
-        self._close(np.nonzero(closed)[0])
+        middle = 0.5 * lo + 0.5 * hi
+        closed = (hi - lo <= self.xtol) | ~((middle > lo) & (middle < hi))
+        self._close(iterate[closed])
+        iterate = iterate[~closed]
         # a probe that hit the zero exactly has located its edge
-        exact = np.nonzero((self.mode == _ITERATE) & ((self.f_lo == 0.0) | (self.f_hi == 0.0)))[0]
-        self.result[exact] = np.where(self.f_lo[exact] == 0.0, self.lo[exact], self.hi[exact])
+        f_lo_zero = self.f_lo[iterate] == 0.0
+        hit = f_lo_zero | (self.f_hi[iterate] == 0.0)
+        exact = iterate[hit]
+        self.result[exact] = np.where(f_lo_zero[hit], self.lo[exact], self.hi[exact])
         self.mode[exact] = _DONE
+        iterate = iterate[~hit]
         # an edge that was not located is never a number
-        lost = np.nonzero((self.mode == _ITERATE) & (self.rounds >= _MAX_ROUNDS))[0]
+        too_long = self.rounds[iterate] >= _MAX_ROUNDS
+        lost = iterate[too_long]
         self.result[lost], self.mode[lost] = np.nan, _DONE
+        iterate = iterate[~too_long]
         rows: list[np.ndarray] = []
         xs: list[np.ndarray] = []
         extend = np.nonzero(self.mode == _EXTEND)[0]
@@ -246,7 +255,6 @@ class EdgeRefiner:
             xs.append(trial)
         # chosen before the iteration points, which switch stalled brackets to sections
         sectioned = {mode: np.nonzero(self.mode == mode)[0] for mode in (_SECTION, _FLAG)}
-        iterate = np.nonzero(self.mode == _ITERATE)[0]
         if iterate.size:
             points = self._iteration_points(iterate)
             # a bracket that stalled is sectioned in this round already, from its
