@@ -520,8 +520,64 @@ def completion_requested() -> bool:
                for name, value in os.environ.items())
 
 
+# Modules whose clean-up at exit is more than their atexit handlers (worker
+# processes and their resource tracker, a dask cluster, a figure backend): a run
+# that imported any of them exits the normal way.
+EXIT_DUTIES = ("multiprocessing", "joblib", "dask", "distributed", "matplotlib")
+
+
+def exit_without_teardown(code: int) -> None:
+    """End a finished run with exit code ``code`` now, without the interpreter's teardown.
+
+    After a run Python's exit clears every module and frees what they hold
+    (numpy's and pydantic's objects, the run's arrays): 15 ms of CPU of a
+    one-point or a 12,000-point chart (docs/performance.md, "Start-up, fourth
+    pass"), which change nothing outside the process.  The steps of that exit
+    that do are taken here, in its order: threading's shutdown (its exit
+    hooks, waiting for non-daemon threads; the idle kernel pools), the atexit
+    handlers (logging, h5py, and a tool's such as coverage's), flushing
+    stdout and stderr; then ``os._exit``.  Skipped are only the teardown and
+    the C libraries' own exit hooks, which is why it needs every HDF5 file
+    closed (the result was written, fsynced and renamed by ``write_result``).
+
+    Returns, and the normal exit follows, where that is not known to be safe:
+    a module of :data:`EXIT_DUTIES` imported, an HDF5 object still open,
+    CPython's exit hooks missing, a stream that cannot be flushed.
+    """
+    if any(name in sys.modules for name in EXIT_DUTIES):
+        return
+    if "h5py" in sys.modules:
+        from h5py import h5f
+
+        if h5f.get_obj_count(h5f.OBJ_ALL, h5f.OBJ_FILE | h5f.OBJ_GROUP | h5f.OBJ_DATASET
+                             | h5f.OBJ_ATTR):
+            return
+    import atexit
+    import threading
+
+    shutdown = getattr(threading, "_shutdown", None)
+    run_handlers = getattr(atexit, "_run_exitfuncs", None)
+    if shutdown is None or run_handlers is None or threading.current_thread() is not \
+            threading.main_thread():
+        return
+    shutdown()
+    run_handlers()
+    try:
+        for stream in {id(s): s for s in (sys.stdout, sys.stderr, sys.__stdout__,
+                                          sys.__stderr__) if s is not None}.values():
+            stream.flush()
+    except (OSError, ValueError):  # a closed pipe or stream: the normal exit reports it
+        return
+    os._exit(code)
+
+
 def main() -> None:
-    """The ``stabmap`` command: a plain ``run`` here, everything else by typer."""
+    """The ``stabmap`` command: a plain ``run`` here, everything else by typer.
+
+    Ends the process: ``SystemExit`` with the exit code, and a finished plain
+    ``run`` through ``os._exit`` after the interpreter's exit handlers
+    (:func:`exit_without_teardown`); a program runs cases with ``stabmap.run``.
+    """
     # Before numpy is imported: OpenBLAS starts a thread per further core at
     # load (import numpy 140 instead of 200 ms of CPU, that thread's spinning
     # included).  Every computation runs with BLAS held to one thread anyway
@@ -544,5 +600,7 @@ def main() -> None:
     except KeyboardInterrupt:  # outside the command's body, as click reports it
         echo("interrupted", err=True)
         code = EXIT_INTERRUPTED
+    if code in (EXIT_OK, EXIT_FAILED_POINTS):  # finished: the result is published
+        exit_without_teardown(code)  # returns where that is not safe
     sys.exit(code)
 

@@ -48,20 +48,18 @@ LOCI_CASE = CASE.replace("thrust: {start: 0.5, stop: 26.5, num: 4}",
     "forcing_frequency: {start: 0.05, stop: 7.0, num: 20}").replace(
     "solver: {method: floquet}", "solver: {method: floquet, edge_tolerance: 1.0e-8}")
 
+# The modules are listed by an atexit handler: a finished console run ends
+# with os._exit after its handlers (cli_run.exit_without_teardown).
 RUN = """\
-import json, sys
+import atexit, json, sys
+atexit.register(lambda: print(json.dumps({"modules": sorted(sys.modules)}), flush=True))
 if sys.argv[1] == "console":
     from stabmap.cli_run import main
     sys.argv[1:2] = []
-    command = main
+    main()
 else:
     from stabmap.cli import app
-    command = lambda: app(sys.argv[2:])
-try:
-    command()
-except SystemExit as exit:
-    code = exit.code
-print(json.dumps({"code": code, "modules": sorted(sys.modules)}))
+    app(sys.argv[2:])
 """
 
 
@@ -72,10 +70,9 @@ def _imported(tmp_path: Path, case_text: str, route: str, jobs: str,
     case.write_text(case_text)
     done = subprocess.run([sys.executable, "-c", RUN, route, "run", str(case), "-o",
                            str(tmp_path / "chart.h5"), "--jobs", jobs, "--no-plot",
-                           "--quiet"], capture_output=True, text=True, cwd=tmp_path,
-                          check=True)
+                           "--quiet"], capture_output=True, text=True, cwd=tmp_path)
+    assert done.returncode in (0, 3), done.stderr
     report = json.loads(done.stdout.splitlines()[-1])
-    assert report["code"] in (0, 3), done.stderr
     modules = set(report["modules"])
     return [name for name in forbidden
             if any(m == name or m.startswith(name + ".") for m in modules)]

@@ -1,0 +1,108 @@
+"""How a console ``stabmap run`` ends: a finished run without the teardown.
+
+:func:`stabmap.cli_run.exit_without_teardown` ends a finished fast-path run
+with ``os._exit`` once threading's shutdown and the atexit handlers have run
+and stdout and stderr are flushed (docs/performance.md, "Start-up, fourth
+pass").  These tests pin what that must keep: the exit code, every line of
+stdout and stderr when they are files, the atexit handlers, a whole result;
+and that a failed run or one whose clean-up is more than its handlers exits
+the normal way.
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+
+from stabmap import cli_run
+from stabmap.store import read_result
+from tests.cli.test_fast_path import CASE, ROUTES
+
+# The console entry point, with os._exit reported on stderr and an atexit
+# handler of the kind a tool (coverage) registers before the command runs.
+PROBE = """\
+import atexit, os, sys
+real_exit = os._exit
+def reported_exit(code):
+    os.write(2, b"os._exit %d\\n" % code)
+    real_exit(code)
+os._exit = reported_exit
+atexit.register(lambda: os.write(2, b"atexit handler ran\\n"))
+{before}
+from stabmap.cli_run import main
+main()
+"""
+
+
+def _probe(arguments: list[str], cwd: Path, before: str = "") -> tuple[int, str, str]:
+    """(exit code, stdout, stderr) of the console entry point, both streams
+    written to files (not pipes: nothing reads them while the process runs)."""
+    out, err = cwd / "stdout.txt", cwd / "stderr.txt"
+    with out.open("w") as stdout, err.open("w") as stderr:
+        process = subprocess.run([sys.executable, "-c", PROBE.format(before=before),
+                                  *arguments], cwd=cwd, stdout=stdout, stderr=stderr)
+    return process.returncode, out.read_text(), err.read_text()
+
+
+def test_a_finished_run_keeps_its_output_lines_handlers_and_result(tmp_path: Path) -> None:
+    """The summary line (stdout), a warning (stderr), the handlers, the file."""
+    (tmp_path / "case.yaml").write_text(CASE)
+    code, out, err = _probe(["run", "case.yaml", "--no-plot", "--jobs", "9999",
+                             "-o", "fast.h5"], tmp_path)
+    assert code == 0, err
+    assert out.endswith(", fast.h5\n") and out.count("\n") == 1, out
+    assert err.startswith("warning: --jobs 9999: this machine gives stabmap"), err
+    assert err.endswith("atexit handler ran\nos._exit 0\n"), err
+    read_result(tmp_path / "fast.h5")  # a whole result, or ResultError
+    # the same data as a run that exits the normal way (the typer route)
+    typer_run = subprocess.run([sys.executable, "-c", ROUTES[1], "run", "case.yaml",
+                                "--no-plot", "-q", "-o", "typer.h5"], cwd=tmp_path,
+                               capture_output=True, text=True)
+    assert typer_run.returncode == 0, typer_run.stderr
+    with h5py.File(tmp_path / "fast.h5") as fast, h5py.File(tmp_path / "typer.h5") as typer:
+        assert sorted(fast) == sorted(typer)
+        for name in fast:
+            np.testing.assert_array_equal(fast[name][()], typer[name][()], name)
+
+
+def test_a_failed_run_exits_the_normal_way(tmp_path: Path) -> None:
+    code, out, err = _probe(["run", "missing.yaml", "--no-plot"], tmp_path)
+    assert code == 2
+    assert out == ""
+    assert err.startswith("error: ") and err.endswith("atexit handler ran\n"), err
+    assert "os._exit" not in err
+
+
+@pytest.mark.parametrize("module", cli_run.EXIT_DUTIES)
+def test_a_run_with_more_to_clean_up_exits_the_normal_way(tmp_path: Path,
+                                                          module: str) -> None:
+    """With worker processes, a cluster or a figure backend imported (here
+    before the run, as a stand-in) the process ends through the teardown."""
+    pytest.importorskip(module)
+    (tmp_path / "case.yaml").write_text(CASE)
+    code, out, err = _probe(["run", "case.yaml", "--no-plot", "-q", "-o", "slow.h5"],
+                            tmp_path, before=f"import {module}")
+    assert code == 0, err
+    assert err == "atexit handler ran\n"
+    read_result(tmp_path / "slow.h5")
+
+
+def test_an_open_hdf5_file_keeps_the_normal_exit(tmp_path: Path,
+                                                 monkeypatch: pytest.MonkeyPatch) -> None:
+    """HDF5 flushes an open file in its own C exit hook, which os._exit skips."""
+    import threading
+
+    def refused(*arguments: object) -> None:
+        raise AssertionError("reached the exit with an HDF5 file open")
+
+    monkeypatch.setattr(cli_run, "EXIT_DUTIES", ())
+    monkeypatch.setattr(threading, "_shutdown", refused)
+    monkeypatch.setattr(cli_run.os, "_exit", refused)
+    with h5py.File(tmp_path / "open.h5", "w") as handle:
+        handle["x"] = np.arange(3)
+        cli_run.exit_without_teardown(0)  # returns
