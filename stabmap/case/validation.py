@@ -156,10 +156,11 @@ def _check_scalar(parameter: Parameter, value: Any, source: _Source,
 
 def _check_structured(parameter: Parameter, value: Any, source: _Source,
                       location: tuple[Any, ...]) -> Any:
-    if parameter.schema is None:
+    schema = parameter.schema if parameter.schema_loader is None else parameter.schema_loader()
+    if schema is None:
         return value
     try:
-        return pydantic.TypeAdapter(parameter.schema).validate_python(value)
+        return pydantic.TypeAdapter(schema).validate_python(value)
     except pydantic.ValidationError as error:
         _raise_pydantic(source, location, error)
 

@@ -48,7 +48,9 @@ class Parameter:
 
     Scalar parameters (``kind`` float or int) may be fixed or a sweep axis.
     Structured parameters (``kind`` object, e.g. an aerodynamic table) are
-    fixed only; ``schema`` (a pydantic-compatible type) validates them.  A
+    fixed only; ``schema`` (a pydantic-compatible type) validates them, or
+    ``schema_loader()`` returns that type when a case gives the parameter (a
+    type whose module is costly to import and that most cases do not use).  A
     scalar whose ``default`` is None has a default that depends on other
     parameters: the analysis's ``prepare`` hook sets it when the case omits it.
     ``minimum``/``maximum`` are hard limits (outside: bad input);
@@ -68,6 +70,7 @@ class Parameter:
     allow_inf: bool = False
     sweepable: bool = True
     schema: Any = None
+    schema_loader: Callable[[], Any] | None = None
     # Why this analysis refuses it as a sweep axis (with ``sweepable=False``).
     not_sweepable_reason: str = ""
     # Non-empty: this analysis does not use the parameter, and why; a value

@@ -33,7 +33,10 @@ solver: {method: floquet}
 # milliseconds to a second of start-up).
 NOT_IMPORTED = ("matplotlib", "joblib", "xarray", "h5netcdf", "pandas", "dask",
                 "distributed", "rich", "scipy", "numba", "numpy.ma",
-                "stabmap.models.beam_thrust.constant", "stabmap.models.beam_thrust.critical")
+                "stabmap.models.beam_thrust.constant", "stabmap.models.beam_thrust.critical",
+                # a structure's finite elements (15 ms) and Hill's method: other cases'
+                "stabmap.models.structure", "stabmap.numerics.beam_elements",
+                "stabmap.numerics.hill")
 
 # ... and what the console entry point's fast path does without: typer (and
 # its click) 50-80 ms, importlib.metadata 17-26 ms (pydantic's plugin loader)

@@ -8,19 +8,24 @@ E. Beal, "Dynamic stability of a flexible missile under constant and pulsating t
 
 from __future__ import annotations
 
+import sys
 from collections.abc import Mapping
 from functools import lru_cache
-from typing import Any, TypeAlias
+from typing import TYPE_CHECKING, Any, TypeAlias
 
 import numpy as np
 
-from stabmap.models.beam_thrust.parameters import MAX_MODES
-from stabmap.models.structure import StructureBasis
+from stabmap.models.beam_thrust.parameters import MAX_MODES, STRUCTURE_MODULE
 from stabmap.numerics.beam_modes import (
     free_free_eigenvalues,
     free_free_modes,
     gauss_legendre_unit,
 )
+
+if TYPE_CHECKING:
+    from typing_extensions import TypeIs  # typing.TypeIs from Python 3.13
+
+    from stabmap.models.structure import StructureBasis
 
 BASIS_FREE_FREE = "free-free"
 BASIS_SHEAR_ENRICHED = "shear-enriched"
@@ -35,12 +40,19 @@ BASES: dict[str, int] = {BASIS_FREE_FREE: 0, BASIS_SHEAR_ENRICHED: 1}
 #: A basis name of the uniform model, or a structure's own basis
 #: (:class:`stabmap.models.structure.StructureBasis`: its free-free modes plus
 #: the end-shear attachment function, coordinates in the same order).
-Basis: TypeAlias = str | StructureBasis
+Basis: TypeAlias = "str | StructureBasis"
+
+
+def is_structure_basis(basis: Basis) -> TypeIs[StructureBasis]:
+    """Whether ``basis`` is a structure's own: never before a structure was
+    validated (which imports its module, :data:`STRUCTURE_MODULE`)."""
+    module = sys.modules.get(STRUCTURE_MODULE)
+    return module is not None and isinstance(basis, module.StructureBasis)
 
 
 def _extra_functions(basis: Basis) -> int:
     """Number of trial functions ``basis`` adds to the free-free basis."""
-    if isinstance(basis, StructureBasis):
+    if is_structure_basis(basis):
         return basis.extra_functions
     try:
         return BASES[basis]
@@ -57,6 +69,8 @@ def basis_of(points: Mapping[str, Any]) -> Basis:
     if isinstance(structure, np.ndarray):  # broadcast by a caller: one per batch
         structure = structure.flat[0] if structure.size else None
     if structure is not None:
+        from stabmap.models.structure import StructureBasis
+
         return StructureBasis.of(structure)
     value = points.get("basis", BASIS_FREE_FREE)
     if isinstance(value, str):

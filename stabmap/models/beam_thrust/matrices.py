@@ -14,7 +14,6 @@ from typing import Any
 
 import numpy as np
 
-from stabmap.models import structure
 from stabmap.models.beam_thrust.basis import (
     BASIS_FREE_FREE,
     Basis,
@@ -23,6 +22,7 @@ from stabmap.models.beam_thrust.basis import (
     _projection,
     _quadrature_order,
     _reduce,
+    is_structure_basis,
 )
 from stabmap.models.beam_thrust.parameters import LAMBDA1_4
 from stabmap.numerics.beam_modes import (
@@ -179,7 +179,9 @@ def constant_thrust_matrix(
     τ = ω_ref t).
     """
     modes = _check_modes(modes)
-    if isinstance(basis, structure.StructureBasis):
+    if is_structure_basis(basis):
+        from stabmap.models import structure
+
         return structure.constant_thrust_matrix(basis.projection(modes), thrust, control_gain,
                                                 sensor_station)
     thrust, control_gain, sensor_station = np.broadcast_arrays(
@@ -294,7 +296,9 @@ def pulsating_thrust_matrix(
     (:func:`stabmap.models.structure.pulsating_thrust_matrix`).
     """
     modes = _check_modes(modes)
-    if isinstance(basis, structure.StructureBasis):
+    if is_structure_basis(basis):
+        from stabmap.models import structure
+
         return structure.pulsating_thrust_matrix(basis.projection(modes), thrust, control_gain,
                                                  sensor_station, frequency_ratio)
     thrust, control_gain, sensor_station, frequency_ratio = np.broadcast_arrays(

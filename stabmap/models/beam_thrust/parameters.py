@@ -10,13 +10,23 @@ import numpy as np
 from stabmap.models.base import (
     Parameter,
 )
-from stabmap.models.structure import DEFAULT_MODES, Structure
-from stabmap.numerics.beam_elements import load_linear_algebra
 from stabmap.numerics.beam_modes import (
     free_free_eigenvalues,
 )
 
 MODEL = "beam-thrust"
+
+# A structure's finite elements (this module with numerics.beam_elements, 15 ms
+# of CPU to import) are imported by a case that gives a structure, while it is
+# validated (structure_schema, in the main thread), and never by a uniform beam's.
+STRUCTURE_MODULE = "stabmap.models.structure"
+
+
+def structure_schema() -> Any:
+    """The type that validates the ``structure`` parameter (imported on first use)."""
+    from stabmap.models.structure import Structure
+
+    return Structure | None
 
 # Largest number of bending modes accepted.  Beyond ~40 the Galerkin matrix
 # spans ω̄² up to 10⁵ and nothing in the paper needs it.
@@ -47,7 +57,7 @@ PARAMETERS: tuple[Parameter, ...] = (
     Parameter("structure", None, "1",
               "non-uniform vehicle in SI units (EI, m, EA between stations, point masses); "
               "thrust in N and forcing_frequency in Hz with it",
-              kind=object, sweepable=False, schema=Structure | None),
+              kind=object, sweepable=False, schema_loader=structure_schema),
 )
 """Parameters shared by every analysis of ``beam-thrust``.
 
@@ -91,17 +101,23 @@ UNIFORM_DEFAULT_MODES = 5
 def prepare(fixed: dict[str, Any]) -> dict[str, Any]:
     """Fill the structure-dependent defaults and refuse what a structure replaces.
 
-    ``modes`` omitted: 5 (uniform) or :data:`DEFAULT_MODES` (structure).  With a
+    ``modes`` omitted: 5 (uniform) or :data:`stabmap.models.structure.DEFAULT_MODES`
+    (structure).  With a
     structure the axial dynamics come from ``structure.axial_stiffness``, so
     ``longitudinal_frequency`` must stay at its default, and the basis is the
     structure's own (modes plus the end-shear attachment function), so
     ``basis`` must stay at its default.
     """
     structure = fixed.get("structure")
-    if "modes" in fixed and fixed["modes"] is None:
-        fixed["modes"] = DEFAULT_MODES if structure is not None else UNIFORM_DEFAULT_MODES
     if structure is None:
+        if "modes" in fixed and fixed["modes"] is None:
+            fixed["modes"] = UNIFORM_DEFAULT_MODES
         return fixed
+    from stabmap.models.structure import DEFAULT_MODES
+    from stabmap.numerics.beam_elements import load_linear_algebra
+
+    if "modes" in fixed and fixed["modes"] is None:
+        fixed["modes"] = DEFAULT_MODES
     if "longitudinal_frequency" not in fixed or np.isfinite(fixed["longitudinal_frequency"]):
         raise ValueError("parameters.longitudinal_frequency: not used with a structure; "
                          "expected structure.axial_stiffness for longitudinal dynamics")

@@ -19,11 +19,10 @@ from stabmap.models.base import (
     STATUS_SINGULAR,
     Variable,
 )
-from stabmap.models.beam_thrust.basis import _group_by_modes, basis_of
+from stabmap.models.beam_thrust.basis import _group_by_modes, basis_of, is_structure_basis
 from stabmap.models.beam_thrust.matrices import constant_thrust_matrix, pulsating_thrust_matrix
 from stabmap.models.beam_thrust.pulsating_options import MAX_FREQUENCY_RATIO, PulsatingOptions
 from stabmap.models.beam_thrust.units import nondimensional_points
-from stabmap.models.structure import StructureBasis, axial_resonance
 from stabmap.numerics.floquet import (
     classify,
     cosine_stiffness,
@@ -31,7 +30,6 @@ from stabmap.numerics.floquet import (
     growth_rate_from_z,
     half_period_steps,
 )
-from stabmap.numerics.hill import hill_floquet, hill_harmonics, hill_matrix_size
 
 
 @dataclass(frozen=True)
@@ -79,6 +77,8 @@ def _floquet_affordable(mean: np.ndarray, amplitude: np.ndarray, frequency: np.n
 
 def _hill_affordable(mean: np.ndarray, amplitude: np.ndarray, frequency: np.ndarray,
                      solver: PulsatingOptions) -> np.ndarray:
+    from stabmap.numerics.hill import hill_harmonics, hill_matrix_size  # hill cases only
+
     harmonics = hill_harmonics(mean, frequency, solver.extra_harmonics,
                                limit=solver.max_matrix_size)
     size = hill_matrix_size(harmonics + solver.check_harmonics, mean.shape[-1])
@@ -120,6 +120,8 @@ def _floquet_method(mean: np.ndarray, amplitude: np.ndarray, frequency: np.ndarr
 
 def _hill_method(mean: np.ndarray, amplitude: np.ndarray, frequency: np.ndarray,
                  solver: PulsatingOptions) -> PointStability:
+    from stabmap.numerics.hill import hill_floquet  # hill cases only
+
     result = hill_floquet(mean, amplitude, frequency, solver.extra_harmonics,
                           solver.check_harmonics)
     return PointStability(result.z, result.z_error, 2.0 * np.pi / frequency)
@@ -205,7 +207,9 @@ def evaluate_points(points: Mapping[str, np.ndarray], solver: PulsatingOptions
     basis = basis_of(points)
     for modes, group in _group_by_modes(points["modes"]):
         omega = np.asarray(points["forcing_frequency"], dtype=float)[group]
-        if isinstance(basis, StructureBasis):
+        if is_structure_basis(basis):
+            from stabmap.models.structure import axial_resonance
+
             # the structure's bar gives Φ from Ω̄ itself; resonances are its own
             ratio = omega
             singular = axial_resonance(basis.projection(modes), omega,

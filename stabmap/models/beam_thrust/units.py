@@ -9,19 +9,26 @@ Without a structure nothing is converted.
 
 from __future__ import annotations
 
+import sys
 from collections.abc import Mapping
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from stabmap.models.base import Coordinate
-from stabmap.models.structure import StructureModel, build, structure_of
+from stabmap.models.beam_thrust.parameters import STRUCTURE_MODULE
+
+if TYPE_CHECKING:
+    from stabmap.models.structure import StructureModel
 
 
 def structure_model(values: Mapping[str, Any]) -> StructureModel | None:
     """The finite-element model of the case's structure, or None (uniform beam)."""
-    structure = structure_of(values)
-    return build(structure) if structure is not None else None
+    module = sys.modules.get(STRUCTURE_MODULE)
+    if module is None:  # no structure was validated: a uniform beam
+        return None
+    structure = module.structure_of(values)
+    return module.build(structure) if structure is not None else None
 
 
 def nondimensional_points(points: Mapping[str, Any]) -> Mapping[str, Any]:
