@@ -28,6 +28,7 @@ def structure_schema() -> Any:
 
     return Structure | None
 
+
 # Largest number of bending modes accepted.  Beyond ~40 the Galerkin matrix
 # spans ω̄² up to 10⁵ and nothing in the paper needs it.
 MAX_MODES = 40
@@ -102,11 +103,10 @@ def prepare(fixed: dict[str, Any]) -> dict[str, Any]:
     """Fill the structure-dependent defaults and refuse what a structure replaces.
 
     ``modes`` omitted: 5 (uniform) or :data:`stabmap.models.structure.DEFAULT_MODES`
-    (structure).  With a
-    structure the axial dynamics come from ``structure.axial_stiffness``, so
-    ``longitudinal_frequency`` must stay at its default, and the basis is the
-    structure's own (modes plus the end-shear attachment function), so
-    ``basis`` must stay at its default.
+    (structure).  With a structure the axial dynamics come from
+    ``structure.axial_stiffness``, so ``longitudinal_frequency`` must stay at
+    its default, and the basis is the structure's own (modes plus the end-shear
+    attachment function), so ``basis`` must stay at its default.
     """
     structure = fixed.get("structure")
     if structure is None:
