@@ -795,6 +795,26 @@ EXPORT void stabmap_classify(int64_t n, int64_t m, const double *z, const double
     }
 }
 
+/* out[i q + k] = sin(pi r_i xi_k) / sin(pi r_i) for n ratios r and q stations
+ * xi: the pulsating axial-force shape of Beal 1965, Eq. (8), before the
+ * special rows (resonance, r = 0) the caller overwrites.  numpy's
+ * sin(np.pi * r[:, None] * xi) / sin(np.pi * r[:, None]), operation for
+ * operation ((pi r) xi, libm's sin, one division): the same bits where
+ * numpy's sin is libm's (it is on x86-64 without AVX-512), without the
+ * temporaries of three (n, q) arrays. */
+EXPORT void stabmap_sine_ratio(int64_t n, int64_t q, const double *ratio, const double *xi,
+                               double *out)
+{
+    const double pi = 3.141592653589793; /* np.pi, the double nearest pi */
+    for (int64_t i = 0; i < n; ++i) {
+        const double phase = pi * ratio[i];
+        const double denominator = sin(phase);
+        double *row = out + i * q;
+        for (int64_t k = 0; k < q; ++k)
+            row[k] = sin(phase * xi[k]) / denominator;
+    }
+}
+
 /* The lane count this file was compiled with (the wrapper groups by it). */
 EXPORT int stabmap_lanes(void) { return LANES; }
 

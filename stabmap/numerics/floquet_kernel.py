@@ -88,6 +88,9 @@ def _load() -> ctypes.CDLL:
             classify.restype = None
             classify.argtypes = [ctypes.c_int64, ctypes.c_int64, *[_POINTER] * 5,
                                  ctypes.c_double, *[_POINTER] * 5]
+            sines = library.stabmap_sine_ratio
+            sines.restype = None
+            sines.argtypes = [ctypes.c_int64, ctypes.c_int64, *[_POINTER] * 3]
             fused = library.stabmap_floquet_even
             fused.restype = ctypes.c_int64
             fused.argtypes = [ctypes.c_int64, ctypes.c_int64, *[_POINTER] * 10,
@@ -219,6 +222,39 @@ def floquet_even(mean: np.ndarray, amplitude: np.ndarray, frequency: np.ndarray,
     if any(code < 0 for code in batch.run(run)):
         raise MemoryError("floquet_even: the kernel could not allocate its scratch arrays")
     return block, error, values
+
+
+def sine_ratio(ratio: np.ndarray, xi: np.ndarray) -> np.ndarray:
+    """``sin(π σ ξ) / sin(π σ)`` for every ratio σ and station ξ, compiled.
+
+    The arithmetic of ``np.sin(np.pi * ratio[:, None] * xi) /
+    np.sin(np.pi * ratio[:, None])`` (``(π σ) ξ``, libm's ``sin``, one
+    division per entry), bitwise numpy's where numpy's ``sin`` is libm's (on
+    x86-64 without AVX-512; elsewhere within an ulp), without its three
+    temporary (n, q) arrays: the force shape of
+    :func:`stabmap.models.beam_thrust.matrices.longitudinal_force_shape`, a
+    new one for every probe point of the edge refinement (79 stations).
+
+    Parameters
+    ----------
+    ratio
+        σ, shape (n,).
+    xi
+        ξ, shape (q,).
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape (n, q); inf/nan where ``sin(π σ)`` is 0, as numpy's.
+    """
+    ratio = np.ascontiguousarray(ratio, dtype=np.float64)
+    xi = np.ascontiguousarray(xi, dtype=np.float64)
+    if ratio.ndim != 1 or xi.ndim != 1:
+        raise ValueError("sine_ratio: ratio (n,) and xi (q,) expected")
+    out = np.empty((ratio.shape[0], xi.shape[0]))
+    _load().stabmap_sine_ratio(ratio.shape[0], xi.shape[0], ratio.ctypes.data, xi.ctypes.data,
+                               out.ctypes.data)
+    return out
 
 
 def classify(z: np.ndarray, modulus: np.ndarray, distance: np.ndarray, gap: np.ndarray,

@@ -28,6 +28,7 @@ from stabmap.models.beam_thrust.matrices import (
 )
 from stabmap.models.beam_thrust.parameters import LAMBDA1_4, MAX_MODES
 from stabmap.models.beam_thrust.spectrum import constant_thrust_spectrum
+from stabmap.numerics import floquet_kernel
 from stabmap.numerics.beam_modes import free_free_eigenvalues, free_free_modes
 
 
@@ -212,6 +213,26 @@ def test_pulsating_matrix_at_longitudinal_resonance_is_nonfinite_not_raising():
     assert np.isfinite(G[1]).all()
     shape = longitudinal_force_shape(np.array([0.0, 0.5, 1.0]), np.array([0.0, 0.5]))
     np.testing.assert_allclose(shape, [[0.0, 0.5, 1.0], [0.0, np.sqrt(0.5), 1.0]])
+
+
+@pytest.mark.skipif(not floquet_kernel.AVAILABLE, reason="compiled kernel not built")
+def test_force_shape_compiled_as_numpy(monkeypatch):
+    """The compiled Φ(ξ) is numpy's to an ulp (bitwise where numpy's sin is
+    libm's), with the same special rows (resonance, σ̄ = 0)."""
+    xi = np.r_[0.0, np.random.default_rng(3).uniform(0.0, 1.0, 79), 1.0]
+    sigma = np.r_[0.0, 1.0, 2.0, -3.0, 1e-9,
+                  np.random.default_rng(4).uniform(-20.0, 20.0, 300),
+                  np.random.default_rng(5).uniform(0.0, 0.07, 300)]
+    shapes = {}
+    for enabled in (False, True):
+        monkeypatch.setattr(floquet_kernel, "ENABLED", enabled)
+        shapes[enabled] = longitudinal_force_shape(xi, sigma)
+    numpy_route, compiled = shapes[False], shapes[True]
+    finite = np.isfinite(numpy_route)
+    assert (np.isfinite(compiled) == finite).all()
+    assert (numpy_route[~finite] == compiled[~finite]).all()  # inf rows at resonance
+    np.testing.assert_array_max_ulp(compiled[finite], numpy_route[finite], maxulp=1)
+    assert (compiled[0] == xi).all() and np.isinf(compiled[1:4]).all()
 
 
 def test_matrix_at_zero_thrust_and_linearity():

@@ -25,6 +25,7 @@ from stabmap.models.beam_thrust.basis import (
     _reduce,
 )
 from stabmap.models.beam_thrust.parameters import LAMBDA1_4
+from stabmap.numerics import floquet_kernel
 from stabmap.numerics.beam_modes import (
     gauss_legendre_unit,
 )
@@ -235,8 +236,13 @@ def longitudinal_force_shape(xi: np.ndarray, frequency_ratio: np.ndarray) -> np.
     # sin(πσ̄) at an integer σ̄ is ~1e-16, not 0: flag resonance explicitly
     resonant = (ratio != 0.0) & (np.abs(ratio - np.round(ratio)) <= 8 * np.finfo(float).eps
                                  * np.abs(ratio))
-    with np.errstate(divide="ignore", invalid="ignore"):
-        shape = np.sin(np.pi * ratio * xi) / np.sin(np.pi * ratio)
+    if floquet_kernel.ENABLED:
+        # the same operations compiled (bitwise numpy's where its sin is libm's):
+        # without the (n, q) temporaries, 2-3x faster for a probe round's new σ̄
+        shape = floquet_kernel.sine_ratio(ratio[:, 0], xi[0])
+    else:
+        with np.errstate(divide="ignore", invalid="ignore"):
+            shape = np.sin(np.pi * ratio * xi) / np.sin(np.pi * ratio)
     # the few special rows overwritten (two (n, q) selections cost 0.3 us a point)
     shape[resonant[:, 0]] = np.inf
     shape[ratio[:, 0] == 0.0] = xi[0]
