@@ -157,6 +157,27 @@ def test_avx2_build_gives_the_bits_of_the_portable_one(monkeypatch: pytest.Monke
 
 
 @needs_kernel
+def test_compiled_sine_ratio_is_numpys(monkeypatch: pytest.MonkeyPatch) -> None:
+    """sin(π σ ξ) / sin(π σ) as numpy computes it, to an ulp (bitwise where
+    numpy's sin is libm's), and the same bits from the portable build."""
+    rng = np.random.default_rng(11)
+    ratio = np.r_[0.0, 1.0, rng.uniform(-25.0, 25.0, 400), rng.uniform(0.0, 0.1, 400)]
+    xi = np.r_[0.0, rng.uniform(0.0, 1.0, 77), 1.0]
+    compiled = floquet_kernel.sine_ratio(ratio, xi)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        expected = np.sin(np.pi * ratio[:, None] * xi) / np.sin(np.pi * ratio[:, None])
+    assert compiled.shape == (ratio.size, xi.size)
+    finite = np.isfinite(expected)
+    assert (np.isfinite(compiled) == finite).all()
+    np.testing.assert_array_max_ulp(compiled[finite], expected[finite], maxulp=1)
+    portable = ctypes.CDLL(floquet_kernel._LIBRARY_FILE)
+    portable.stabmap_sine_ratio.restype = None
+    portable.stabmap_sine_ratio.argtypes = floquet_kernel._load().stabmap_sine_ratio.argtypes
+    monkeypatch.setattr(floquet_kernel, "_library", portable)
+    np.testing.assert_array_equal(floquet_kernel.sine_ratio(ratio, xi), compiled)
+
+
+@needs_kernel
 @pytest.mark.parametrize("modes", [1, 2, 3, 6, 25])
 def test_compiled_monodromy_block_matches_numpy(modes: int, monkeypatch: pytest.MonkeyPatch
                                                 ) -> None:
