@@ -723,6 +723,103 @@ done:
     return failed;
 }
 
+/* stabmap_floquet_even at steps (coarse_steps for the coarse integration),
+ * then the points whose error estimate is too large redone with twice the
+ * steps, each on its own, at most refinements times: the retry loop of
+ * stabmap.numerics.floquet.floquet_even_refined without a return to Python
+ * between rounds.  A point is retried while 2 steps <= max_steps and not
+ * error <= max_z_error (1 + max_i |Z_i|) (NaN retries); its retry's coarse
+ * block is its last fine block, as the Python loop passes coarse_block, so a
+ * retried point's results are bitwise those of the calls one by one.  numpy
+ * computes |Z| by its own vector code, which may differ from hypot in the
+ * last bits: where the error lies within a relative margin of the threshold,
+ * or a root is not finite, the point is not decided here but marked pending
+ * (the caller decides it with numpy's |Z| and goes on).  steps: in the
+ * steps of the first integration, out the steps of the last; rounds: the
+ * retries done per point. */
+EXPORT int64_t stabmap_floquet_refined(int64_t n, int64_t m, const int64_t *order,
+                                       const double *mean, const double *amplitude,
+                                       const double *frequency, const double *span,
+                                       int64_t *steps, const int64_t *coarse_steps,
+                                       const double *nodes, const double *weights,
+                                       const double *coefficients, int64_t blocks,
+                                       double scaled_norm, int64_t refinements,
+                                       double max_z_error, int64_t max_steps, double margin,
+                                       int64_t *rounds, int8_t *pending, double *maps,
+                                       double *block, double *coarse, double *error,
+                                       double *values)
+{
+    const int64_t mm = m * m;
+    int64_t failed = stabmap_floquet_even(n, m, order, mean, amplitude, frequency, span, steps,
+                                          coarse_steps, nodes, weights, coefficients, blocks,
+                                          scaled_norm, 0, maps, block, coarse, error, values);
+    if (failed < 0)
+        return failed;
+    int64_t *current = malloc((size_t)(n > 0 ? n : 1) * sizeof(int64_t));
+    if (current == NULL)
+        return -1;
+    int64_t count = n;
+    for (int64_t k = 0; k < n; ++k) {
+        current[k] = order[k];
+        rounds[order[k]] = 0;
+        pending[order[k]] = 0;
+    }
+    for (int64_t round = 0; round < refinements && count > 0; ++round) {
+        /* the retried points, kept in the order of the last call (sorted by steps) */
+        int64_t retried = 0;
+        for (int64_t k = 0; k < count; ++k) {
+            const int64_t p = current[k];
+            if (!(2 * steps[p] <= max_steps))
+                continue;
+            const double *root = values + 2 * p * m;
+            double largest = 0.0;
+            int finite = 1;
+            for (int64_t i = 0; i < m; ++i) {
+                finite &= isfinite(root[2 * i]) && isfinite(root[2 * i + 1]);
+                const double size = hypot(root[2 * i], root[2 * i + 1]);
+                if (i == 0 || size > largest)
+                    largest = size;
+            }
+            const double estimate = error[p];
+            if (estimate != estimate) {
+                current[retried++] = p; /* NaN <= anything is false: retried */
+                continue;
+            }
+            if (!finite) {
+                pending[p] = 1;
+                continue;
+            }
+            const double threshold = max_z_error * (1.0 + largest);
+            if (estimate <= threshold * (1.0 - margin))
+                continue;
+            if (estimate > threshold * (1.0 + margin))
+                current[retried++] = p;
+            else
+                pending[p] = 1;
+        }
+        count = retried;
+        if (count == 0)
+            break;
+        for (int64_t k = 0; k < count; ++k) {
+            const int64_t p = current[k];
+            steps[p] *= 2;
+            ++rounds[p];
+            memcpy(coarse + p * mm, block + p * mm, (size_t)mm * sizeof(double));
+        }
+        const int64_t again = stabmap_floquet_even(count, m, current, mean, amplitude, frequency,
+                                                   span, steps, coarse_steps, nodes, weights,
+                                                   coefficients, blocks, scaled_norm, 1, maps,
+                                                   block, coarse, error, values);
+        if (again < 0) {
+            failed = again;
+            break;
+        }
+        failed += again;
+    }
+    free(current);
+    return failed;
+}
+
 /* numpy's NaN-propagating maximum and minimum (np.maximum, np.minimum, and
  * the max/min reductions): the first NaN met wins. */
 static inline double nan_maximum(const double a, const double b)

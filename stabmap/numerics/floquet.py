@@ -643,6 +643,12 @@ def floquet_even(
             else:
                 # complex even when LAPACK finds every root real (it then returns floats)
                 z = np.linalg.eigvals(block).astype(complex)
+    return _result(z, block_error, period, steps, unextrapolated)
+
+
+def _result(z: np.ndarray, z_error: np.ndarray, period: np.ndarray, steps: np.ndarray,
+            block: np.ndarray) -> FloquetResult:
+    """The :class:`FloquetResult` of unsorted roots ``z`` (row by row)."""
     # sort roots by real part so neighbouring points list them alike
     z = np.take_along_axis(z, np.argsort(z.real, axis=-1), axis=-1)
     multipliers = multipliers_from_z(z)
@@ -650,11 +656,93 @@ def floquet_even(
         z=z,
         multipliers=multipliers,
         growth_rate=_growth_rate(multipliers, period),
-        z_error=block_error,
+        z_error=z_error,
         period=period,
         steps=steps,
-        block=unextrapolated,
+        block=block,
     )
+
+
+def floquet_even_refined(
+    stiffness: CosineStiffness,
+    period: np.ndarray,
+    steps: np.ndarray,
+    refinements: int,
+    max_z_error: float,
+    max_steps: int,
+) -> FloquetResult:
+    """:func:`floquet_even`, with the points whose error estimate is too large redone.
+
+    A point is integrated again with twice its steps while its estimate is
+    not ``z_error <= max_z_error (1 + max|Z|)`` (NaN counts as too large) and
+    ``2 steps <= max_steps``, at most ``refinements`` times; each retry's
+    coarse integration is the last fine one (``coarse_block``).  Each point on
+    its own: its outcome never depends on the rest of the batch.
+
+    Parameters
+    ----------
+    stiffness
+        :func:`cosine_stiffness` of the batch (retries take its ``subset``).
+    period, steps
+        As :func:`floquet_even` (extrapolated).
+    refinements
+        Step doublings allowed per point.
+    max_z_error
+        Error estimate allowed relative to ``1 + max|Z|``.
+    max_steps
+        Largest step count a retry may use.
+
+    Returns
+    -------
+    FloquetResult
+        ``steps`` the last steps of each point.
+
+    Notes
+    -----
+    On the compiled route the doublings are done in the same C call
+    (:func:`stabmap.numerics.floquet_kernel.floquet_refined`), bitwise the
+    calls one by one; points it leaves pending (an estimate within a relative
+    1e-12 of the threshold, where C's ``hypot`` might decide otherwise than
+    numpy's ``abs``) go on here with numpy's decision.
+    """
+    period = np.asarray(period, dtype=float)
+    n = period.shape[0]
+    steps = np.array(np.broadcast_to(np.asarray(steps, dtype=int), period.shape))
+    left = np.full(n, refinements, dtype=np.int64)
+    if n and floquet_kernel.ENABLED:
+        # no BLAS in the call: no thread limit needed
+        fine, error, roots, last, rounds, eligible = floquet_kernel.floquet_refined(
+            stiffness.mean, stiffness.amplitude, stiffness.frequency, 0.5 * period, steps,
+            np.maximum(steps // 2, 1), _GAUSS_NODES, (_ALPHA_1, _ALPHA_2),
+            _QUADRATIC_COEFFICIENTS, _SCALED_NORM, refinements, max_z_error, max_steps)
+        result = _result(roots, error, period, last, fine)
+        left -= rounds
+        eligible &= left > 0
+    else:
+        result = floquet_even(stiffness, period, steps)
+        eligible = np.ones(n, dtype=bool)
+    # the result's own fresh arrays, updated in place below (no other reference)
+    z, z_error, growth, block = result.z, result.z_error, result.growth_rate, result.block
+    multipliers, steps = result.multipliers, np.array(result.steps)
+    assert block is not None  # floquet_even always returns it
+    for _ in range(refinements):
+        retry = np.nonzero(eligible
+                           & ~(z_error <= max_z_error * (1.0 + np.abs(z).max(axis=-1)))
+                           & (2 * steps <= max_steps))[0]
+        if retry.size == 0:
+            break
+        steps[retry] *= 2
+        # the retry's coarse integration (the old steps) is the last fine one
+        again = floquet_even(stiffness.subset(retry), period[retry], steps[retry],
+                             coarse_block=block[retry])
+        z[retry], z_error[retry], growth[retry] = again.z, again.z_error, again.growth_rate
+        multipliers[retry] = again.multipliers
+        block = block.copy()
+        block[retry] = again.block
+        left[retry] -= 1
+        eligible &= left > 0
+    return FloquetResult(z=z, multipliers=multipliers, growth_rate=growth, z_error=z_error,
+                         period=period, steps=steps, block=block)
 
 
 def z_tolerance(z_error: np.ndarray, z: np.ndarray, floor: float = 1e-11) -> np.ndarray:

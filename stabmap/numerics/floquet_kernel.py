@@ -96,6 +96,12 @@ def _load() -> ctypes.CDLL:
             fused.argtypes = [ctypes.c_int64, ctypes.c_int64, *[_POINTER] * 10,
                               ctypes.c_int64, ctypes.c_double, ctypes.c_int64,
                               *[_POINTER] * 5]
+            refined = library.stabmap_floquet_refined
+            refined.restype = ctypes.c_int64
+            refined.argtypes = [ctypes.c_int64, ctypes.c_int64, *[_POINTER] * 10,
+                                ctypes.c_int64, ctypes.c_double, ctypes.c_int64,
+                                ctypes.c_double, ctypes.c_int64, ctypes.c_double,
+                                *[_POINTER] * 7]
             _library = library
         return _library
 
@@ -222,6 +228,79 @@ def floquet_even(mean: np.ndarray, amplitude: np.ndarray, frequency: np.ndarray,
     if any(code < 0 for code in batch.run(run)):
         raise MemoryError("floquet_even: the kernel could not allocate its scratch arrays")
     return block, error, values
+
+
+DECISION_MARGIN = 1e-12
+"""Relative band around the retry threshold left to numpy by :func:`floquet_refined`.
+
+numpy's ``abs`` of a complex root and C's ``hypot`` agree to a few ulps
+(2e-16 relative each), so outside this band both decide alike."""
+
+
+def floquet_refined(mean: np.ndarray, amplitude: np.ndarray, frequency: np.ndarray,
+                    span: np.ndarray, steps: np.ndarray, coarse_steps: np.ndarray,
+                    nodes: tuple[float, float], weights: tuple[float, float],
+                    coefficients: np.ndarray, scaled_norm: float, refinements: int,
+                    max_z_error: float, max_steps: int
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray,
+                               np.ndarray]:
+    """:func:`floquet_even` and its step doublings in one compiled call.
+
+    A point is redone with twice the steps while ``2 steps <= max_steps`` and
+    not ``error <= max_z_error (1 + max|Z|)``, at most ``refinements`` times,
+    each retry with the last fine block as its coarse one: the loop of
+    :func:`stabmap.numerics.floquet.floquet_even_refined`, the same
+    arithmetic per point (bitwise its calls one by one), without returning to
+    Python between rounds.  Where the error lies within
+    :data:`DECISION_MARGIN` of the threshold (C's ``hypot`` is not numpy's
+    ``abs`` to the last bit) or a root is not finite, the point is left
+    ``pending`` for the caller to decide with numpy.
+
+    Parameters
+    ----------
+    mean, amplitude, frequency, span, steps, coarse_steps, nodes, weights, coefficients, scaled_norm
+        As :func:`floquet_even` (no coarse block: the first coarse
+        integration is done here).
+    refinements, max_z_error, max_steps
+        The retry rule (:class:`stabmap.models.beam_thrust.pulsating_options.PulsatingOptions`).
+
+    Returns
+    -------
+    block, error, z, steps, rounds, pending
+        As :func:`floquet_even` at each point's last steps; ``steps`` those
+        last steps, ``rounds`` the retries done (int64), ``pending`` True
+        where the caller has to decide the next round, shape (n,) each.
+    """
+    library = _load()
+    kernel = library.stabmap_floquet_refined
+    batch = _Batch(mean, amplitude, frequency, span, steps, nodes, weights, coefficients)
+    n, m = batch.n, batch.m
+    coarse_steps = np.ascontiguousarray(coarse_steps, dtype=np.int64)
+    if coarse_steps.shape != (n,) or (n and int(coarse_steps.min()) < 1):
+        raise ValueError("floquet_refined: coarse_steps (n,), at least 1, expected")
+    final_steps = np.array(batch.steps, dtype=np.int64)  # a copy, written by the kernel
+    rounds = np.zeros(n, dtype=np.int64)
+    pending = np.zeros(n, dtype=np.int8)
+    coarse = np.empty((n, m, m))
+    maps = np.empty((n, 2 * m, 2 * m))
+    block = np.empty((n, m, m))
+    error = np.empty(n)
+    values = np.empty((n, m), dtype=np.complex128)
+    pointers = batch.pointers(final_steps)
+
+    def run(piece: np.ndarray) -> int:
+        # each point's arrays are its own rows: pieces never share a point
+        return int(kernel(piece.size, m, piece.ctypes.data, *pointers[:5],
+                          coarse_steps.ctypes.data, *pointers[5:], float(scaled_norm),
+                          int(refinements), float(max_z_error), int(max_steps),
+                          float(DECISION_MARGIN), rounds.ctypes.data, pending.ctypes.data,
+                          maps.ctypes.data, block.ctypes.data, coarse.ctypes.data,
+                          error.ctypes.data, values.ctypes.data))
+
+    # the threads' pieces are cut by the first steps (batch.steps)
+    if any(code < 0 for code in batch.run(run)):
+        raise MemoryError("floquet_refined: the kernel could not allocate its scratch arrays")
+    return block, error, values, final_steps, rounds, pending.astype(bool)
 
 
 def sine_ratio(ratio: np.ndarray, xi: np.ndarray) -> np.ndarray:

@@ -285,3 +285,53 @@ def test_compiled_classification_is_bitwise_numpys(modes: int,
     for name in ("tolerance", "kind", "margin", "indicator", "scale"):
         np.testing.assert_array_equal(getattr(compiled, name), getattr(reference, name),
                                       err_msg=name)
+
+
+def _refined_loop(stiffness: fl.CosineStiffness, period: np.ndarray, steps: np.ndarray,
+                  refinements: int, max_z_error: float, max_steps: int) -> fl.FloquetResult:
+    """The retry loop as point_stability ran it: one floquet_even call a round."""
+    result = fl.floquet_even(stiffness, period, steps)
+    z, z_error, growth, block = result.z, result.z_error, result.growth_rate, result.block
+    assert block is not None
+    steps = np.array(steps)
+    for _ in range(refinements):
+        retry = np.nonzero(~(z_error <= max_z_error * (1.0 + np.abs(z).max(axis=-1)))
+                           & (2 * steps <= max_steps))[0]
+        if retry.size == 0:
+            break
+        steps[retry] *= 2
+        again = fl.floquet_even(stiffness.subset(retry), period[retry], steps[retry],
+                                coarse_block=block[retry])
+        z[retry], z_error[retry], growth[retry] = again.z, again.z_error, again.growth_rate
+        block = block.copy()
+        block[retry] = again.block
+    return fl.FloquetResult(z=z, multipliers=result.multipliers, growth_rate=growth,
+                            z_error=z_error, period=period, steps=steps, block=block)
+
+
+@pytest.mark.parametrize("route", ["compiled", "numpy"])
+@pytest.mark.parametrize("margin", [None, 1e300])
+def test_refinement_in_one_call_is_bitwise_the_loop(route: str, margin: float | None,
+                                                     monkeypatch: pytest.MonkeyPatch) -> None:
+    """The step doublings inside the compiled call (or left to numpy's decision,
+    margin 1e300: every point pending) give the bits of one call a round."""
+    if route == "compiled" and not floquet_kernel.AVAILABLE:
+        pytest.skip("compiled kernel not built")
+    monkeypatch.setattr(floquet_kernel, "ENABLED", route == "compiled")
+    if margin is not None:
+        monkeypatch.setattr(floquet_kernel, "DECISION_MARGIN", margin)
+    mean, amplitude, frequency, span, steps = _system(400, 3, seed=41)
+    stiffness = fl.cosine_stiffness(mean, amplitude, frequency)
+    period, steps = 2.0 * span, 2 * (steps + 1)
+    # a quarter of the points end at 1, 2, 4 and 8 times their steps; the
+    # longest ones stop at max_steps
+    max_z_error, max_steps = 1e-9, 8 * int(np.median(steps))
+    expected = _refined_loop(stiffness, period, steps, 3, max_z_error, max_steps)
+    result = fl.floquet_even_refined(stiffness, period, steps, 3, max_z_error, max_steps)
+    doubled = result.steps // steps
+    assert set(np.unique(doubled)) == {1, 2, 4, 8}
+    assert ((doubled < 8) & (2 * result.steps > max_steps)).any()  # stopped by max_steps
+    np.testing.assert_array_equal(result.steps, expected.steps)
+    for name in ("z", "z_error", "growth_rate", "block"):
+        np.testing.assert_array_equal(getattr(result, name), getattr(expected, name),
+                                      err_msg=name)

@@ -27,7 +27,7 @@ from stabmap.models.structure import StructureBasis, axial_resonance
 from stabmap.numerics.floquet import (
     classify,
     cosine_stiffness,
-    floquet_even,
+    floquet_even_refined,
     growth_rate_from_z,
     half_period_steps,
 )
@@ -93,29 +93,12 @@ def _floquet_method(mean: np.ndarray, amplitude: np.ndarray, frequency: np.ndarr
     period = 2.0 * np.pi / frequency
     if steps is None:
         steps = _floquet_steps(mean, amplitude, frequency, solver)
-    stiffness = cosine_stiffness(mean, amplitude, frequency)
-    result = floquet_even(stiffness, period, steps)
-    # the result's own fresh arrays, updated in place below (no other reference)
-    z, z_error, growth = result.z, result.z_error, result.growth_rate
-    block = result.block
-    assert block is not None  # floquet_even always returns it
     # points whose error estimate is too large (strong modulation near a
     # longitudinal resonance) are redone with twice the steps, each on its
     # own: the outcome of a point never depends on the rest of the batch
-    for _ in range(solver.refinements):
-        retry = np.nonzero(~(z_error <= solver.max_z_error * (1.0 + np.abs(z).max(axis=-1)))
-                           & (2 * steps <= solver.max_steps))[0]
-        if retry.size == 0:
-            break
-        steps = steps.copy()
-        steps[retry] *= 2
-        # the retry's coarse integration (the old steps) is the last fine one
-        again = floquet_even(stiffness.subset(retry), period[retry], steps[retry],
-                             coarse_block=block[retry])
-        z[retry], z_error[retry], growth[retry] = again.z, again.z_error, again.growth_rate
-        block = block.copy()
-        block[retry] = again.block
-    return PointStability(z, z_error, period, growth)
+    result = floquet_even_refined(cosine_stiffness(mean, amplitude, frequency), period, steps,
+                                  solver.refinements, solver.max_z_error, solver.max_steps)
+    return PointStability(result.z, result.z_error, period, result.growth_rate)
 
 
 def _hill_method(mean: np.ndarray, amplitude: np.ndarray, frequency: np.ndarray,
