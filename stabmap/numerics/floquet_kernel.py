@@ -20,7 +20,11 @@ The same library does the rest of a point's Floquet arithmetic that numpy
 spent its per-matrix overhead on: the monodromy block from the half-period
 map (:func:`monodromy_blocks`, an LU inverse) and its eigenvalues
 (:func:`eigenvalues`, Francis QR), used by :mod:`stabmap.numerics.floquet`
-on the compiled route.
+on the compiled route; all of it with Richardson's estimate in one call
+(:func:`floquet_even`), and with the step doublings of the points whose
+estimate is too large (:func:`floquet_refined`).  Also here, for the
+pulsating beam's loads: the force shape ``sin(π σ ξ)/sin(π σ)``
+(:func:`sine_ratio`).
 
 The library is loaded with :mod:`ctypes` on first use (0.4 ms), whose calls
 release the GIL, so threads can share a batch.  Without it (no C compiler at
