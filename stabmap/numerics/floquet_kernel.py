@@ -20,7 +20,11 @@ The same library does the rest of a point's Floquet arithmetic that numpy
 spent its per-matrix overhead on: the monodromy block from the half-period
 map (:func:`monodromy_blocks`, an LU inverse) and its eigenvalues
 (:func:`eigenvalues`, Francis QR), used by :mod:`stabmap.numerics.floquet`
-on the compiled route.
+on the compiled route; all of it with Richardson's estimate in one call
+(:func:`floquet_even`), and with the step doublings of the points whose
+estimate is too large (:func:`floquet_refined`).  Also here, for the
+pulsating beam's loads: the force shape ``sin(π σ ξ)/sin(π σ)``
+(:func:`sine_ratio`).
 
 The library is loaded with :mod:`ctypes` on first use (0.4 ms), whose calls
 release the GIL, so threads can share a batch.  Without it (no C compiler at
@@ -88,11 +92,20 @@ def _load() -> ctypes.CDLL:
             classify.restype = None
             classify.argtypes = [ctypes.c_int64, ctypes.c_int64, *[_POINTER] * 5,
                                  ctypes.c_double, *[_POINTER] * 5]
+            sines = library.stabmap_sine_ratio
+            sines.restype = None
+            sines.argtypes = [ctypes.c_int64, ctypes.c_int64, *[_POINTER] * 3]
             fused = library.stabmap_floquet_even
             fused.restype = ctypes.c_int64
             fused.argtypes = [ctypes.c_int64, ctypes.c_int64, *[_POINTER] * 10,
                               ctypes.c_int64, ctypes.c_double, ctypes.c_int64,
                               *[_POINTER] * 5]
+            refined = library.stabmap_floquet_refined
+            refined.restype = ctypes.c_int64
+            refined.argtypes = [ctypes.c_int64, ctypes.c_int64, *[_POINTER] * 10,
+                                ctypes.c_int64, ctypes.c_double, ctypes.c_int64,
+                                ctypes.c_double, ctypes.c_int64, ctypes.c_double,
+                                *[_POINTER] * 7]
             _library = library
         return _library
 
@@ -219,6 +232,112 @@ def floquet_even(mean: np.ndarray, amplitude: np.ndarray, frequency: np.ndarray,
     if any(code < 0 for code in batch.run(run)):
         raise MemoryError("floquet_even: the kernel could not allocate its scratch arrays")
     return block, error, values
+
+
+DECISION_MARGIN = 1e-12
+"""Relative band around the retry threshold left to numpy by :func:`floquet_refined`.
+
+numpy's ``abs`` of a complex root and C's ``hypot`` agree to a few ulps
+(2e-16 relative each), so outside this band both decide alike."""
+
+
+def floquet_refined(mean: np.ndarray, amplitude: np.ndarray, frequency: np.ndarray,
+                    span: np.ndarray, steps: np.ndarray, coarse_steps: np.ndarray,
+                    nodes: tuple[float, float], weights: tuple[float, float],
+                    coefficients: np.ndarray, scaled_norm: float, refinements: int,
+                    max_z_error: float, max_steps: int
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray,
+                               np.ndarray]:
+    """:func:`floquet_even` and its step doublings in one compiled call.
+
+    A point is redone with twice the steps while ``2 steps <= max_steps`` and
+    not ``error <= max_z_error (1 + max|Z|)``, at most ``refinements`` times,
+    each retry with the last fine block as its coarse one: the loop of
+    :func:`stabmap.numerics.floquet.floquet_even_refined`, the same
+    arithmetic per point (bitwise its calls one by one), without returning to
+    Python between rounds.  Where the error lies within
+    :data:`DECISION_MARGIN` of the threshold (C's ``hypot`` is not numpy's
+    ``abs`` to the last bit) or a root is not finite, the point is left
+    ``pending`` for the caller to decide with numpy.
+
+    Parameters
+    ----------
+    mean, amplitude, frequency, span, steps, coarse_steps, nodes, weights, coefficients, scaled_norm
+        As :func:`floquet_even` (no coarse block: the first coarse
+        integration is done here).
+    refinements, max_z_error, max_steps
+        The retry rule (:class:`stabmap.models.beam_thrust.pulsating_options.PulsatingOptions`).
+
+    Returns
+    -------
+    block, error, z, steps, rounds, pending
+        As :func:`floquet_even` at each point's last steps; ``steps`` those
+        last steps, ``rounds`` the retries done (int64), ``pending`` True
+        where the caller has to decide the next round, shape (n,) each.
+    """
+    library = _load()
+    kernel = library.stabmap_floquet_refined
+    batch = _Batch(mean, amplitude, frequency, span, steps, nodes, weights, coefficients)
+    n, m = batch.n, batch.m
+    coarse_steps = np.ascontiguousarray(coarse_steps, dtype=np.int64)
+    if coarse_steps.shape != (n,) or (n and int(coarse_steps.min()) < 1):
+        raise ValueError("floquet_refined: coarse_steps (n,), at least 1, expected")
+    final_steps = np.array(batch.steps, dtype=np.int64)  # a copy, written by the kernel
+    rounds = np.zeros(n, dtype=np.int64)
+    pending = np.zeros(n, dtype=np.int8)
+    coarse = np.empty((n, m, m))
+    maps = np.empty((n, 2 * m, 2 * m))
+    block = np.empty((n, m, m))
+    error = np.empty(n)
+    values = np.empty((n, m), dtype=np.complex128)
+    pointers = batch.pointers(final_steps)
+
+    def run(piece: np.ndarray) -> int:
+        # each point's arrays are its own rows: pieces never share a point
+        return int(kernel(piece.size, m, piece.ctypes.data, *pointers[:5],
+                          coarse_steps.ctypes.data, *pointers[5:], float(scaled_norm),
+                          int(refinements), float(max_z_error), int(max_steps),
+                          float(DECISION_MARGIN), rounds.ctypes.data, pending.ctypes.data,
+                          maps.ctypes.data, block.ctypes.data, coarse.ctypes.data,
+                          error.ctypes.data, values.ctypes.data))
+
+    # the threads' pieces are cut by the first steps (batch.steps)
+    if any(code < 0 for code in batch.run(run)):
+        raise MemoryError("floquet_refined: the kernel could not allocate its scratch arrays")
+    return block, error, values, final_steps, rounds, pending.astype(bool)
+
+
+def sine_ratio(ratio: np.ndarray, xi: np.ndarray) -> np.ndarray:
+    """``sin(π σ ξ) / sin(π σ)`` for every ratio σ and station ξ, compiled.
+
+    The arithmetic of ``np.sin(np.pi * ratio[:, None] * xi) /
+    np.sin(np.pi * ratio[:, None])`` (``(π σ) ξ``, libm's ``sin``, one
+    division per entry), bitwise numpy's where numpy's ``sin`` is libm's (on
+    x86-64 without AVX-512; elsewhere within an ulp), without its three
+    temporary (n, q) arrays: the force shape of
+    :func:`stabmap.models.beam_thrust.matrices.longitudinal_force_shape`, a
+    new one for every probe point of the edge refinement (79 stations).
+
+    Parameters
+    ----------
+    ratio
+        σ, shape (n,).
+    xi
+        ξ, shape (q,).
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape (n, q); inf/nan where ``sin(π σ)`` is 0, as numpy's.
+    """
+    ratio = np.ascontiguousarray(ratio, dtype=np.float64)
+    xi = np.ascontiguousarray(xi, dtype=np.float64)
+    if ratio.ndim != 1 or xi.ndim != 1:
+        raise ValueError("sine_ratio: ratio (n,) and xi (q,) expected")
+    out = np.empty((ratio.shape[0], xi.shape[0]))
+    _load().stabmap_sine_ratio(ratio.shape[0], xi.shape[0], ratio.ctypes.data, xi.ctypes.data,
+                               out.ctypes.data)
+    return out
 
 
 def classify(z: np.ndarray, modulus: np.ndarray, distance: np.ndarray, gap: np.ndarray,

@@ -14,7 +14,6 @@ from typing import Any
 
 import numpy as np
 
-from stabmap.models import structure
 from stabmap.models.beam_thrust.basis import (
     BASIS_FREE_FREE,
     Basis,
@@ -23,8 +22,10 @@ from stabmap.models.beam_thrust.basis import (
     _projection,
     _quadrature_order,
     _reduce,
+    is_structure_basis,
 )
 from stabmap.models.beam_thrust.parameters import LAMBDA1_4
+from stabmap.numerics import floquet_kernel
 from stabmap.numerics.beam_modes import (
     gauss_legendre_unit,
 )
@@ -179,7 +180,9 @@ def constant_thrust_matrix(
     τ = ω_ref t).
     """
     modes = _check_modes(modes)
-    if isinstance(basis, structure.StructureBasis):
+    if is_structure_basis(basis):
+        from stabmap.models import structure
+
         return structure.constant_thrust_matrix(basis.projection(modes), thrust, control_gain,
                                                 sensor_station)
     thrust, control_gain, sensor_station = np.broadcast_arrays(
@@ -235,8 +238,13 @@ def longitudinal_force_shape(xi: np.ndarray, frequency_ratio: np.ndarray) -> np.
     # sin(πσ̄) at an integer σ̄ is ~1e-16, not 0: flag resonance explicitly
     resonant = (ratio != 0.0) & (np.abs(ratio - np.round(ratio)) <= 8 * np.finfo(float).eps
                                  * np.abs(ratio))
-    with np.errstate(divide="ignore", invalid="ignore"):
-        shape = np.sin(np.pi * ratio * xi) / np.sin(np.pi * ratio)
+    if floquet_kernel.ENABLED:
+        # the same operations compiled (bitwise numpy's where its sin is libm's):
+        # without the (n, q) temporaries, 2-3x faster for a probe round's new σ̄
+        shape = floquet_kernel.sine_ratio(ratio[:, 0], xi[0])
+    else:
+        with np.errstate(divide="ignore", invalid="ignore"):
+            shape = np.sin(np.pi * ratio * xi) / np.sin(np.pi * ratio)
     # the few special rows overwritten (two (n, q) selections cost 0.3 us a point)
     shape[resonant[:, 0]] = np.inf
     shape[ratio[:, 0] == 0.0] = xi[0]
@@ -294,7 +302,9 @@ def pulsating_thrust_matrix(
     (:func:`stabmap.models.structure.pulsating_thrust_matrix`).
     """
     modes = _check_modes(modes)
-    if isinstance(basis, structure.StructureBasis):
+    if is_structure_basis(basis):
+        from stabmap.models import structure
+
         return structure.pulsating_thrust_matrix(basis.projection(modes), thrust, control_gain,
                                                  sensor_station, frequency_ratio)
     thrust, control_gain, sensor_station, frequency_ratio = np.broadcast_arrays(

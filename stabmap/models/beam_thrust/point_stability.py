@@ -19,19 +19,17 @@ from stabmap.models.base import (
     STATUS_SINGULAR,
     Variable,
 )
-from stabmap.models.beam_thrust.basis import _group_by_modes, basis_of
+from stabmap.models.beam_thrust.basis import _group_by_modes, basis_of, is_structure_basis
 from stabmap.models.beam_thrust.matrices import constant_thrust_matrix, pulsating_thrust_matrix
 from stabmap.models.beam_thrust.pulsating_options import MAX_FREQUENCY_RATIO, PulsatingOptions
 from stabmap.models.beam_thrust.units import nondimensional_points
-from stabmap.models.structure import StructureBasis, axial_resonance
 from stabmap.numerics.floquet import (
     classify,
     cosine_stiffness,
-    floquet_even,
+    floquet_even_refined,
     growth_rate_from_z,
     half_period_steps,
 )
-from stabmap.numerics.hill import hill_floquet, hill_harmonics, hill_matrix_size
 
 
 @dataclass(frozen=True)
@@ -79,6 +77,8 @@ def _floquet_affordable(mean: np.ndarray, amplitude: np.ndarray, frequency: np.n
 
 def _hill_affordable(mean: np.ndarray, amplitude: np.ndarray, frequency: np.ndarray,
                      solver: PulsatingOptions) -> np.ndarray:
+    from stabmap.numerics.hill import hill_harmonics, hill_matrix_size  # hill cases only
+
     harmonics = hill_harmonics(mean, frequency, solver.extra_harmonics,
                                limit=solver.max_matrix_size)
     size = hill_matrix_size(harmonics + solver.check_harmonics, mean.shape[-1])
@@ -93,33 +93,18 @@ def _floquet_method(mean: np.ndarray, amplitude: np.ndarray, frequency: np.ndarr
     period = 2.0 * np.pi / frequency
     if steps is None:
         steps = _floquet_steps(mean, amplitude, frequency, solver)
-    stiffness = cosine_stiffness(mean, amplitude, frequency)
-    result = floquet_even(stiffness, period, steps)
-    # the result's own fresh arrays, updated in place below (no other reference)
-    z, z_error, growth = result.z, result.z_error, result.growth_rate
-    block = result.block
-    assert block is not None  # floquet_even always returns it
     # points whose error estimate is too large (strong modulation near a
     # longitudinal resonance) are redone with twice the steps, each on its
     # own: the outcome of a point never depends on the rest of the batch
-    for _ in range(solver.refinements):
-        retry = np.nonzero(~(z_error <= solver.max_z_error * (1.0 + np.abs(z).max(axis=-1)))
-                           & (2 * steps <= solver.max_steps))[0]
-        if retry.size == 0:
-            break
-        steps = steps.copy()
-        steps[retry] *= 2
-        # the retry's coarse integration (the old steps) is the last fine one
-        again = floquet_even(stiffness.subset(retry), period[retry], steps[retry],
-                             coarse_block=block[retry])
-        z[retry], z_error[retry], growth[retry] = again.z, again.z_error, again.growth_rate
-        block = block.copy()
-        block[retry] = again.block
-    return PointStability(z, z_error, period, growth)
+    result = floquet_even_refined(cosine_stiffness(mean, amplitude, frequency), period, steps,
+                                  solver.refinements, solver.max_z_error, solver.max_steps)
+    return PointStability(result.z, result.z_error, period, result.growth_rate)
 
 
 def _hill_method(mean: np.ndarray, amplitude: np.ndarray, frequency: np.ndarray,
                  solver: PulsatingOptions) -> PointStability:
+    from stabmap.numerics.hill import hill_floquet  # hill cases only
+
     result = hill_floquet(mean, amplitude, frequency, solver.extra_harmonics,
                           solver.check_harmonics)
     return PointStability(result.z, result.z_error, 2.0 * np.pi / frequency)
@@ -205,7 +190,9 @@ def evaluate_points(points: Mapping[str, np.ndarray], solver: PulsatingOptions
     basis = basis_of(points)
     for modes, group in _group_by_modes(points["modes"]):
         omega = np.asarray(points["forcing_frequency"], dtype=float)[group]
-        if isinstance(basis, StructureBasis):
+        if is_structure_basis(basis):
+            from stabmap.models.structure import axial_resonance
+
             # the structure's bar gives Φ from Ω̄ itself; resonances are its own
             ratio = omega
             singular = axial_resonance(basis.projection(modes), omega,
