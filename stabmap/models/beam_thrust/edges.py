@@ -10,7 +10,7 @@ import numpy as np
 
 from stabmap.models.beam_thrust.pulsating_options import PulsatingOptions
 from stabmap.models.beam_thrust.refinement import EdgeRefiner, Outputs, Probe, signed
-from stabmap.numerics.brackets import find_brackets, row_intervals
+from stabmap.numerics.brackets import Brackets, find_brackets
 
 __all__ = ["Probe", "locate_intervals"]
 
@@ -110,10 +110,10 @@ def locate_intervals(
                                 spawned_x[:, 0], spawned_f[:, 0])
             spawned.append((spawned_rows, left, right))
     located = refiner.results()
-    starts, ends = row_intervals(x, unstable, grid, located[grid_index])
-    lo_parts: list[np.ndarray] = list(starts)
-    hi_parts: list[np.ndarray] = list(ends)
-    row_parts: list[np.ndarray] = [np.full(len(s), r) for r, s in enumerate(starts)]
+    grid_rows, starts, ends = _grid_intervals(x, unstable, grid, located[grid_index])
+    lo_parts: list[np.ndarray] = [starts]
+    hi_parts: list[np.ndarray] = [ends]
+    row_parts: list[np.ndarray] = [grid_rows]
     seeded_rows, seeded_lower, seeded_upper = search.intervals(located)
     lo_parts.append(seeded_lower)
     hi_parts.append(seeded_upper)
@@ -123,6 +123,30 @@ def locate_intervals(
         hi_parts.append(located[right])
         row_parts.append(spawned_rows)
     return _merge_rows(rows, row_parts, lo_parts, hi_parts, 4.0 * tol)
+
+
+def _grid_intervals(x: np.ndarray, unstable: np.ndarray, grid: Brackets, edge: np.ndarray
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(row, start, end) of the grid's unstable intervals, rows ascending: those of
+    :func:`stabmap.numerics.brackets.row_intervals`, in its order, as flat arrays.
+
+    An interval open at the first or last sample starts or ends there; the
+    rising edges start the others, the falling edges end them, in the order of
+    the brackets (rows in order, ascending in a row).
+    """
+    head = np.nonzero(unstable[:, 0])[0]
+    tail = np.nonzero(unstable[:, -1])[0]
+    rising, falling = np.nonzero(grid.rising)[0], np.nonzero(~grid.rising)[0]
+    # within a row: the head (key -1) first, then the brackets in order; the tail last
+    start_rows = np.concatenate([head, grid.row[rising]])
+    start_key = np.concatenate([np.full(head.size, -1), rising])
+    end_rows = np.concatenate([grid.row[falling], tail])
+    end_key = np.concatenate([falling, np.full(tail.size, grid.row.size)])
+    start_order = np.lexsort((start_key, start_rows))
+    end_order = np.lexsort((end_key, end_rows))
+    starts = np.concatenate([np.full(head.size, x[0]), edge[rising]])[start_order]
+    ends = np.concatenate([edge[falling], np.full(tail.size, x[-1])])[end_order]
+    return start_rows[start_order], starts.astype(float), ends.astype(float)
 
 
 def _grid_neighbour(x: np.ndarray, edge_values: np.ndarray, row: np.ndarray,
@@ -177,15 +201,16 @@ def _around_lowest(x: np.ndarray, margin: np.ndarray, smooth: np.ndarray,
     """
     count = x.shape[0]
     arrays = (x, margin, smooth, indicator)
+    # v[rows, columns] is take_along_axis(v, columns, axis=1), at half its call cost
+    rows = np.arange(count)[:, None]
     order = np.argsort(x, axis=1, kind="stable")
-    x, margin, smooth, indicator = (np.take_along_axis(v, order, axis=1) for v in arrays)
+    x, margin, smooth, indicator = (v[rows, order] for v in arrays)
     dropped = ~np.isfinite(x) | np.concatenate([np.zeros((count, 1), bool),
                                                 x[:, 1:] == x[:, :-1]], axis=1)
     x = np.where(dropped, np.inf, x)
     margin = np.where(dropped, np.inf, margin)
     order = np.argsort(x, axis=1, kind="stable")
-    sorted_arrays = [np.take_along_axis(v, order, axis=1)
-                     for v in (x, margin, smooth, indicator)]
+    sorted_arrays = [v[rows, order] for v in (x, margin, smooth, indicator)]
     distinct = (~dropped).sum(axis=1)
     lowest = np.argmin(sorted_arrays[1], axis=1)
     at_left, at_right = lowest == 0, lowest == distinct - 1
@@ -193,7 +218,7 @@ def _around_lowest(x: np.ndarray, margin: np.ndarray, smooth: np.ndarray,
     first = np.where(at_left, 0, np.where(at_right, distinct - 2, lowest - 1))
     columns = first[:, None] + np.array([0, 1, 2])[None, :]
     columns[at_left | at_right, 2] = columns[at_left | at_right, 1]
-    out = [np.take_along_axis(v, columns, axis=1) for v in sorted_arrays]
+    out = [v[rows, columns] for v in sorted_arrays]
     end = at_left | at_right
     out[0][end, 1], out[1][end, 1], out[3][end, 1] = np.nan, np.inf, np.nan
     out[2][end] = np.nan
@@ -340,9 +365,9 @@ class _NarrowSearch:
         found = np.nonzero(hit)[0]
         if found.size:
             order = np.argsort(known_x[found], axis=1, kind="stable")
-            self._seed(window[found], np.take_along_axis(known_x[found], order, axis=1),
-                       np.take_along_axis(known_f[found], order, axis=1),
-                       np.take_along_axis(known_u[found], order, axis=1), refiner)
+            rows = found[:, None]
+            self._seed(window[found], known_x[rows, order], known_f[rows, order],
+                       known_u[rows, order], refiner)
         # the three points around the lowest margin among the bracket and the new points
         margins, smooth = _search_values(margin.reshape(shape), edge.reshape(shape))
         x6 = np.concatenate([self.points, self.probed], axis=1)
@@ -429,9 +454,8 @@ class _NarrowSearch:
             u = np.concatenate([self.samples_unstable[window[found]],
                                 np.ones((found.size, 1), bool)], axis=1)
             order = np.argsort(x, axis=1, kind="stable")
-            self._seed(window[found], np.take_along_axis(x, order, axis=1),
-                       np.take_along_axis(f, order, axis=1),
-                       np.take_along_axis(u, order, axis=1), refiner)
+            rows = np.arange(found.size)[:, None]
+            self._seed(window[found], x[rows, order], f[rows, order], u[rows, order], refiner)
             seeded = self._among(self.search, window[found])
             self.search, self.points = self.search[~seeded], self.points[~seeded]
             self.values, self.smooth = self.values[~seeded], self.smooth[~seeded]
@@ -528,18 +552,45 @@ class _NarrowSearch:
 def _merge_rows(rows: int, row_parts: list[np.ndarray], lo_parts: list[np.ndarray],
                 hi_parts: list[np.ndarray], gap: float
                 ) -> tuple[list[np.ndarray], list[np.ndarray]]:
-    """Per row, the union of its intervals (from the grid and from the seeds)."""
+    """Per row, the union of its intervals (from the grid and from the seeds).
+
+    All rows at once: sorted by (row, lower edge), a new interval starts where
+    the lower edge lies beyond the running maximum of the upper edges (within
+    the row) by more than ``gap``.  That is :func:`_merge_intervals`, bit for
+    bit, where every interval is finite with ``lower <= upper`` and
+    ``upper != 0`` (then the union does not depend on the order of equal lower
+    edges); a row with any other interval goes through :func:`_merge_intervals`
+    itself.
+    """
     all_rows = np.concatenate(row_parts) if row_parts else np.zeros(0, int)
     all_lo = np.concatenate(lo_parts) if lo_parts else np.zeros(0)
     all_hi = np.concatenate(hi_parts) if hi_parts else np.zeros(0)
-    lower: list[np.ndarray] = []
-    upper: list[np.ndarray] = []
-    for r in range(rows):
+    if all_rows.size == 0:
+        return [np.zeros(0) for _ in range(rows)], [np.zeros(0) for _ in range(rows)]
+    order = np.lexsort((all_lo, all_rows))
+    row, lo, hi = all_rows[order], all_lo[order], all_hi[order]
+    counts = np.bincount(row, minlength=rows)
+    column = np.arange(row.size) - (np.cumsum(counts) - counts)[row]
+    width = int(counts.max())
+    lower = np.full((rows, width), np.nan)
+    upper = np.full((rows, width), -np.inf)
+    lower[row, column], upper[row, column] = lo, hi
+    valid = np.arange(width)[None, :] < counts[:, None]
+    reach = np.maximum.accumulate(upper, axis=1)
+    new = valid.copy()
+    new[:, 1:] &= lower[:, 1:] > reach[:, :-1] + gap
+    # the last interval of each merged one: the next starts anew or there is none
+    last = valid.copy()
+    last[:, :-1] &= new[:, 1:] | ~valid[:, 1:]
+    merged = new.sum(axis=1)
+    split = np.cumsum(merged)[:-1]
+    merged_lo = np.split(lower[new], split)
+    merged_hi = np.split(reach[last], split)
+    unordered = ~(np.isfinite(lo) & np.isfinite(hi) & (lo <= hi) & (hi != 0.0))
+    for r in np.nonzero(np.bincount(row[unordered], minlength=rows))[0]:
         mine = all_rows == r
-        lo, hi = _merge_intervals(all_lo[mine], all_hi[mine], gap)
-        lower.append(lo)
-        upper.append(hi)
-    return lower, upper
+        merged_lo[r], merged_hi[r] = _merge_intervals(all_lo[mine], all_hi[mine], gap)
+    return merged_lo, merged_hi
 
 
 def _median(values: np.ndarray) -> float:

@@ -35,8 +35,10 @@ from stabmap.models.base import (
     STATUS_OK,
     Analysis,
     Coordinate,
+    EarlyTask,
     Finalized,
     Variable,
+    run_tasks,
 )
 from stabmap.models.beam_thrust.basis import basis_of
 from stabmap.models.beam_thrust.edges import Probe, locate_intervals
@@ -116,7 +118,9 @@ def _finalize(axes: Mapping[str, np.ndarray], fixed: Mapping[str, Any],
     interval (grid brackets and loci); the intervals assigned to loci; the
     output variables.
     """
-    attributes = _critical_thrust_attribute(fixed)
+    # usually computed on a worker during the grid (early_tasks)
+    critical, = run_tasks(_critical_tasks(fixed), None, getattr(evaluate, "early", None))
+    attributes = dict(critical)
     model = structure_model(fixed)
     if model is not None:
         attributes.update(reference_attributes(model))
@@ -139,6 +143,26 @@ def _finalize(axes: Mapping[str, np.ndarray], fixed: Mapping[str, Any],
                                "Hz" if model is not None else "1")
     finalized.coordinates += axis_coordinates(fixed, axes)
     return finalized
+
+
+_CRITICAL_TASK = "critical_thrust"
+
+
+def _critical_tasks(fixed: Mapping[str, Any]) -> list[EarlyTask]:
+    """The critical-thrust attribute as a task: it depends on the fixed parameters alone."""
+    return [EarlyTask(_CRITICAL_TASK, _critical_thrust_attribute, (dict(fixed),))]
+
+
+def early_tasks(fixed: Mapping[str, Any], axes: Mapping[str, np.ndarray],
+                solver: PulsatingOptions, grid: Mapping[str, np.ndarray], known: np.ndarray,
+                submitted: frozenset[str]) -> list[EarlyTask]:
+    """Finalize work that can run on the workers during the grid (``Analysis.early_tasks``).
+
+    The critical thrust of the constant-thrust system (eight spectrum calls,
+    7-9 ms of finalize's serial part on Fig. 7) needs none of the grid: it is
+    returned before the first chunk.
+    """
+    return [task for task in _critical_tasks(fixed) if task.key not in submitted]
 
 
 def _critical_thrust_attribute(fixed: Mapping[str, Any]) -> dict[str, Any]:
@@ -225,22 +249,32 @@ def _row_loci(chart: _Chart, fixed: Mapping[str, Any], solver: PulsatingOptions
 
 def _interval_table(lower: list[np.ndarray], upper: list[np.ndarray], loci: Loci,
                     count: int) -> _IntervalTable:
-    """Pad each row's intervals to ``count`` and sum their widths on the loci."""
+    """Pad each row's intervals to ``count`` and sum their widths on the loci.
+
+    Every interval of every row at once: its locus as :func:`assign_loci` gives
+    it for its row (the same elementwise distances), and the widths added to
+    their loci in the order of the rows and intervals (``np.add.at`` adds
+    repeated indices in order), as row by row.
+    """
     rows = len(lower)
+    sizes = np.asarray([edges.size for edges in lower], dtype=int)
     lo = np.full((rows, count), np.nan)
     hi = np.full((rows, count), np.nan)
     locus_of = np.full((rows, count), -1, dtype=np.int16)
     width = np.where(np.isfinite(loci.frequency), 0.0, np.nan)
-    truncated = 0
-    for r in range(rows):
-        k = min(lower[r].size, count)
-        truncated = max(truncated, lower[r].size - count)
-        lo[r, :k], hi[r, :k] = lower[r][:k], upper[r][:k]
-        assigned = assign_loci(lower[r], upper[r], loci.frequency[r])
-        locus_of[r, :k] = assigned[:k]
-        for index, w in zip(assigned, upper[r] - lower[r], strict=True):
-            if index >= 0:
-                width[r, index] += w
+    truncated = max(0, int((sizes - count).max())) if rows else 0
+    if not sizes.sum():
+        return _IntervalTable(lo, hi, locus_of, width, truncated)
+    row = np.repeat(np.arange(rows), sizes)
+    column = np.arange(row.size) - np.repeat(np.cumsum(sizes) - sizes, sizes)
+    flat_lo, flat_hi = np.concatenate(lower), np.concatenate(upper)
+    assigned = assign_loci(flat_lo, flat_hi, loci.frequency[row])
+    kept = column < count
+    lo[row[kept], column[kept]] = flat_lo[kept]
+    hi[row[kept], column[kept]] = flat_hi[kept]
+    locus_of[row[kept], column[kept]] = assigned[kept]
+    on_locus = assigned >= 0
+    np.add.at(width, (row[on_locus], assigned[on_locus]), (flat_hi - flat_lo)[on_locus])
     return _IntervalTable(lo, hi, locus_of, width, truncated)
 
 
@@ -317,6 +351,7 @@ PULSATING = Analysis(
     finalize_stage="locating edges",
     status_codes=STATUS_CODES,
     check_sweep=check_sweep,
+    early_tasks=early_tasks,
     description=(
         "Floquet stability chart of q'' + (F + gamma cos(Omega tau) G) q = 0 (Beal 1965, "
         "Part II): growth rate, Mettler region type, located edges of every unstable "

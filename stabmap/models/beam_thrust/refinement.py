@@ -132,6 +132,8 @@ class EdgeRefiner:
     look_from_value: np.ndarray
     look_stable: np.ndarray
     look_stable_value: np.ndarray
+    history: np.ndarray
+    value_history: np.ndarray
 
     def __init__(self, xtol: float, max_extensions: int = 6) -> None:
         self.xtol = float(xtol)
@@ -141,12 +143,18 @@ class EdgeRefiner:
                  "extensions", "rounds", "end_step", "look_back", "look_end", "look_value",
                  "look_from", "look_from_value", "look_stable", "look_stable_value")
         self._fields = names
+        # each field is a view of the first ``count`` entries of its store, which
+        # grows by doubling: an add writes its brackets in place instead of
+        # concatenating 27 arrays (23 adds on Fig. 7)
+        self._count = 0
+        self._store: dict[str, np.ndarray] = {}
         for name in names:
             kind = int if name in ("row", "mode", "extensions", "rounds") else float
-            setattr(self, name, np.zeros(0, dtype=bool if name in ("rising", "end_step")
-                                         else kind))
-        self.history = np.zeros((_STALL_ROUNDS, 0))
-        self.value_history = np.zeros((_STALL_ROUNDS, 0))
+            self._store[name] = np.zeros(0, dtype=bool if name in ("rising", "end_step")
+                                         else kind)
+        for name in ("history", "value_history"):
+            self._store[name] = np.zeros((_STALL_ROUNDS, 0))
+        self._views()
         self._request: list[tuple[int, np.ndarray, np.ndarray]] = []
         self._spawned: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
 
@@ -190,30 +198,52 @@ class EdgeRefiner:
         exact_lo, exact_hi = (f_lo == 0.0) & ~stuck, (f_hi == 0.0) & ~stuck
         new["mode"] = np.where(exact_lo | exact_hi, _DONE, new["mode"])
         new["result"] = np.where(exact_lo, lower, np.where(exact_hi, upper, nan))
-        first = self.row.size
+        first = self._count
+        end = first + count
+        capacity = self._store["row"].size
+        if end > capacity:
+            capacity = max(end, 2 * capacity)
+            for name, stored in self._store.items():
+                grown = np.empty(stored.shape[:-1] + (capacity,), dtype=stored.dtype)
+                grown[..., :first] = stored[..., :first]
+                self._store[name] = grown
         for name in self._fields:
-            setattr(self, name, np.concatenate([getattr(self, name), new[name]]))
-        self.history = np.concatenate([self.history, np.full((_STALL_ROUNDS, count), np.inf)],
-                                      axis=1)
-        self.value_history = np.concatenate(
-            [self.value_history, np.full((_STALL_ROUNDS, count), np.inf)], axis=1)
-        return np.arange(first, first + count)
+            self._store[name][first:end] = new[name]
+        self._store["history"][:, first:end] = np.inf
+        self._store["value_history"][:, first:end] = np.inf
+        self._count = end
+        self._views()
+        return np.arange(first, end)
+
+    def _views(self) -> None:
+        """Every field as the view of its store's first ``_count`` entries."""
+        for name, stored in self._store.items():
+            setattr(self, name, stored[..., :self._count])
 
     def request(self) -> tuple[np.ndarray, np.ndarray]:
         """The (row, x) this round asks for; closes brackets that need no more points."""
         self._request = []
+        # the tests on the iterating brackets only (most of a chart's are done after a
+        # few rounds), in ascending order as on the whole arrays
+        iterate = np.nonzero(self.mode == _ITERATE)[0]
+        lo, hi = self.lo[iterate], self.hi[iterate]
         # closed: no wider than xtol, or at adjacent floats
-        middle = 0.5 * self.lo + 0.5 * self.hi
-        closed = (self.mode == _ITERATE) & (
-            (self.hi - self.lo <= self.xtol) | ~((middle > self.lo) & (middle < self.hi)))
-        self._close(np.nonzero(closed)[0])
+        middle = 0.5 * lo + 0.5 * hi
+        closed = (hi - lo <= self.xtol) | ~((middle > lo) & (middle < hi))
+        self._close(iterate[closed])
+        iterate = iterate[~closed]
         # a probe that hit the zero exactly has located its edge
-        exact = np.nonzero((self.mode == _ITERATE) & ((self.f_lo == 0.0) | (self.f_hi == 0.0)))[0]
-        self.result[exact] = np.where(self.f_lo[exact] == 0.0, self.lo[exact], self.hi[exact])
+        f_lo_zero = self.f_lo[iterate] == 0.0
+        hit = f_lo_zero | (self.f_hi[iterate] == 0.0)
+        exact = iterate[hit]
+        self.result[exact] = np.where(f_lo_zero[hit], self.lo[exact], self.hi[exact])
         self.mode[exact] = _DONE
+        iterate = iterate[~hit]
         # an edge that was not located is never a number
-        lost = np.nonzero((self.mode == _ITERATE) & (self.rounds >= _MAX_ROUNDS))[0]
+        too_long = self.rounds[iterate] >= _MAX_ROUNDS
+        lost = iterate[too_long]
         self.result[lost], self.mode[lost] = np.nan, _DONE
+        iterate = iterate[~too_long]
         rows: list[np.ndarray] = []
         xs: list[np.ndarray] = []
         extend = np.nonzero(self.mode == _EXTEND)[0]
@@ -225,7 +255,6 @@ class EdgeRefiner:
             xs.append(trial)
         # chosen before the iteration points, which switch stalled brackets to sections
         sectioned = {mode: np.nonzero(self.mode == mode)[0] for mode in (_SECTION, _FLAG)}
-        iterate = np.nonzero(self.mode == _ITERATE)[0]
         if iterate.size:
             points = self._iteration_points(iterate)
             # a bracket that stalled is sectioned in this round already, from its
@@ -505,7 +534,7 @@ class EdgeRefiner:
         # the four points j-1 .. j+2 around the new bracket [j, j+1], shifted inside
         start = np.clip(change - 1, 0, columns - 4)
         four = start[:, None] + np.arange(4)[None, :]
-        px, pf = np.take_along_axis(x, four, axis=1), np.take_along_axis(values, four, axis=1)
+        px, pf = x[rows[:, None], four], values[rows[:, None], four]
         # Newton form through the first three, evaluated at the fourth
         with np.errstate(divide="ignore", invalid="ignore"):
             d1 = (pf[:, 1] - pf[:, 0]) / (px[:, 1] - px[:, 0])
