@@ -171,6 +171,14 @@ def half_period_maps(mean: np.ndarray, amplitude: np.ndarray, frequency: np.ndar
     return maps
 
 
+def _coarse_steps(coarse_steps: np.ndarray, n: int, caller: str) -> np.ndarray:
+    """``coarse_steps`` as the kernel reads it: int64, shape (n,), each at least 1."""
+    coarse_steps = np.ascontiguousarray(coarse_steps, dtype=np.int64)
+    if coarse_steps.shape != (n,) or (n and int(coarse_steps.min()) < 1):
+        raise ValueError(f"{caller}: coarse_steps (n,), at least 1, expected")
+    return coarse_steps
+
+
 def floquet_even(mean: np.ndarray, amplitude: np.ndarray, frequency: np.ndarray,
                  span: np.ndarray, steps: np.ndarray, coarse_steps: np.ndarray,
                  coarse_block: np.ndarray | None, nodes: tuple[float, float],
@@ -207,9 +215,7 @@ def floquet_even(mean: np.ndarray, amplitude: np.ndarray, frequency: np.ndarray,
     kernel = library.stabmap_floquet_even
     batch = _Batch(mean, amplitude, frequency, span, steps, nodes, weights, coefficients)
     n, m = batch.n, batch.m
-    coarse_steps = np.ascontiguousarray(coarse_steps, dtype=np.int64)
-    if coarse_steps.shape != (n,) or (n and int(coarse_steps.min()) < 1):
-        raise ValueError("floquet_even: coarse_steps (n,), at least 1, expected")
+    coarse_steps = _coarse_steps(coarse_steps, n, "floquet_even")
     if coarse_block is None:
         coarse = np.empty((n, m, m))
     else:
@@ -279,9 +285,7 @@ def floquet_refined(mean: np.ndarray, amplitude: np.ndarray, frequency: np.ndarr
     kernel = library.stabmap_floquet_refined
     batch = _Batch(mean, amplitude, frequency, span, steps, nodes, weights, coefficients)
     n, m = batch.n, batch.m
-    coarse_steps = np.ascontiguousarray(coarse_steps, dtype=np.int64)
-    if coarse_steps.shape != (n,) or (n and int(coarse_steps.min()) < 1):
-        raise ValueError("floquet_refined: coarse_steps (n,), at least 1, expected")
+    coarse_steps = _coarse_steps(coarse_steps, n, "floquet_refined")
     final_steps = np.array(batch.steps, dtype=np.int64)  # a copy, written by the kernel
     rounds = np.zeros(n, dtype=np.int64)
     pending = np.zeros(n, dtype=np.int8)
