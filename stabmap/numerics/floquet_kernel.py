@@ -349,7 +349,7 @@ def classify(z: np.ndarray, modulus: np.ndarray, distance: np.ndarray, gap: np.n
              ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Tolerance, Mettler type, margin, edge indicator and ``1 + max|Z|``, compiled.
 
-    The arithmetic of :func:`stabmap.numerics.floquet.classify` on its numpy
+    The arithmetic of :func:`stabmap.numerics.floquet_roots.classify` on its numpy
     route (``z_tolerance``, ``region_type``, ``stability_margin``,
     ``edge_indicator``) after the elementwise parts numpy computes first,
     bitwise the same: about 70 numpy calls a batch become one.
@@ -362,7 +362,7 @@ def classify(z: np.ndarray, modulus: np.ndarray, distance: np.ndarray, gap: np.n
         ``|Z_i|`` (numpy's ``abs``), shape (n, m).
     distance
         Distance of each root from [-1, 1]
-        (:func:`stabmap.numerics.floquet.instability_distance`), shape (n, m).
+        (:func:`stabmap.numerics.floquet_roots.instability_distance`), shape (n, m).
     gap
         ``|Z_i - Z_j|``, shape (n, m, m) (any values on the diagonal).
     z_error

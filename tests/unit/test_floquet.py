@@ -9,6 +9,7 @@ from scipy.linalg import expm
 
 from stabmap.numerics import floquet as fl
 from stabmap.numerics import floquet_kernel
+from stabmap.numerics import floquet_roots as roots
 from stabmap.numerics.hill import set_distance
 
 
@@ -131,9 +132,9 @@ def test_region_type_and_margin():
     z = np.array(
         [[0.2, 0.9], [0.2, 1.3], [0.5 + 0.2j, 0.5 - 0.2j], [0.2, 1.0 + 1e-13]], dtype=complex
     )
-    kind = fl.region_type(z, 1e-10)
+    kind = roots.region_type(z, 1e-10)
     np.testing.assert_array_equal(kind, [0, 1, 2, 0])
-    margin = fl.stability_margin(z, 1e-10)
+    margin = roots.stability_margin(z, 1e-10)
     assert margin[0] == pytest.approx(0.1)
     assert margin[1] == pytest.approx(-0.3)
     assert margin[2] == pytest.approx(-0.2)

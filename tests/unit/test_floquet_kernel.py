@@ -19,6 +19,7 @@ import pytest
 from stabmap.models.beam_thrust import point_stability, pulsating_options
 from stabmap.numerics import floquet as fl
 from stabmap.numerics import floquet_kernel
+from stabmap.numerics import floquet_roots as roots
 
 needs_kernel = pytest.mark.skipif(not floquet_kernel.AVAILABLE,
                                   reason="compiled kernel not built (no C compiler at install)")
@@ -277,11 +278,11 @@ def test_compiled_classification_is_bitwise_numpys(modes: int,
     z_error = rng.choice([1e-12, 1e-9, 1e-7, np.nan, np.inf], n)
     with np.errstate(invalid="ignore"):  # inf - inf in the gaps: NaN, as intended
         monkeypatch.setattr(floquet_kernel, "ENABLED", True)
-        compiled = fl.classify(z, z_error)
+        compiled = roots.classify(z, z_error)
         monkeypatch.setattr(floquet_kernel, "ENABLED", False)
-        reference = fl.classify(z, z_error)
-        tolerance = fl.z_tolerance(z_error, z)
-        np.testing.assert_array_equal(reference.kind, fl.region_type(z, tolerance))
+        reference = roots.classify(z, z_error)
+        tolerance = roots.z_tolerance(z_error, z)
+        np.testing.assert_array_equal(reference.kind, roots.region_type(z, tolerance))
     for name in ("tolerance", "kind", "margin", "indicator", "scale"):
         np.testing.assert_array_equal(getattr(compiled, name), getattr(reference, name),
                                       err_msg=name)

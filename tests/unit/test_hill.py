@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from stabmap.numerics import floquet as fl
+from stabmap.numerics import floquet_roots as roots
 from stabmap.numerics import hill
 
 
@@ -53,10 +54,10 @@ def test_hill_agrees_with_monodromy_on_a_grid(seed):
     # both converged far below 1e-8 (their error estimates say so)
     assert by_hill.z_error.max() < 1e-9 and by_floquet.z_error.max() < 1e-8
     assert hill.set_distance(by_hill.z, by_floquet.z).max() < 1e-7
-    stable_margin = fl.stability_margin(by_floquet.z, 1e-9)
+    stable_margin = roots.stability_margin(by_floquet.z, 1e-9)
     clear = np.abs(stable_margin) > 1e-5  # classification is exact away from the edges
-    np.testing.assert_array_equal(fl.region_type(by_hill.z, 1e-9)[clear],
-                                  fl.region_type(by_floquet.z, 1e-9)[clear])
+    np.testing.assert_array_equal(roots.region_type(by_hill.z, 1e-9)[clear],
+                                  roots.region_type(by_floquet.z, 1e-9)[clear])
     np.testing.assert_allclose(by_hill.growth_rate, by_floquet.growth_rate, atol=1e-5)
 
 

@@ -24,12 +24,12 @@ from stabmap.models.beam_thrust.matrices import constant_thrust_matrix, pulsatin
 from stabmap.models.beam_thrust.pulsating_options import MAX_FREQUENCY_RATIO, PulsatingOptions
 from stabmap.models.beam_thrust.units import nondimensional_points
 from stabmap.numerics.floquet import (
-    classify,
     cosine_stiffness,
     floquet_even_refined,
     growth_rate_from_z,
     half_period_steps,
 )
+from stabmap.numerics.floquet_roots import classify
 
 
 @dataclass(frozen=True)
@@ -124,7 +124,7 @@ AFFORDABLE: dict[str, Callable[..., np.ndarray]] = {
 fits the method's budget (``max_steps``, ``max_matrix_size``)."""
 
 
-# Mettler's types (numerics.floquet.region_type) as CF flag meanings
+# Mettler's types (numerics.floquet_roots.region_type) as CF flag meanings
 REGION_FLAGS: dict[int, str] = {
     0: "stable",
     1: "type_1_real_Z_beyond_plus_or_minus_1",
@@ -172,7 +172,7 @@ def evaluate_points(points: Mapping[str, np.ndarray], solver: PulsatingOptions
     ``q'' + (F + γ cos(Ω̄τ) G) q = 0`` (Beal 1965, Eq. 19); the point is
     stable when every ``Z`` of the characteristic polynomial is real within
     [-1, 1] (text after Eq. 40), judged with the tolerance
-    :func:`stabmap.numerics.floquet.z_tolerance` of the method's own error
+    :func:`stabmap.numerics.floquet_roots.z_tolerance` of the method's own error
     estimate.
     """
     points = nondimensional_points(points)  # a structure's N and Hz -> T̄ and Ω̄
