@@ -7,7 +7,11 @@
  * which releases the GIL for the call.  Also here: the monodromy block
  * M11 from the half-period map (stabmap_monodromy_blocks) and the
  * eigenvalues of real matrices (stabmap_eigenvalues), the rest of a point's
- * Floquet arithmetic.
+ * Floquet arithmetic; and, for the pulsating beam, its matrices from their
+ * cached parts (stabmap_pulsating_system) and what numpy did after the
+ * integration (stabmap_finish, stabmap_classify_roots), numpy's arithmetic
+ * operation for operation, so that a batch holds the GIL for little more
+ * than its Python calls.
  *
  * LANES points are integrated side by side: every matrix entry is a vector of
  * LANES doubles (GCC/Clang vector extensions), so each arithmetic operation
@@ -19,8 +23,11 @@
  * Only C11 and libm; no -ffast-math and no contraction into fused
  * multiply-adds (-ffp-contract=off): every lane does the same IEEE operations
  * in the same order, so the builds for different vector widths give the same
- * bits, and the results agree with the numpy route to round-off.
+ * bits, and the results agree with the numpy route to round-off.  The only
+ * fused multiply-adds are explicit fma() calls where numpy's own loops fuse
+ * (its complex product and modulus, numpy_modulus).
  */
+#include <complex.h>
 #include <math.h>
 #include <stdint.h>
 #include <stdlib.h>
@@ -842,53 +849,208 @@ static inline double nan_minimum(const double a, const double b)
  * results are bitwise numpy's: about 70 numpy calls a batch become one.
  * Writes tolerance, kind (0, 1, 2), margin, indicator and
  * scale = 1 + max |Z_i| (n each). */
+/* The classification of one point (stabmap_classify), from its roots and
+ * numpy's elementwise parts of them. */
+static inline void classify_point(const int64_t m, const double *root, const double *size,
+                                  const double *away, const double *apart,
+                                  const double error, const double floor, double *tolerance,
+                                  int8_t *kind, double *margin, double *indicator,
+                                  double *scale)
+{
+    double largest = size[0], worst = away[0], to_type_1 = 1.0 - fabs(root[0]);
+    int64_t worst_index = 0;
+    for (int64_t i = 1; i < m; ++i) {
+        largest = nan_maximum(largest, size[i]);
+        /* argmax: the first maximum, the first NaN */
+        if (worst == worst && (away[i] > worst || away[i] != away[i])) {
+            worst = away[i];
+            worst_index = i;
+        }
+        to_type_1 = nan_minimum(to_type_1, 1.0 - fabs(root[2 * i]));
+    }
+    const double one_plus = 1.0 + largest;
+    const double estimate = isfinite(error) ? error : 0.0;
+    const double bound = nan_maximum(estimate, floor * one_plus);
+    /* region_type: the worst root (largest distance) decides 1 or 2 */
+    const int unstable = worst > bound;
+    const int complex_root = fabs(root[2 * worst_index + 1]) > bound;
+    const int8_t type = unstable ? (complex_root ? 2 : 1) : 0;
+    double to_edge = to_type_1, half_gap = INFINITY;
+    if (m > 1) {
+        double closest = INFINITY;
+        int first = 1;
+        for (int64_t i = 0; i < m; ++i)
+            for (int64_t j = 0; j < m; ++j) {
+                const double value = i == j ? INFINITY : apart[i * m + j];
+                closest = first ? value : nan_minimum(closest, value);
+                first = 0;
+            }
+        half_gap = 0.5 * closest;
+        to_edge = nan_minimum(to_type_1, half_gap);
+    }
+    const double stable_value = to_type_1 <= half_gap ? to_type_1 : half_gap * half_gap;
+    const double unstable_value = type == 2 ? -(worst * worst) : -worst;
+    *tolerance = bound;
+    *kind = type;
+    *margin = worst > bound ? -worst : to_edge;
+    *indicator = type == 0 ? stable_value : unstable_value;
+    *scale = one_plus;
+}
+
 EXPORT void stabmap_classify(int64_t n, int64_t m, const double *z, const double *modulus,
                              const double *distance, const double *gap,
                              const double *z_error, double floor, double *tolerance,
                              int8_t *kind, double *margin, double *indicator, double *scale)
 {
+    for (int64_t p = 0; p < n; ++p)
+        classify_point(m, z + 2 * p * m, modulus + p * m, distance + p * m, gap + p * m * m,
+                       z_error[p], floor, tolerance + p, kind + p, margin + p,
+                       indicator + p, scale + p);
+}
+
+/* numpy's |a + ib| (np.abs of complex128) as its SIMD loop computes it on
+ * x86-64 with FMA3 (Highway's OpCabs): inf where a part is inf, NaN where a
+ * part is NaN (after that), else larger * sqrt(fma(r, r, 1)) with
+ * r = smaller / larger (0 where larger is 0 or smaller inf).  Not hypot:
+ * the two differ in the last bit.  floquet_kernel checks these bits against
+ * numpy's on first use and keeps numpy's own where they differ. */
+static inline double numpy_modulus(const double a, const double b)
+{
+    double re = fabs(a), im = fabs(b);
+    const int re_inf = isinf(re), im_inf = isinf(im);
+    if (re_inf)
+        im = INFINITY;
+    if (im_inf)
+        re = INFINITY;
+    const int re_nan = isnan(re), im_nan = isnan(im);
+    if (re_nan)
+        im = NAN;
+    if (im_nan)
+        re = NAN;
+    const double larger = re > im ? re : im, smaller = re > im ? im : re;
+    const double ratio = (larger == 0.0 || isinf(smaller)) ? 0.0 : smaller / larger;
+    return sqrt(fma(ratio, ratio, 1.0)) * larger;
+}
+
+/* numpy's NaN-last, stable order of m <= 3 real parts (np.argsort's
+ * insertion sort): less(a, b) = a < b or (b is NaN and a is not). */
+static inline int sort_less(const double a, const double b)
+{
+    return a < b || (b != b && a == a);
+}
+
+/* The elementwise parts numpy computes before stabmap_classify, for one
+ * point: |Z_i| (numpy_modulus), the distance hypot(max(|Re Z| - 1, 0), Im Z)
+ * of each root from [-1, 1] (np.maximum's NaN), and |Z_i - Z_j|. */
+static inline void root_parts(const int64_t m, const double *root, double *size, double *away,
+                              double *apart)
+{
+    for (int64_t i = 0; i < m; ++i) {
+        const double re = root[2 * i], im = root[2 * i + 1];
+        size[i] = numpy_modulus(re, im);
+        const double beyond_raw = fabs(re) - 1.0;
+        const double beyond = nan_maximum(beyond_raw, 0.0);
+        away[i] = hypot(beyond, im);
+        for (int64_t j = 0; j < m; ++j)
+            apart[i * m + j] = numpy_modulus(re - root[2 * j], im - root[2 * j + 1]);
+    }
+}
+
+/* stabmap_classify with numpy's elementwise parts computed here (root_parts):
+ * stabmap.numerics.floquet_roots.classify in one call.  Returns 0, or -1 if
+ * out of memory. */
+EXPORT int stabmap_classify_roots(int64_t n, int64_t m, const double *z,
+                                  const double *z_error, double floor, double *tolerance,
+                                  int8_t *kind, double *margin, double *indicator,
+                                  double *scale)
+{
+    double *size = malloc((size_t)(2 * m + m * m) * sizeof(double));
+    if (size == NULL)
+        return -1;
+    double *away = size + m, *apart = away + m;
     for (int64_t p = 0; p < n; ++p) {
-        const double *root = z + 2 * p * m, *size = modulus + p * m;
-        const double *away = distance + p * m, *apart = gap + p * m * m;
-        double largest = size[0], worst = away[0], to_type_1 = 1.0 - fabs(root[0]);
-        int64_t worst_index = 0;
-        for (int64_t i = 1; i < m; ++i) {
-            largest = nan_maximum(largest, size[i]);
-            /* argmax: the first maximum, the first NaN */
-            if (worst == worst && (away[i] > worst || away[i] != away[i])) {
-                worst = away[i];
-                worst_index = i;
-            }
-            to_type_1 = nan_minimum(to_type_1, 1.0 - fabs(root[2 * i]));
-        }
-        const double one_plus = 1.0 + largest;
-        const double error = z_error[p];
-        const double estimate = isfinite(error) ? error : 0.0;
-        const double bound = nan_maximum(estimate, floor * one_plus);
-        /* region_type: the worst root (largest distance) decides 1 or 2 */
-        const int unstable = worst > bound;
-        const int complex_root = fabs(root[2 * worst_index + 1]) > bound;
-        const int8_t type = unstable ? (complex_root ? 2 : 1) : 0;
-        double to_edge = to_type_1, half_gap = INFINITY;
-        if (m > 1) {
-            double closest = INFINITY;
-            int first = 1;
-            for (int64_t i = 0; i < m; ++i)
-                for (int64_t j = 0; j < m; ++j) {
-                    const double value = i == j ? INFINITY : apart[i * m + j];
-                    closest = first ? value : nan_minimum(closest, value);
-                    first = 0;
+        const double *root = z + 2 * p * m;
+        root_parts(m, root, size, away, apart);
+        classify_point(m, root, size, away, apart, z_error[p], floor, tolerance + p, kind + p,
+                       margin + p, indicator + p, scale + p);
+    }
+    free(size);
+    return 0;
+}
+
+/* The roots Z of n points sorted by real part (when sort; numpy's order,
+ * m <= 3) into sorted, their Floquet multipliers rho = Z +- (Z^2 - 1)^(1/2)
+ * (the larger modulus of each pair, then its reciprocal) into multipliers
+ * (n x 2m complex) and max ln|rho| / period into growth: the numpy
+ * arithmetic of stabmap.numerics.floquet._result, multipliers_from_z and
+ * _growth_rate operation for operation: Z Z with numpy's fused complex
+ * product, csqrt (numpy's sqrt), the moduli by numpy_modulus, 1 / larger by
+ * numpy's complex division (Smith's), NaN-propagating max, libm's log. */
+EXPORT void stabmap_finish(int64_t n, int64_t m, const double *z, int64_t sort,
+                           const double *period, double *sorted, double *multipliers,
+                           double *growth)
+{
+    for (int64_t p = 0; p < n; ++p) {
+        const double *in = z + 2 * p * m;
+        double *out = sorted + 2 * p * m, *rho = multipliers + 4 * p * m;
+        int64_t order[64];
+        for (int64_t i = 0; i < m; ++i)
+            order[i] = i;
+        if (sort)
+            for (int64_t i = 1; i < m; ++i) {
+                const int64_t moving = order[i];
+                int64_t j = i;
+                while (j > 0 && sort_less(in[2 * moving], in[2 * order[j - 1]])) {
+                    order[j] = order[j - 1];
+                    --j;
                 }
-            half_gap = 0.5 * closest;
-            to_edge = nan_minimum(to_type_1, half_gap);
+                order[j] = moving;
+            }
+        double largest = 0.0;
+        for (int64_t i = 0; i < m; ++i) {
+            const double re = in[2 * order[i]], im = in[2 * order[i] + 1];
+            out[2 * i] = re;
+            out[2 * i + 1] = im;
+            /* Z Z - 1 (numpy: fused multiply-add-subtract, then minus 1 + 0i) */
+            const double square_re = fma(re, re, -(im * im)) - 1.0;
+            const double square_im = fma(re, im, im * re) - 0.0;
+            const double complex root = csqrt(CMPLX(square_re, square_im));
+            const double plus_re = re + creal(root), plus_im = im + cimag(root);
+            const double minus_re = re - creal(root), minus_im = im - cimag(root);
+            const int take_plus =
+                numpy_modulus(plus_re, plus_im) >= numpy_modulus(minus_re, minus_im);
+            const double big_re = take_plus ? plus_re : minus_re;
+            const double big_im = take_plus ? plus_im : minus_im;
+            /* 1 / (big_re + i big_im), numpy's CDOUBLE_divide with 1 + 0i */
+            double small_re, small_im;
+            const double abs_re = fabs(big_re), abs_im = fabs(big_im);
+            if (abs_re >= abs_im) {
+                if (abs_re == 0 && abs_im == 0) {
+                    small_re = 1.0 / abs_re;
+                    small_im = 0.0 / abs_re;
+                } else {
+                    const double rat = big_im / big_re;
+                    const double scl = 1.0 / (big_re + big_im * rat);
+                    small_re = (1.0 + 0.0 * rat) * scl;
+                    small_im = (0.0 - 1.0 * rat) * scl;
+                }
+            } else {
+                const double rat = big_re / big_im;
+                const double scl = 1.0 / (big_im + big_re * rat);
+                small_re = (1.0 * rat + 0.0) * scl;
+                small_im = (0.0 * rat - 1.0) * scl;
+            }
+            rho[2 * i] = big_re;
+            rho[2 * i + 1] = big_im;
+            rho[2 * (m + i)] = small_re;
+            rho[2 * (m + i) + 1] = small_im;
         }
-        const double stable_value = to_type_1 <= half_gap ? to_type_1 : half_gap * half_gap;
-        const double unstable_value = type == 2 ? -(worst * worst) : -worst;
-        tolerance[p] = bound;
-        kind[p] = type;
-        margin[p] = worst > bound ? -worst : to_edge;
-        indicator[p] = type == 0 ? stable_value : unstable_value;
-        scale[p] = one_plus;
+        /* max over the 2m moduli in order, NaN-propagating (numpy's max) */
+        for (int64_t k = 0; k < 2 * m; ++k) {
+            const double size = numpy_modulus(rho[2 * k], rho[2 * k + 1]);
+            largest = k == 0 ? size : nan_maximum(largest, size);
+        }
+        growth[p] = log(largest) / period[p];
     }
 }
 
@@ -910,6 +1072,76 @@ EXPORT void stabmap_sine_ratio(int64_t n, int64_t q, const double *ratio, const 
         for (int64_t k = 0; k < q; ++k)
             row[k] = sin(phase * xi[k]) / denominator;
     }
+}
+
+/* numpy's sum of a contiguous run of doubles (add.reduce's pairwise summation:
+ * below 8 terms in order from -0.0; up to 128 in 8 partial sums combined
+ * pairwise, the rest added in order; beyond, halves of multiples of 8). */
+static double pairwise_sum(const double *a, const int64_t n)
+{
+    if (n < 8) {
+        double result = -0.0;
+        for (int64_t i = 0; i < n; ++i)
+            result += a[i];
+        return result;
+    }
+    if (n <= 128) {
+        double r[8];
+        for (int j = 0; j < 8; ++j)
+            r[j] = a[j];
+        int64_t i = 8;
+        for (; i < n - (n % 8); i += 8)
+            for (int j = 0; j < 8; ++j)
+                r[j] += a[i + j];
+        double result = ((r[0] + r[1]) + (r[2] + r[3])) + ((r[4] + r[5]) + (r[6] + r[7]));
+        for (; i < n; ++i)
+            result += a[i];
+        return result;
+    }
+    int64_t half = n / 2;
+    half -= half % 8;
+    return pairwise_sum(a, half) + pairwise_sum(a + half, n - half);
+}
+
+/* The matrices of q'' + (F + cos(W t) A) q = 0 for the pulsating beam from
+ * their cached parts (stabmap.models.beam_thrust.matrices.pulsating_system):
+ *   F = base + T (axial + K control[c_p]),  A = r ((T loads[l_p]) / lambda),
+ * per entry in that order, numpy's broadcast products of constant_thrust_matrix
+ * and pulsating_thrust_matrix times the thrust ratio r; finite[p] = 1 where
+ * every entry of both is finite; norm[p] = ||F||_F + ||A||_F with numpy's
+ * Frobenius norm (sqrt of the pairwise sum of the squares): bitwise numpy's.
+ * base, axial: m x m; control: (*, m, m) indexed by control_index (n);
+ * loads: (*, m, m) indexed by loads_index (n); thrust, gain, ratio: n.
+ * Returns 0, or -1 if out of memory. */
+EXPORT int stabmap_pulsating_system(int64_t n, int64_t m, const double *base,
+                                    const double *axial, const double *control,
+                                    const int64_t *control_index, const double *loads,
+                                    const int64_t *loads_index, const double *thrust,
+                                    const double *gain, const double *ratio, double lambda,
+                                    double *mean, double *amplitude, int8_t *finite,
+                                    double *norm)
+{
+    const int64_t mm = m * m;
+    double *square = malloc((size_t)(2 * mm) * sizeof(double));
+    if (square == NULL)
+        return -1;
+    for (int64_t p = 0; p < n; ++p) {
+        const double t = thrust[p], k = gain[p], r = ratio[p];
+        const double *c = control + control_index[p] * mm, *g = loads + loads_index[p] * mm;
+        double *f = mean + p * mm, *a = amplitude + p * mm;
+        int all_finite = 1;
+        for (int64_t e = 0; e < mm; ++e) {
+            f[e] = base[e] + t * (axial[e] + k * c[e]);
+            a[e] = r * ((t * g[e]) / lambda);
+            all_finite &= isfinite(f[e]) && isfinite(a[e]);
+            square[e] = f[e] * f[e];
+            square[mm + e] = a[e] * a[e];
+        }
+        finite[p] = (int8_t)all_finite;
+        norm[p] = sqrt(pairwise_sum(square, mm)) + sqrt(pairwise_sum(square + mm, mm));
+    }
+    free(square);
+    return 0;
 }
 
 /* The lane count this file was compiled with (the wrapper groups by it). */

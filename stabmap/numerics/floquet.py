@@ -468,18 +468,29 @@ def floquet_even(
 def _result(z: np.ndarray, z_error: np.ndarray, period: np.ndarray, steps: np.ndarray,
             block: np.ndarray) -> FloquetResult:
     """The :class:`FloquetResult` of unsorted roots ``z`` (row by row)."""
-    # sort roots by real part so neighbouring points list them alike
-    z = np.take_along_axis(z, np.argsort(z.real, axis=-1), axis=-1)
-    multipliers = multipliers_from_z(z)
+    if floquet_kernel.ENABLED and z.shape[0] and floquet_kernel.roots_are_numpys():
+        # the same arithmetic compiled, GIL released (bitwise: checked once per process)
+        z, multipliers, growth = floquet_kernel.finish(z, period)
+    else:
+        z, multipliers, growth = _sorted_roots_numpy(z, period)
     return FloquetResult(
         z=z,
         multipliers=multipliers,
-        growth_rate=_growth_rate(multipliers, period),
+        growth_rate=growth,
         z_error=z_error,
         period=period,
         steps=steps,
         block=block,
     )
+
+
+def _sorted_roots_numpy(z: np.ndarray, period: np.ndarray
+                        ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Roots sorted by real part, their multipliers and ``max ln|rho| / T`` (numpy)."""
+    # sort roots by real part so neighbouring points list them alike
+    z = np.take_along_axis(z, np.argsort(z.real, axis=-1), axis=-1)
+    multipliers = multipliers_from_z(z)
+    return z, multipliers, _growth_rate(multipliers, period)
 
 
 def floquet_even_refined(
@@ -544,7 +555,7 @@ def floquet_even_refined(
     z, z_error, growth, block = result.z, result.z_error, result.growth_rate, result.block
     multipliers, steps = result.multipliers, np.array(result.steps)
     assert block is not None  # floquet_even always returns it
-    for _ in range(refinements):
+    for _ in range(refinements if eligible.any() else 0):  # the kernel decided them all
         retry = np.nonzero(eligible
                            & ~(z_error <= max_z_error * (1.0 + np.abs(z).max(axis=-1)))
                            & (2 * steps <= max_steps))[0]

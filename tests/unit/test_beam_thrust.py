@@ -600,6 +600,58 @@ def test_matrices_reordered_before_the_products_are_bitwise_the_full_formula(
             assert f.flags.c_contiguous and g.flags.c_contiguous
 
 
+@pytest.mark.skipif(not floquet_kernel.AVAILABLE, reason="compiled kernel not built")
+@pytest.mark.parametrize("basis", ["free-free", "shear-enriched"])
+@pytest.mark.parametrize("modes", [1, 2, 3, 4])
+def test_compiled_pulsating_system_is_bitwise_numpys(modes: int, basis: str,
+                                                     monkeypatch: pytest.MonkeyPatch) -> None:
+    """F, γG, their finiteness and norms in one compiled call: the bits of the numpy
+    formulas (constant_thrust_matrix, γ pulsating_thrust_matrix, np.isfinite and
+    np.linalg.norm), with signed zero gains, rigid and resonant bars, a 0 and an
+    overflowing thrust ratio."""
+    from stabmap.models.beam_thrust import matrices
+
+    rng = np.random.default_rng(5 + modes)
+    n = 400
+    thrust = rng.uniform(0.0, 30.0, n)
+    gain = rng.choice([1.0, 0.0, -0.0, -2.5], n)
+    station = rng.choice([0.5, 0.2, 0.0, 1.0], n)
+    sigma = rng.choice([0.0, 0.01, 0.3, 1.7, 1.0, 2.0], n)  # 1 and 2: resonant (inf/NaN)
+    ratio = rng.choice([0.1, 0.0, 0.35, 1e308], n)
+    routes = {}
+    for enabled in (True, False):
+        monkeypatch.setattr(floquet_kernel, "ENABLED", enabled)
+        with np.errstate(all="ignore"):
+            routes[enabled] = matrices.pulsating_system(modes, thrust, gain, station, sigma,
+                                                        ratio, basis=basis)
+    (mean, amplitude, finite, norm), expected = routes[True], routes[False]
+    assert not finite.all() and finite.any()
+    assert finite.dtype == bool and finite.tolist() == expected[2].tolist()
+    for value, reference in ((mean, expected[0]), (amplitude, expected[1]), (norm, expected[3])):
+        assert value.shape == reference.shape and value.tobytes() == reference.tobytes()
+    # the numpy route is the formulas of evaluate_points as first written
+    with np.errstate(all="ignore"):
+        f = constant_thrust_matrix(modes, thrust, gain, station, basis=basis)
+        g = ratio[:, None, None] * pulsating_thrust_matrix(modes, thrust, gain, station, sigma,
+                                                           basis=basis)
+        total = np.linalg.norm(f, axis=(-2, -1)) + np.linalg.norm(g, axis=(-2, -1))
+    assert f.tobytes() == mean.tobytes() and g.tobytes() == amplitude.tobytes()
+    assert total.tobytes() == norm.tobytes()
+    assert finite.tolist() == (np.isfinite(f).all(axis=(-2, -1))
+                               & np.isfinite(g).all(axis=(-2, -1))).tolist()
+
+
+def test_compiled_pulsating_system_checks_its_indices() -> None:
+    """An index beyond its table is refused before the C call reads past it."""
+    if not floquet_kernel.AVAILABLE:
+        pytest.skip("compiled kernel not built")
+    table = np.zeros((1, 2, 2))
+    one = np.ones(1)
+    with pytest.raises(ValueError, match="beyond"):
+        floquet_kernel.pulsating_system(np.eye(2), np.eye(2), table, np.array([1]), table,
+                                        np.array([0]), one, one, one, LAMBDA1_4)
+
+
 def test_pulsating_point_with_an_unbounded_error_estimate_is_not_ok():
     """A point whose roots overflow (thrust_ratio 1e308, Hill's method: |Z| and the
     error estimate inf) is recorded in ``status``: ``inf <= max_z_error * inf``

@@ -288,6 +288,86 @@ def test_compiled_classification_is_bitwise_numpys(modes: int,
                                       err_msg=name)
 
 
+def _roots_of_batches(modes: int, seed: int) -> np.ndarray:
+    """Unsorted roots as the kernel returns them (real, complex pairs, NaN where QR
+    failed) and the one-time check's probe roots, with inf and NaN parts."""
+    mean, amplitude, frequency, span, steps = _system(600, modes, seed=seed)
+    values = floquet_kernel.floquet_even(
+        mean, amplitude, frequency, span, 2 * steps, steps, None, fl._GAUSS_NODES,
+        (fl._ALPHA_1, fl._ALPHA_2), fl._QUADRATIC_COEFFICIENTS, fl._SCALED_NORM)[2]
+    rng = np.random.default_rng(seed)
+    near = rng.choice([-1.0, 1.0, 0.5], (300, modes)) + rng.normal(0, 1e-9, (300, modes))
+    return np.concatenate([values, near.astype(complex), floquet_kernel._probe_roots(200, modes)])
+
+
+@needs_kernel
+def test_compiled_roots_are_numpys_on_x86_64_with_fma(monkeypatch: pytest.MonkeyPatch) -> None:
+    """numpy's complex loops on x86-64 with FMA3 are what the compiled finish and
+    classification mirror: there the one-time check passes (and the compiled route
+    is taken); elsewhere it may fail, and numpy's parts are kept."""
+    import platform
+
+    from numpy._core._multiarray_umath import __cpu_features__
+
+    if platform.machine().lower() not in ("x86_64", "amd64") or not (
+            __cpu_features__.get("FMA3") and __cpu_features__.get("AVX2")):
+        pytest.skip("numpy's complex loops here are not its x86-64 FMA3 ones")
+    monkeypatch.setattr(floquet_kernel, "_roots_check", None)
+    assert floquet_kernel.roots_are_numpys()
+
+
+@needs_kernel
+@pytest.mark.parametrize("modes", [1, 2, 3, 4, 6])
+def test_compiled_finish_and_classification_are_bitwise_numpys(modes: int) -> None:
+    """Sorted roots, multipliers, growth rates and the classification from one C call
+    each: the bits of numpy's arithmetic (sort, multipliers_from_z, _growth_rate, and
+    classify's moduli, distances and gaps), where the one-time check passed."""
+    if not floquet_kernel.roots_are_numpys():
+        pytest.skip("numpy's complex arithmetic here is not the one mirrored")
+    z = _roots_of_batches(modes, seed=20 + modes)
+    period = np.linspace(0.3, 90.0, z.shape[0])
+    z_error = np.where(np.arange(z.shape[0]) % 7 == 0, np.nan, 1e-9)
+    with np.errstate(all="ignore"):
+        compiled = floquet_kernel.finish(z, period)
+        reference = fl._sorted_roots_numpy(z, period)
+        for name, value, expected in zip(("z", "multipliers", "growth"), compiled, reference,
+                                         strict=True):
+            assert value.dtype == expected.dtype and value.shape == expected.shape, name
+            assert value.tobytes() == expected.tobytes(), name
+        np.testing.assert_array_equal(compiled[1], fl.multipliers_from_z(reference[0]))
+        ordered = reference[0]
+        classes = floquet_kernel.classify_roots(ordered, z_error, 1e-11)
+        parts = roots._classify_numpy_parts(ordered, z_error, 1e-11)
+        for value, expected in zip(classes, parts, strict=True):
+            assert value.tobytes() == expected.tobytes()
+        tolerance = roots.z_tolerance(z_error, ordered)
+        np.testing.assert_array_equal(classes[1], roots.region_type(ordered, tolerance))
+        np.testing.assert_array_equal(classes[2], roots.stability_margin(ordered, tolerance))
+        np.testing.assert_array_equal(classes[3], roots.edge_indicator(ordered, tolerance))
+
+
+@needs_kernel
+def test_points_are_bitwise_the_same_where_the_check_fails(monkeypatch: pytest.MonkeyPatch
+                                                           ) -> None:
+    """With the one-time check failed, numpy's sort, multipliers and classification
+    parts are used: the same outputs, here where both agree."""
+    rng = np.random.default_rng(8)
+    n = 500
+    points = {"modes": np.full(n, 2), "control_gain": np.full(n, 1.0),
+              "sensor_station": np.full(n, 0.5), "thrust_ratio": np.full(n, 0.1),
+              "longitudinal_frequency": np.full(n, 100.0),
+              "thrust": rng.uniform(0.5, 26.5, n), "forcing_frequency": rng.uniform(0.05, 7.0, n)}
+    options = pulsating_options.PulsatingOptions()
+    monkeypatch.setattr(floquet_kernel, "ENABLED", True)
+    if not floquet_kernel.roots_are_numpys():
+        pytest.skip("numpy's complex arithmetic here is not the one mirrored")
+    compiled = point_stability.evaluate_points(points, options)
+    monkeypatch.setattr(floquet_kernel, "_roots_check", False)
+    kept = point_stability.evaluate_points(points, options)
+    for name, value in compiled.items():
+        assert value.tobytes() == kept[name].tobytes(), name
+
+
 def _refined_loop(stiffness: fl.CosineStiffness, period: np.ndarray, steps: np.ndarray,
                   refinements: int, max_z_error: float, max_steps: int) -> fl.FloquetResult:
     """The retry loop as point_stability ran it: one floquet_even call a round."""

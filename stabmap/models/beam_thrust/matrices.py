@@ -324,6 +324,65 @@ def pulsating_thrust_matrix(
         return thrust[:, None, None] * loads[inverse] / LAMBDA1_4
 
 
+def pulsating_system(
+    modes: int,
+    thrust: np.ndarray,
+    control_gain: np.ndarray,
+    sensor_station: np.ndarray,
+    frequency_ratio: np.ndarray,
+    thrust_ratio: np.ndarray,
+    *,
+    basis: Basis = BASIS_FREE_FREE,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """F and γ G of ``q'' + (F + γ cos(Ω̄τ) G) q = 0``, whether finite, and their norms.
+
+    Parameters
+    ----------
+    modes, thrust, control_gain, sensor_station, frequency_ratio, basis
+        As :func:`pulsating_thrust_matrix`, shape (n,) each.
+    thrust_ratio
+        γ = T1/T0 [-], shape (n,).
+
+    Returns
+    -------
+    mean, amplitude, finite, norm
+        F (:func:`constant_thrust_matrix`) and γ G (γ times
+        :func:`pulsating_thrust_matrix`), shape (n, m, m) each; True where
+        every entry of both is finite, shape (n,); the Frobenius norms
+        ``||F||_F + ||γ G||_F`` that bound ``||P(τ)||`` for the step count,
+        shape (n,).
+
+    Notes
+    -----
+    With the compiled kernel and a beam basis, the cached parts are gathered
+    by index and the elementwise products, the test and the norms done in
+    one call with the GIL released
+    (:func:`stabmap.numerics.floquet_kernel.pulsating_system`), bitwise the
+    numpy formulas used otherwise: the same operations in the same order.
+    """
+    thrust, control_gain, sensor_station, frequency_ratio, thrust_ratio = np.broadcast_arrays(
+        *(np.atleast_1d(np.asarray(value, dtype=float))
+          for value in (thrust, control_gain, sensor_station, frequency_ratio, thrust_ratio)))
+    if floquet_kernel.ENABLED and not is_structure_basis(basis):
+        modes = _check_modes(modes)
+        base, axial = _constant_parts(modes, basis)
+        stations, station_index = _distinct_rows(sensor_station)
+        control = _cached_rows(_reduced_control, modes, basis, stations)
+        rows, row_index = _distinct_rows(frequency_ratio, control_gain, sensor_station)
+        loads = _cached_rows(_pulsating_loads, modes, basis, rows)
+        return floquet_kernel.pulsating_system(base, axial, control, station_index, loads,
+                                               row_index, thrust, control_gain, thrust_ratio,
+                                               LAMBDA1_4)
+    arguments = (modes, thrust, control_gain, sensor_station)
+    mean = constant_thrust_matrix(*arguments, basis=basis)
+    amplitude = thrust_ratio[:, None, None] * pulsating_thrust_matrix(
+        *arguments, frequency_ratio, basis=basis)
+    finite = np.isfinite(amplitude).all(axis=(-2, -1)) & np.isfinite(mean).all(axis=(-2, -1))
+    with np.errstate(over="ignore", invalid="ignore"):
+        norm = np.linalg.norm(mean, axis=(-2, -1)) + np.linalg.norm(amplitude, axis=(-2, -1))
+    return mean, amplitude, finite, norm
+
+
 _CACHED_LOADS_BYTES = 2**20
 
 # a chart's chunks repeat the same distinct (σ̄, Kθ, ξ_G) rows: cached per

@@ -20,7 +20,7 @@ from stabmap.models.base import (
     Variable,
 )
 from stabmap.models.beam_thrust.basis import _group_by_modes, basis_of, is_structure_basis
-from stabmap.models.beam_thrust.matrices import constant_thrust_matrix, pulsating_thrust_matrix
+from stabmap.models.beam_thrust.matrices import pulsating_system
 from stabmap.models.beam_thrust.pulsating_options import MAX_FREQUENCY_RATIO, PulsatingOptions
 from stabmap.models.beam_thrust.units import nondimensional_points
 from stabmap.numerics.floquet import (
@@ -61,11 +61,16 @@ def at_resonance(ratio: np.ndarray, tolerance: float) -> np.ndarray:
 
 
 def _floquet_steps(mean: np.ndarray, amplitude: np.ndarray, frequency: np.ndarray,
-                   solver: PulsatingOptions) -> np.ndarray:
-    """Half-period step counts; above ``solver.max_steps`` where over budget."""
+                   solver: PulsatingOptions, norm: np.ndarray | None = None) -> np.ndarray:
+    """Half-period step counts; above ``solver.max_steps`` where over budget.
+
+    ``norm`` is ``||mean||_F + ||amplitude||_F`` when the caller has it
+    (:func:`~stabmap.models.beam_thrust.matrices.pulsating_system`)."""
     with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
         period = 2.0 * np.pi / frequency
-        norm = np.linalg.norm(mean, axis=(-2, -1)) + np.linalg.norm(amplitude, axis=(-2, -1))
+        if norm is None:
+            norm = (np.linalg.norm(mean, axis=(-2, -1))
+                    + np.linalg.norm(amplitude, axis=(-2, -1)))
     return half_period_steps(period, norm, solver.steps_per_radian, solver.minimum_steps,
                              limit=solver.max_steps)
 
@@ -208,28 +213,29 @@ def evaluate_points(points: Mapping[str, np.ndarray], solver: PulsatingOptions
         index = group[keep]
         if index.size == 0:
             continue
-        arguments = (modes, thrust[index], np.asarray(points["control_gain"])[index],
-                     np.asarray(points["sensor_station"])[index])
-        mean = constant_thrust_matrix(*arguments, basis=basis)
-        amplitude = np.asarray(points["thrust_ratio"], dtype=float)[index, None, None] * (
-            pulsating_thrust_matrix(*arguments, ratio[keep], basis=basis)
-        )
-        finite = np.isfinite(amplitude).all(axis=(-2, -1)) & np.isfinite(mean).all(axis=(-2, -1))
-        status[index[~finite]] = STATUS_SINGULAR
-        index, mean, amplitude = index[finite], mean[finite], amplitude[finite]
-        frequency = omega[keep][finite]
+        # F, γG, their finiteness and norms in one compiled call where it can be
+        mean, amplitude, finite, norm = pulsating_system(
+            modes, thrust[index], np.asarray(points["control_gain"])[index],
+            np.asarray(points["sensor_station"])[index], ratio[keep],
+            np.asarray(points["thrust_ratio"], dtype=float)[index], basis=basis)
+        frequency = omega[keep]
+        if not finite.all():  # the usual batch has none to drop: no copies
+            status[index[~finite]] = STATUS_SINGULAR
+            index, mean, amplitude = index[finite], mean[finite], amplitude[finite]
+            frequency, norm = frequency[finite], norm[finite]
         # over the step / matrix budget: not computed, never a made-up monodromy
         extra: dict[str, np.ndarray] = {}
         if solver.method == "floquet":
             # the step counts decide the budget and are the method's own: once
-            steps = _floquet_steps(mean, amplitude, frequency, solver)
+            steps = _floquet_steps(mean, amplitude, frequency, solver, norm)
             affordable = steps <= solver.max_steps
             extra["steps"] = steps[affordable]
         else:
             affordable = AFFORDABLE[solver.method](mean, amplitude, frequency, solver)
-        status[index[~affordable]] = STATUS_NOT_CONVERGED
-        index, mean, amplitude = index[affordable], mean[affordable], amplitude[affordable]
-        frequency = frequency[affordable]
+        if not affordable.all():
+            status[index[~affordable]] = STATUS_NOT_CONVERGED
+            index, mean, amplitude = index[affordable], mean[affordable], amplitude[affordable]
+            frequency = frequency[affordable]
         if index.size == 0:
             continue
         result = method(mean, amplitude, frequency, solver, **extra)
