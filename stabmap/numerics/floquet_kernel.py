@@ -592,7 +592,7 @@ def roots_are_numpys() -> bool:
 
     They mirror numpy's loops on x86-64 with FMA3 (its fused complex product
     and modulus); on other processors numpy's may round otherwise.  Checked
-    once per process on :func:`_probe_roots` (about 1 ms) against the numpy
+    once per process on :func:`_probe_roots` (under 1 ms) against the numpy
     arithmetic they replace; where they differ, the callers keep numpy's.
     """
     global _roots_check
@@ -603,17 +603,18 @@ def roots_are_numpys() -> bool:
         from stabmap.numerics.floquet import _sorted_roots_numpy
         from stabmap.numerics.floquet_roots import _classify_numpy_parts
 
-        same = True
+        # one probe of three roots a point: the arithmetic checked is the same
+        # for any count (the unit tests check every count against numpy)
+        z = _probe_roots(160, 3)
+        period = np.linspace(0.5, 40.0, z.shape[0])
         with np.errstate(all="ignore"):
-            for modes in (1, 2, 3, 4):
-                z = _probe_roots(96, modes)
-                period = np.linspace(0.5, 40.0, z.shape[0])
-                error = np.where(np.arange(z.shape[0]) % 5 == 0, np.nan,
-                                 np.abs(z.real).max(axis=-1) * 1e-9)
-                compiled = (*finish(z, period), *classify_roots(z, error, 1e-11))
-                reference = (*_sorted_roots_numpy(z, period), *_classify_numpy_parts(z, error, 1e-11))
-                same &= all(a.dtype == b.dtype and a.tobytes() == b.tobytes()
-                            for a, b in zip(compiled, reference, strict=True))
+            error = np.where(np.arange(z.shape[0]) % 5 == 0, np.nan,
+                             np.abs(z.real).max(axis=-1) * 1e-9)
+            compiled = (*finish(z, period), *classify_roots(z, error, 1e-11))
+            reference = (*_sorted_roots_numpy(z, period),
+                         *_classify_numpy_parts(z, error, 1e-11))
+        same = all(a.dtype == b.dtype and a.tobytes() == b.tobytes()
+                   for a, b in zip(compiled, reference, strict=True))
         with _load_lock:
             _roots_check = checked = bool(same)
     return checked
