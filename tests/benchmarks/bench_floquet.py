@@ -16,6 +16,8 @@ the numba baseline; here on both routes, C kernel and numpy), against a naive
 per-point ``solve_ivp`` monodromy, with the largest difference in Z; the
 split of one run into grid and edges; the grid stage alone at jobs 1 and 2 with
 its 2-job speed-up, against main (``STABMAP_BENCH_ONLY=grid`` runs only that);
+the machine's own two-core ceiling (:mod:`machine`: the bound on any 2-job
+speed-up here, ``STABMAP_BENCH_ONLY=machine`` runs only that);
 and the cold start (the first run after install, before Python has cached the
 package's byte code) against a warm one.
 
@@ -37,6 +39,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 from baseline import baseline_tree
+from machine import report as machine_ceiling
 from scipy.integrate import solve_ivp
 
 from stabmap.models.beam_thrust import point_stability, pulsating_options
@@ -530,8 +533,10 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as name:
         directory = Path(name)
         only = os.environ.get("STABMAP_BENCH_ONLY")
-        if only == "grid":
-            grid_stage(directory)
+        if only in ("grid", "machine"):
+            machine_ceiling(3 * REPEAT)
+            if only == "grid":
+                grid_stage(directory)
             return
         only_edges = only == "edges"
         if not only_edges:
@@ -546,6 +551,7 @@ def main() -> None:
             if main_tree is not None:
                 baselines[f"main ({MAIN_REF}, C kernel)"] = main_tree
             start_up(directory, baselines)
+            machine_ceiling(3 * REPEAT)  # what any 2-job speed-up below is bounded by
             whole_runs(directory, baselines)
             split(directory)
             grid_stage(directory)
