@@ -302,16 +302,37 @@ def split(directory: Path) -> None:
 EDGES_BASELINE_REF = os.environ.get("STABMAP_EDGES_BASELINE_REF", "main")
 
 _EDGES_WORKER = """
-import json, sys, time
+import json, sys, threading, time
 import numpy as np
 from stabmap.case import load_case
 from stabmap.models.beam_thrust import pulsating
+from stabmap.numerics import floquet_kernel
 from stabmap.sweep.engine import Engine
 
 case_file, jobs, repeat, intervals = sys.argv[1], int(sys.argv[2]), int(sys.argv[3]), sys.argv[4]
 engine = Engine(load_case(case_file), jobs=jobs)
 counts = {"rounds": 0, "points": 0}
 row_probe = pulsating._row_probe
+# half-period steps the kernel integrates (first fine and coarse, then each doubling),
+# in the grid and in one finalize call: the same code per step in both, so their
+# ratio bounds finalize / grid for any change that keeps the probe points' bits
+steps = {"grid_steps": 0, "finalize_steps": 0}
+stage = {"name": "grid_steps"}
+lock = threading.Lock()
+refined = getattr(floquet_kernel, "floquet_refined", None)  # absent in older trees
+
+def counting_refined(mean, amplitude, frequency, span, first, coarse, *args, **kwargs):
+    out = refined(mean, amplitude, frequency, span, first, coarse, *args, **kwargs)
+    first = np.broadcast_to(np.asarray(first), out[3].shape)
+    coarse = np.broadcast_to(np.asarray(coarse), out[3].shape)
+    # doublings 2s + 4s + ... + last = 2 last - 2 s
+    work = int((first + coarse + 2 * out[3] - 2 * first).sum())
+    with lock:
+        steps[stage["name"]] += work
+    return out
+
+if refined is not None and floquet_kernel.ENABLED:
+    floquet_kernel.floquet_refined = counting_refined
 
 def counting_row_probe(*args, **kwargs):
     probe = row_probe(*args, **kwargs)
@@ -333,6 +354,7 @@ def timed_collect(*args, **kwargs):
 def timed_assemble(finished, parallel):
     for _ in range(repeat):  # the grid once, finalize repeatedly (it is pure)
         counts.update(rounds=0, points=0)
+        stage["name"], steps["finalize_steps"] = "finalize_steps", 0
         cpu, wall = time.process_time(), time.perf_counter()
         value = assemble(finished, parallel)
         best["cpu"] = min(best["cpu"], time.process_time() - cpu)
@@ -342,7 +364,7 @@ def timed_assemble(finished, parallel):
 
 engine._collect, engine._assemble = timed_collect, timed_assemble
 engine.run(__import__("pathlib").Path(intervals).with_suffix(".h5"))
-print(json.dumps(dict(best, **counts)))
+print(json.dumps(dict(best, **counts, **steps)))
 """
 
 
@@ -365,6 +387,15 @@ def _edges_run(case_file: Path, jobs: int, tree: Path | None, intervals: Path
 def _best(runs: list[dict[str, float]]) -> dict[str, float]:
     """Per figure the minimum over the runs (the counts are the same in every run)."""
     return {key: min(run[key] for run in runs) for key in runs[0]}
+
+
+def _step_ratio(best: dict[str, float]) -> str:
+    """finalize / grid of the kernel's half-period steps ("n/a" where the baseline tree
+    does not count them): the floor of finalize / grid CPU while every probe point and
+    its bits are kept (the kernel is about 70 % of either stage)."""
+    if not best.get("grid_steps"):
+        return "n/a"
+    return f"{best['finalize_steps'] / best['grid_steps']:.3f}"
 
 
 def _interval_differences(ours: Path, base: Path, tolerance: float) -> list[str]:
@@ -408,7 +439,9 @@ def edges_split(directory: Path) -> None:
                       f"CPU {best['grid_cpu']:.3f} s; finalize wall {best['wall']:.3f} s, "
                       f"CPU {best['cpu']:.3f} s (x{best['wall'] / best['grid_wall']:.2f} the "
                       f"grid's wall, x{best['cpu'] / best['grid_cpu']:.2f} its CPU); "
-                      f"{best['rounds']:.0f} rounds, {best['points']:.0f} probe points")
+                      f"{best['rounds']:.0f} rounds, {best['points']:.0f} probe points; "
+                      f"kernel half-period steps: finalize {best['finalize_steps']:.0f}, grid "
+                      f"{best['grid_steps']:.0f} (x{_step_ratio(best)})")
             if tree is not None:
                 ours, base = _best(runs["this tree"]), _best(runs["baseline"])
                 print(f"    finalize against the baseline: x{base['cpu'] / ours['cpu']:.2f} "
