@@ -315,7 +315,7 @@ counts = {"rounds": 0, "points": 0}
 row_probe = pulsating._row_probe
 # half-period steps the kernel integrates (first fine and coarse, then each doubling),
 # in the grid and in one finalize call: the same code per step in both, so their
-# ratio bounds finalize / grid for any change that keeps the probe points' bits
+# ratio is that of the stages' kernel times while the probe points and their bits stay
 steps = {"grid_steps": 0, "finalize_steps": 0}
 stage = {"name": "grid_steps"}
 lock = threading.Lock()
@@ -391,8 +391,9 @@ def _best(runs: list[dict[str, float]]) -> dict[str, float]:
 
 def _step_ratio(best: dict[str, float]) -> str:
     """finalize / grid of the kernel's half-period steps ("n/a" where the baseline tree
-    does not count them): the floor of finalize / grid CPU while every probe point and
-    its bits are kept (the kernel is about 70 % of either stage)."""
+    does not count them): the ratio of the two stages' kernel times, which no change
+    that keeps every probe point and its bits can lower (the kernel is 74-81 % of
+    either stage; docs/performance.md, "the kernel's floor")."""
     if not best.get("grid_steps"):
         return "n/a"
     return f"{best['finalize_steps'] / best['grid_steps']:.3f}"
