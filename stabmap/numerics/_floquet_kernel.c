@@ -1144,6 +1144,29 @@ EXPORT int stabmap_pulsating_system(int64_t n, int64_t m, const double *base,
     return 0;
 }
 
+/* Half-period step counts (stabmap.numerics.floquet.half_period_steps),
+ * numpy's operations in its order: the phase (period / 2) sqrt(norm) of the
+ * fastest mode, at least `least` steps, rounded up to the ladder
+ * ceil(granularity^ceil(log(needed) / log(granularity) - 1e-9) - 1e-9), then
+ * to even; `beyond` where not finite or above limit.  libm's log and pow:
+ * numpy's where its float64 log and power are libm's (checked once per
+ * process by floquet_kernel). */
+EXPORT void stabmap_half_period_steps(int64_t n, const double *period, const double *norm,
+                                      double steps_per_radian, double least,
+                                      double granularity, double limit, double beyond,
+                                      int64_t *steps)
+{
+    const double log_granularity = log(granularity);
+    for (int64_t p = 0; p < n; ++p) {
+        const double phase = (0.5 * period[p]) * sqrt(norm[p]);
+        const double needed = nan_maximum(steps_per_radian * phase, least);
+        const double rung = ceil(log(needed) / log_granularity - 1e-9);
+        double count = ceil(pow(granularity, rung) - 1e-9);
+        count = 2.0 * ceil(count / 2.0);
+        steps[p] = (int64_t)(isfinite(count) && count <= limit ? count : beyond);
+    }
+}
+
 /* The lane count this file was compiled with (the wrapper groups by it). */
 EXPORT int stabmap_lanes(void) { return LANES; }
 

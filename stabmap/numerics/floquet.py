@@ -619,6 +619,21 @@ def half_period_steps(
     steps per half period) and the coupling of that variation with the
     fastest mode (steps per radian; values below 1 are allowed).
     """
+    if floquet_kernel.ENABLED and floquet_kernel.steps_are_numpys():
+        # the same operations compiled (bitwise: checked once per process)
+        period, stiffness_norm = np.broadcast_arrays(np.asarray(period, dtype=float),
+                                                     np.asarray(stiffness_norm, dtype=float))
+        return floquet_kernel.half_period_steps(
+            period.ravel(), stiffness_norm.ravel(), steps_per_radian, minimum_steps,
+            granularity, limit).reshape(period.shape)
+    return _half_period_steps_numpy(period, stiffness_norm, steps_per_radian, minimum_steps,
+                                    granularity, limit)
+
+
+def _half_period_steps_numpy(period: np.ndarray, stiffness_norm: np.ndarray,
+                             steps_per_radian: float, minimum_steps: int,
+                             granularity: float = 2.0**0.125, limit: int = 2**40) -> np.ndarray:
+    """:func:`half_period_steps` by numpy."""
     half = 0.5 * np.asarray(period, dtype=float)
     phase = half * np.sqrt(np.asarray(stiffness_norm, dtype=float))
     needed = np.maximum(steps_per_radian * phase, max(minimum_steps, 2))

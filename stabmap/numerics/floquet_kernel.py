@@ -30,7 +30,9 @@ integration, per batch about 45 calls holding the GIL around their loops:
 the sorted roots, multipliers and growth rates (:func:`finish`) and the
 classification (:func:`classify_roots`), both bitwise numpy's arithmetic
 (its fused complex product and modulus on x86-64 with FMA3, checked once
-per process by :func:`roots_are_numpys`, numpy's own kept where they differ).
+per process by :func:`roots_are_numpys`, numpy's own kept where they differ);
+and the step counts of :func:`stabmap.numerics.floquet.half_period_steps`
+(:func:`half_period_steps`, checked by :func:`steps_are_numpys`).
 
 The library is loaded with :mod:`ctypes` on first use (0.4 ms), whose calls
 release the GIL, so threads can share a batch.  Without it (no C compiler at
@@ -110,6 +112,10 @@ def _load() -> ctypes.CDLL:
             finish.restype = None
             finish.argtypes = [ctypes.c_int64, ctypes.c_int64, _POINTER, ctypes.c_int64,
                                *[_POINTER] * 4]
+            ladder = library.stabmap_half_period_steps
+            ladder.restype = None
+            ladder.argtypes = [ctypes.c_int64, _POINTER, _POINTER, *[ctypes.c_double] * 5,
+                               _POINTER]
             sines = library.stabmap_sine_ratio
             sines.restype = None
             sines.argtypes = [ctypes.c_int64, ctypes.c_int64, *[_POINTER] * 3]
@@ -617,6 +623,70 @@ def roots_are_numpys() -> bool:
                    for a, b in zip(compiled, reference, strict=True))
         with _load_lock:
             _roots_check = checked = bool(same)
+    return checked
+
+
+def half_period_steps(period: np.ndarray, stiffness_norm: np.ndarray,
+                      steps_per_radian: float, minimum_steps: int, granularity: float,
+                      limit: int) -> np.ndarray:
+    """:func:`stabmap.numerics.floquet.half_period_steps`, compiled.
+
+    Its numpy operations in its order with libm's ``log`` and ``pow``: the
+    same counts where numpy's float64 ``log`` and ``power`` are libm's
+    (x86-64 without AVX-512; checked once per process by
+    :func:`steps_are_numpys`), in one call instead of about 20.
+
+    Parameters
+    ----------
+    period, stiffness_norm
+        Shape (n,) each.
+    steps_per_radian, minimum_steps, granularity, limit
+        As :func:`stabmap.numerics.floquet.half_period_steps`.
+
+    Returns
+    -------
+    numpy.ndarray
+        int64, shape (n,), even.
+    """
+    period = np.ascontiguousarray(period, dtype=np.float64)
+    stiffness_norm = np.ascontiguousarray(stiffness_norm, dtype=np.float64)
+    n = period.shape[0]
+    if period.shape != (n,) or stiffness_norm.shape != (n,):
+        raise ValueError("half_period_steps: period and stiffness_norm (n,) expected")
+    steps = np.empty(n, dtype=np.int64)
+    _load().stabmap_half_period_steps(
+        n, period.ctypes.data, stiffness_norm.ctypes.data, float(steps_per_radian),
+        float(max(minimum_steps, 2)), float(granularity), float(limit),
+        float(limit + 2 - limit % 2), steps.ctypes.data)
+    return steps
+
+
+_steps_check: bool | None = None
+
+
+def steps_are_numpys() -> bool:
+    """Whether :func:`half_period_steps` gives numpy's counts here (once per process).
+
+    Checked on 1,000 phases spread over 20 decades, zero, inf and NaN, and
+    one at each of 320 rungs of the ladder, against the numpy arithmetic it
+    replaces; where they differ the caller keeps numpy's.
+    """
+    global _steps_check
+    with _load_lock:
+        checked = _steps_check
+    if checked is None:
+        from stabmap.numerics.floquet import _half_period_steps_numpy  # it imports this module
+
+        k = np.arange(1000, dtype=float)
+        norm = np.r_[10.0 ** (20.0 * np.modf(np.abs(np.sin(k * 12.9898)) * 43758.5453)[0]
+                             - 10.0), 0.0, np.inf, np.nan, (2.0 ** (np.arange(320) / 8.0)) ** 2]
+        period = np.r_[np.full(1000, 2.0), 1.0, 1.0, 1.0, np.full(320, 2.0)]
+        with np.errstate(all="ignore"):
+            reference = _half_period_steps_numpy(period, norm, 1.0, 8, 2.0**0.125, 2**30)
+        same = bool(np.array_equal(half_period_steps(period, norm, 1.0, 8, 2.0**0.125, 2**30),
+                                   reference))
+        with _load_lock:
+            _steps_check = checked = same
     return checked
 
 

@@ -368,6 +368,41 @@ def test_points_are_bitwise_the_same_where_the_check_fails(monkeypatch: pytest.M
         assert value.tobytes() == kept[name].tobytes(), name
 
 
+@needs_kernel
+@pytest.mark.parametrize("arguments", [(1.0, 8, 2.0**0.125, 2**40), (0.3, 2, 2.0**0.25, 2**14),
+                                       (2.5, 17, 2.0**0.125, 1001)])
+def test_compiled_step_counts_are_numpys(arguments: tuple, monkeypatch: pytest.MonkeyPatch
+                                         ) -> None:
+    """half_period_steps compiled: numpy's counts, at the rungs of the ladder, over
+    the limit, for zero, inf and NaN norms and periods; scalars and broadcasting too."""
+    if not floquet_kernel.steps_are_numpys():
+        pytest.skip("numpy's float64 log and power here are not libm's")
+    rng = np.random.default_rng(3)
+    period = np.r_[rng.uniform(0.01, 200.0, 3000), 1.0, 0.0, np.inf, np.nan, np.full(400, 2.0)]
+    norm = np.r_[10.0 ** rng.uniform(-12, 12, 3000), np.nan, 4.0, 1.0, 1.0,
+                 (arguments[2] ** (np.arange(400) / 2.0) / arguments[0]) ** 2]
+    routes = {}
+    for enabled in (True, False):
+        monkeypatch.setattr(floquet_kernel, "ENABLED", enabled)
+        with np.errstate(all="ignore"):
+            routes[enabled] = (fl.half_period_steps(period, norm, *arguments),
+                               fl.half_period_steps(period[:5], 3.0, *arguments),
+                               fl.half_period_steps(7.0, 2.0, *arguments))
+    for compiled, reference in zip(routes[True], routes[False], strict=True):
+        assert compiled.dtype == reference.dtype and compiled.shape == reference.shape
+        np.testing.assert_array_equal(compiled, reference)
+    assert (routes[True][0] > arguments[3]).any()  # some over the limit
+
+
+@needs_kernel
+def test_numpys_step_counts_kept_where_the_check_fails(monkeypatch: pytest.MonkeyPatch) -> None:
+    """With the one-time check failed the numpy ladder is used: the same counts here."""
+    period, norm = np.linspace(0.1, 50.0, 300), np.linspace(0.0, 900.0, 300)
+    compiled = fl.half_period_steps(period, norm, 1.0, 8)
+    monkeypatch.setattr(floquet_kernel, "_steps_check", False)
+    np.testing.assert_array_equal(fl.half_period_steps(period, norm, 1.0, 8), compiled)
+
+
 def _refined_loop(stiffness: fl.CosineStiffness, period: np.ndarray, steps: np.ndarray,
                   refinements: int, max_z_error: float, max_steps: int) -> fl.FloquetResult:
     """The retry loop as point_stability ran it: one floquet_even call a round."""
