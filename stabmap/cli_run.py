@@ -526,6 +526,33 @@ def completion_requested() -> bool:
 EXIT_DUTIES = ("multiprocessing", "joblib", "dask", "distributed", "matplotlib")
 
 
+# The frames of ``python -m`` between the interpreter and a module's top level
+_RUNPY_FRAMES = ("_run_module_as_main", "_run_code")
+
+
+def called_from_top_level() -> bool:
+    """Whether :func:`main` was called by top-level code alone: the console
+    script, ``python -m stabmap`` (runpy's frames) or ``python -c``.
+
+    A function among the callers is a program that goes on after ``main``
+    raises ``SystemExit``: ``python -m cProfile`` writes its statistics then,
+    ``coverage run`` and ``python -m trace`` their data, a wrapper its report.
+    """
+    frame: types.FrameType | None = sys._getframe(1)
+    while frame is not None and frame.f_code is not main.__code__:
+        frame = frame.f_back
+    if frame is None:  # not called from main
+        return False
+    frame = frame.f_back
+    while frame is not None:
+        code = frame.f_code
+        if code.co_name != "<module>" and not (
+                code.co_name in _RUNPY_FRAMES and frame.f_globals.get("__name__") == "runpy"):
+            return False
+        frame = frame.f_back
+    return True
+
+
 def exit_without_teardown(code: int) -> None:
     """End a finished run with exit code ``code`` now, without the interpreter's teardown.
 
@@ -542,9 +569,12 @@ def exit_without_teardown(code: int) -> None:
 
     Returns, and the normal exit follows, where that is not known to be safe:
     a module of :data:`EXIT_DUTIES` imported, an HDF5 object still open,
-    CPython's exit hooks missing, a stream that cannot be flushed.
+    CPython's exit hooks missing, a stream that cannot be flushed, or
+    :func:`main` called by a program with work left after it
+    (:func:`called_from_top_level`: a profiler's statistics, ``coverage
+    run``'s data).
     """
-    if any(name in sys.modules for name in EXIT_DUTIES):
+    if any(name in sys.modules for name in EXIT_DUTIES) or not called_from_top_level():
         return
     if "h5py" in sys.modules:
         from h5py import h5f

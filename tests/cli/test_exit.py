@@ -101,8 +101,57 @@ def test_an_open_hdf5_file_keeps_the_normal_exit(tmp_path: Path,
         raise AssertionError("reached the exit with an HDF5 file open")
 
     monkeypatch.setattr(cli_run, "EXIT_DUTIES", ())
+    # called here from a test, not by main() from the top level: as if it were
+    monkeypatch.setattr(cli_run, "called_from_top_level", lambda: True)
     monkeypatch.setattr(threading, "_shutdown", refused)
     monkeypatch.setattr(cli_run.os, "_exit", refused)
     with h5py.File(tmp_path / "open.h5", "w") as handle:
         handle["x"] = np.arange(3)
         cli_run.exit_without_teardown(0)  # returns
+
+
+# A program that runs the command and has work left when it returns: a
+# profiler writes its statistics, ``coverage run`` saves its data, a wrapper
+# reports.  os._exit inside main() skipped all of it, exit code 0.
+WRAPPER = """\
+import sys
+from stabmap.cli_run import main
+def wrapper():
+    try:
+        main()
+    except SystemExit as stop:
+        open("after.txt", "w").write(f"code {stop.code}")
+wrapper()
+"""
+
+
+def test_a_profiled_run_keeps_the_profilers_statistics(tmp_path: Path) -> None:
+    """``python -m cProfile -o FILE -m stabmap run ...`` (docs/performance.md
+    profiles runs so) writes FILE after the command returns."""
+    (tmp_path / "case.yaml").write_text(CASE)
+    process = subprocess.run([sys.executable, "-m", "cProfile", "-o", "run.prof", "-m",
+                              "stabmap", "run", "case.yaml", "--no-plot", "-q", "-o",
+                              "profiled.h5"], cwd=tmp_path, capture_output=True, text=True)
+    assert process.returncode == 0, process.stderr
+    assert (tmp_path / "run.prof").is_file()
+    read_result(tmp_path / "profiled.h5")
+
+
+def test_a_caller_of_main_gets_its_exit_code_back(tmp_path: Path) -> None:
+    (tmp_path / "case.yaml").write_text(CASE)
+    process = subprocess.run([sys.executable, "-c", WRAPPER, "run", "case.yaml", "--no-plot",
+                              "-q", "-o", "wrapped.h5"], cwd=tmp_path, capture_output=True,
+                             text=True)
+    assert process.returncode == 0, process.stderr
+    assert (tmp_path / "after.txt").read_text() == "code 0"
+
+
+def test_python_dash_m_stabmap_keeps_the_fast_exit(tmp_path: Path) -> None:
+    """``python -m stabmap`` (runpy's frames under stabmap/__main__.py) is a
+    top-level run as the console script is: os._exit still ends it."""
+    (tmp_path / "case.yaml").write_text(CASE)
+    code, out, err = _probe(["run", "case.yaml", "--no-plot", "-q", "-o", "dash_m.h5"],
+                            tmp_path, before="import runpy\nrunpy._run_module_as_main("
+                            "'stabmap')\nraise SystemExit('not reached')")
+    assert code == 0, err
+    assert err.endswith("atexit handler ran\nos._exit 0\n"), err
