@@ -323,7 +323,9 @@ def run_case(case_file: Path, output: Path | None = None, jobs: int | None = Non
               "published": f"the result {target} is complete; draw its figure with "
                            f"`{advice}`"}
     drawn = True
-    mode = "off" if quiet else ("bar" if sys.stderr.isatty() else "lines")
+    # no stderr at all (started with it closed: sys.stderr is None): no progress
+    mode = ("off" if quiet or sys.stderr is None
+            else "bar" if sys.stderr.isatty() else "lines")
     with Progress(mode, case.name) as progress:
 
         def publish(result: Any) -> None:  # inside the run's lock, result written

@@ -155,3 +155,20 @@ def test_python_dash_m_stabmap_keeps_the_fast_exit(tmp_path: Path) -> None:
                             "'stabmap')\nraise SystemExit('not reached')")
     assert code == 0, err
     assert err.endswith("atexit handler ran\nos._exit 0\n"), err
+
+
+@pytest.mark.parametrize("closed", [1, 2])
+def test_a_run_with_a_closed_stream_still_writes_its_result(tmp_path: Path,
+                                                            closed: int) -> None:
+    """``stabmap run case 2>&-`` (a daemon, a cron job): Python's sys.stderr is
+    None; the run asked it whether it is a terminal and ended as an internal
+    error (exit 1) without a result.  Progress and messages then go nowhere,
+    as typer's echo does; the result is written and the exit code is 0."""
+    import os
+
+    (tmp_path / "case.yaml").write_text(CASE)
+    process = subprocess.run([sys.executable, "-m", "stabmap", "run", "case.yaml", "--no-plot",
+                              "-o", "closed.h5"], cwd=tmp_path, capture_output=True,
+                             preexec_fn=lambda: os.close(closed))  # noqa: PLW1509
+    assert process.returncode == 0
+    read_result(tmp_path / "closed.h5")
