@@ -104,10 +104,26 @@ def write_result(result: SweepResult, path: Path) -> None:
     _remove_stale_temporaries(path)
     temporary = path.with_name(f".{path.name}.{os.getpid()}.tmp")
     try:
-        with h5py.File(temporary, "w", track_order=True) as handle:
+        # built in memory and written by plain file I/O: a full disk is then one
+        # OSError, where HDF5's own failed writes left its library unable to close
+        # the file (RuntimeError) and the process crashing at exit (segfault).  The
+        # image is the file HDF5 writes itself, with ~1 kB of its unreleased
+        # allocation blocks at the end (Fig. 7: 2195278 instead of 2194766 bytes)
+        with h5py.File(temporary, "w", driver="core", backing_store=False,
+                       track_order=True) as handle:
             _fill(handle, result)
-        with open(temporary, "rb+") as raw:
-            os.fsync(raw.fileno())
+            handle.flush()
+            image = handle.id.get_file_image()
+        try:
+            with open(temporary, "wb") as raw:
+                raw.write(image)
+                raw.flush()
+                os.fsync(raw.fileno())
+        except OSError as error:
+            if error.filename is None:  # the one-line message names the file
+                error.filename = str(path)
+            raise
+        del image
         os.replace(temporary, path)
         fsync_directory(path.parent)
     finally:

@@ -838,3 +838,36 @@ def test_resource_tracker_cleans_a_leaked_semaphore_without_warning(tmp_path: Pa
                           text=True, timeout=60)
     assert done.returncode == 0, done.stderr
     assert done.stderr == "", done.stderr
+
+
+def test_a_full_disk_in_hdf5s_own_writes_is_one_line_exit_2(work: Path) -> None:
+    """HDF5 writing the result meets a full disk (here RLIMIT_FSIZE: a file may
+    not grow past 40 kB, the result needs more, each checkpoint chunk less).
+
+    HDF5's failed writes left its library in a state in which closing the file
+    raised RuntimeError (an internal error, exit 1) or the process crashed at
+    exit (segfault), with 'Exception ignored' tracebacks: a 3 MB tmpfs under the
+    Fig. 7 chart did the same.  The contract is one line, exit 2, the finished
+    chunks kept for --resume."""
+    resource = pytest.importorskip("resource")
+    _case(work, CASE.replace("stop: 10, num: 10", "stop: 2000, num: 2000"))
+
+    def limited() -> None:  # in the child: EFBIG from write(), not the SIGXFSZ signal
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+        resource.setrlimit(resource.RLIMIT_FSIZE, (40_000, 40_000))
+
+    process = subprocess.run([*CLI, "run", "case.yaml", "--jobs", "1", "--chunk-size", "100",
+                              "--no-plot"], cwd=work, capture_output=True, text=True,
+                             timeout=TIMEOUT, preexec_fn=limited)  # noqa: PLW1509
+    assert process.returncode == 2, (process.returncode, process.stderr)
+    lines = _lines(process.stderr)
+    assert len(lines) == 1 and "Traceback" not in process.stderr, process.stderr
+    assert "File too large" in lines[0] and "results/toy.h5" in lines[0], lines[0]
+    assert "kept in results/toy.h5.partial; rerun with --resume" in lines[0], lines[0]
+    assert sorted(p.name for p in (work / "results").iterdir()) == ["toy.h5.partial"]
+    resumed = subprocess.run([*CLI, "run", "case.yaml", "--jobs", "1", "--chunk-size", "100",
+                              "--no-plot", "--resume"], cwd=work, capture_output=True,
+                             text=True, timeout=TIMEOUT)
+    # exit 3: the toy fails at a few chosen points (tests/toy_model.py)
+    assert resumed.returncode == 3 and "40 finished chunks reused" in resumed.stdout, \
+        resumed.stderr
