@@ -23,6 +23,7 @@ import gc
 import os
 import re
 import signal
+import stat
 import sys
 import types
 from collections.abc import Callable, Iterator, Sequence
@@ -555,6 +556,37 @@ def called_from_top_level() -> bool:
     return True
 
 
+def files_open_for_writing() -> bool:
+    """Whether a regular file besides stdin, stdout and stderr is open for writing
+    in this process (or that cannot be told: not Linux or a BSD).
+
+    A Python file object that other code wrote and never closed (a
+    sitecustomize's log) keeps its last writes in its buffer until the
+    teardown frees it; ``os._exit`` would drop them.  Every such object holds
+    its descriptor open, so the descriptors tell without a walk of the heap
+    (26 us).  Pipes and devices (a make jobserver's, /dev/null) do not count.
+    """
+    try:
+        import fcntl
+
+        descriptors = os.listdir("/proc/self/fd" if os.path.isdir("/proc/self/fd")
+                                 else "/dev/fd")
+    except (ImportError, OSError):
+        return True
+    for name in descriptors:
+        descriptor = int(name)
+        if descriptor <= 2:  # flushed before os._exit
+            continue
+        try:
+            mode = os.fstat(descriptor).st_mode
+            flags = fcntl.fcntl(descriptor, fcntl.F_GETFL)
+        except OSError:  # the listing's own descriptor, closed since
+            continue
+        if stat.S_ISREG(mode) and flags & os.O_ACCMODE != os.O_RDONLY:
+            return True
+    return False
+
+
 def exit_without_teardown(code: int) -> None:
     """End a finished run with exit code ``code`` now, without the interpreter's teardown.
 
@@ -574,9 +606,11 @@ def exit_without_teardown(code: int) -> None:
     CPython's exit hooks missing, a stream that cannot be flushed, or
     :func:`main` called by a program with work left after it
     (:func:`called_from_top_level`: a profiler's statistics, ``coverage
-    run``'s data).
+    run``'s data), a file other than the standard streams open for writing
+    (:func:`files_open_for_writing`: a buffer the teardown would flush).
     """
-    if any(name in sys.modules for name in EXIT_DUTIES) or not called_from_top_level():
+    if any(name in sys.modules for name in EXIT_DUTIES) or not called_from_top_level() \
+            or files_open_for_writing():
         return
     if "h5py" in sys.modules:
         from h5py import h5f

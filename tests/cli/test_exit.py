@@ -172,3 +172,20 @@ def test_a_run_with_a_closed_stream_still_writes_its_result(tmp_path: Path,
                              preexec_fn=lambda: os.close(closed))  # noqa: PLW1509
     assert process.returncode == 0
     read_result(tmp_path / "closed.h5")
+
+
+def test_a_file_left_open_by_other_code_is_flushed(tmp_path: Path) -> None:
+    """A sitecustomize's log written but never closed: the normal exit flushes
+    its buffer when it frees the file object, os._exit dropped it (the file
+    stayed empty).  Not through _probe: its os._exit stand-in, a function of
+    __main__ kept by the os module, keeps __main__'s globals (and the file) alive
+    past the teardown's last collection, which skips what gc.freeze froze."""
+    (tmp_path / "case.yaml").write_text(CASE)
+    program = ("audit = open('audit.log', 'a')\naudit.write('run started\\n')\n"
+               "from stabmap.cli_run import main\nmain()\n")
+    process = subprocess.run([sys.executable, "-c", program, "run", "case.yaml", "--no-plot",
+                              "-q", "-o", "logged.h5"], cwd=tmp_path, capture_output=True,
+                             text=True)
+    assert process.returncode == 0, process.stderr
+    assert (tmp_path / "audit.log").read_text() == "run started\n"
+    read_result(tmp_path / "logged.h5")
