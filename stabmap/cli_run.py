@@ -68,6 +68,19 @@ def start_up_done() -> None:
     gc.freeze()
     if _resume_collection and _resume_collection[-1]:
         gc.enable()
+    import atexit
+
+    atexit.unregister(_unfreeze_for_open_files)  # once per process
+    atexit.register(_unfreeze_for_open_files)
+
+
+def _unfreeze_for_open_files() -> None:
+    """At exit: give back to the collector what :func:`start_up_done` froze when
+    a file is still open for writing.  The teardown frees objects in reference
+    cycles in its last collection only, which skips the frozen ones: a file
+    object that other code left open in a cycle was never flushed."""
+    if files_open_for_writing():
+        gc.unfreeze()
 
 
 # click's pattern of the ANSI colour and style codes that it strips from

@@ -177,9 +177,7 @@ def test_a_run_with_a_closed_stream_still_writes_its_result(tmp_path: Path,
 def test_a_file_left_open_by_other_code_is_flushed(tmp_path: Path) -> None:
     """A sitecustomize's log written but never closed: the normal exit flushes
     its buffer when it frees the file object, os._exit dropped it (the file
-    stayed empty).  Not through _probe: its os._exit stand-in, a function of
-    __main__ kept by the os module, keeps __main__'s globals (and the file) alive
-    past the teardown's last collection, which skips what gc.freeze froze."""
+    stayed empty)."""
     (tmp_path / "case.yaml").write_text(CASE)
     program = ("audit = open('audit.log', 'a')\naudit.write('run started\\n')\n"
                "from stabmap.cli_run import main\nmain()\n")
@@ -189,3 +187,17 @@ def test_a_file_left_open_by_other_code_is_flushed(tmp_path: Path) -> None:
     assert process.returncode == 0, process.stderr
     assert (tmp_path / "audit.log").read_text() == "run started\n"
     read_result(tmp_path / "logged.h5")
+
+
+def test_a_file_left_open_in_a_reference_cycle_is_flushed(tmp_path: Path) -> None:
+    """The same log where a cycle holds it: _probe's os._exit stand-in, a
+    function of __main__ kept by the os module, holds __main__'s globals.  The
+    teardown frees such objects in its last collection only, which skipped
+    what the run's gc.freeze froze: the normal exit left the file empty too."""
+    (tmp_path / "case.yaml").write_text(CASE)
+    code, out, err = _probe(["run", "case.yaml", "--no-plot", "-q", "-o", "cycle.h5"],
+                            tmp_path, before="audit = open('audit.log', 'a')\n"
+                            "audit.write('run started\\n')")
+    assert code == 0, err
+    assert "os._exit" not in err
+    assert (tmp_path / "audit.log").read_text() == "run started\n"
