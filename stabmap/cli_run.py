@@ -641,6 +641,9 @@ def exit_without_teardown(code: int) -> None:
         return
     shutdown()
     run_handlers()
+    if files_open_for_writing():  # opened by a handler: the teardown flushes it
+        gc.unfreeze()  # (the handler that would have done this ran before)
+        return
     try:
         for stream in {id(s): s for s in (sys.stdout, sys.stderr, sys.__stdout__,
                                           sys.__stderr__) if s is not None}.values():

@@ -201,3 +201,16 @@ def test_a_file_left_open_in_a_reference_cycle_is_flushed(tmp_path: Path) -> Non
     assert code == 0, err
     assert "os._exit" not in err
     assert (tmp_path / "audit.log").read_text() == "run started\n"
+
+
+def test_a_file_an_atexit_handler_leaves_open_is_flushed(tmp_path: Path) -> None:
+    """An atexit handler (registered before the run, so it runs after stabmap's
+    own) that opens a log, writes and does not close it: os._exit came after
+    the handlers and dropped the buffer."""
+    (tmp_path / "case.yaml").write_text(CASE)
+    code, out, err = _probe(["run", "case.yaml", "--no-plot", "-q", "-o", "late.h5"],
+                            tmp_path, before="def late():\n    global log\n"
+                            "    log = open('late.log', 'a')\n    log.write('run ended\\n')\n"
+                            "atexit.register(late)")
+    assert code == 0, err
+    assert (tmp_path / "late.log").read_text() == "run ended\n"
