@@ -101,8 +101,116 @@ def test_an_open_hdf5_file_keeps_the_normal_exit(tmp_path: Path,
         raise AssertionError("reached the exit with an HDF5 file open")
 
     monkeypatch.setattr(cli_run, "EXIT_DUTIES", ())
+    # called here from a test, not by main() from the top level: as if it were
+    monkeypatch.setattr(cli_run, "called_from_top_level", lambda: True)
     monkeypatch.setattr(threading, "_shutdown", refused)
     monkeypatch.setattr(cli_run.os, "_exit", refused)
     with h5py.File(tmp_path / "open.h5", "w") as handle:
         handle["x"] = np.arange(3)
         cli_run.exit_without_teardown(0)  # returns
+
+
+# A program that runs the command and has work left when it returns: a
+# profiler writes its statistics, ``coverage run`` saves its data, a wrapper
+# reports.  os._exit inside main() skipped all of it, exit code 0.
+WRAPPER = """\
+import sys
+from stabmap.cli_run import main
+def wrapper():
+    try:
+        main()
+    except SystemExit as stop:
+        open("after.txt", "w").write(f"code {stop.code}")
+wrapper()
+"""
+
+
+def test_a_profiled_run_keeps_the_profilers_statistics(tmp_path: Path) -> None:
+    """``python -m cProfile -o FILE -m stabmap run ...`` (docs/performance.md
+    profiles runs so) writes FILE after the command returns."""
+    (tmp_path / "case.yaml").write_text(CASE)
+    process = subprocess.run([sys.executable, "-m", "cProfile", "-o", "run.prof", "-m",
+                              "stabmap", "run", "case.yaml", "--no-plot", "-q", "-o",
+                              "profiled.h5"], cwd=tmp_path, capture_output=True, text=True)
+    assert process.returncode == 0, process.stderr
+    assert (tmp_path / "run.prof").is_file()
+    read_result(tmp_path / "profiled.h5")
+
+
+def test_a_caller_of_main_gets_its_exit_code_back(tmp_path: Path) -> None:
+    (tmp_path / "case.yaml").write_text(CASE)
+    process = subprocess.run([sys.executable, "-c", WRAPPER, "run", "case.yaml", "--no-plot",
+                              "-q", "-o", "wrapped.h5"], cwd=tmp_path, capture_output=True,
+                             text=True)
+    assert process.returncode == 0, process.stderr
+    assert (tmp_path / "after.txt").read_text() == "code 0"
+
+
+def test_python_dash_m_stabmap_keeps_the_fast_exit(tmp_path: Path) -> None:
+    """``python -m stabmap`` (runpy's frames under stabmap/__main__.py) is a
+    top-level run as the console script is: os._exit still ends it."""
+    (tmp_path / "case.yaml").write_text(CASE)
+    code, out, err = _probe(["run", "case.yaml", "--no-plot", "-q", "-o", "dash_m.h5"],
+                            tmp_path, before="import runpy\nrunpy._run_module_as_main("
+                            "'stabmap')\nraise SystemExit('not reached')")
+    assert code == 0, err
+    assert err.endswith("atexit handler ran\nos._exit 0\n"), err
+
+
+@pytest.mark.parametrize("closed", [1, 2])
+def test_a_run_with_a_closed_stream_still_writes_its_result(tmp_path: Path,
+                                                            closed: int) -> None:
+    """``stabmap run case 2>&-`` (a daemon, a cron job): Python's sys.stderr is
+    None; the run asked it whether it is a terminal and ended as an internal
+    error (exit 1) without a result.  Progress and messages then go nowhere,
+    as typer's echo does; the result is written and the exit code is 0."""
+    import os
+
+    (tmp_path / "case.yaml").write_text(CASE)
+    process = subprocess.run([sys.executable, "-m", "stabmap", "run", "case.yaml", "--no-plot",
+                              "-o", "closed.h5"], cwd=tmp_path, capture_output=True,
+                             preexec_fn=lambda: os.close(closed))  # noqa: PLW1509
+    assert process.returncode == 0
+    read_result(tmp_path / "closed.h5")
+
+
+def test_a_file_left_open_by_other_code_is_flushed(tmp_path: Path) -> None:
+    """A sitecustomize's log written but never closed: the normal exit flushes
+    its buffer when it frees the file object, os._exit dropped it (the file
+    stayed empty)."""
+    (tmp_path / "case.yaml").write_text(CASE)
+    program = ("audit = open('audit.log', 'a')\naudit.write('run started\\n')\n"
+               "from stabmap.cli_run import main\nmain()\n")
+    process = subprocess.run([sys.executable, "-c", program, "run", "case.yaml", "--no-plot",
+                              "-q", "-o", "logged.h5"], cwd=tmp_path, capture_output=True,
+                             text=True)
+    assert process.returncode == 0, process.stderr
+    assert (tmp_path / "audit.log").read_text() == "run started\n"
+    read_result(tmp_path / "logged.h5")
+
+
+def test_a_file_left_open_in_a_reference_cycle_is_flushed(tmp_path: Path) -> None:
+    """The same log where a cycle holds it: _probe's os._exit stand-in, a
+    function of __main__ kept by the os module, holds __main__'s globals.  The
+    teardown frees such objects in its last collection only, which skipped
+    what the run's gc.freeze froze: the normal exit left the file empty too."""
+    (tmp_path / "case.yaml").write_text(CASE)
+    code, out, err = _probe(["run", "case.yaml", "--no-plot", "-q", "-o", "cycle.h5"],
+                            tmp_path, before="audit = open('audit.log', 'a')\n"
+                            "audit.write('run started\\n')")
+    assert code == 0, err
+    assert "os._exit" not in err
+    assert (tmp_path / "audit.log").read_text() == "run started\n"
+
+
+def test_a_file_an_atexit_handler_leaves_open_is_flushed(tmp_path: Path) -> None:
+    """An atexit handler (registered before the run, so it runs after stabmap's
+    own) that opens a log, writes and does not close it: os._exit came after
+    the handlers and dropped the buffer."""
+    (tmp_path / "case.yaml").write_text(CASE)
+    code, out, err = _probe(["run", "case.yaml", "--no-plot", "-q", "-o", "late.h5"],
+                            tmp_path, before="def late():\n    global log\n"
+                            "    log = open('late.log', 'a')\n    log.write('run ended\\n')\n"
+                            "atexit.register(late)")
+    assert code == 0, err
+    assert (tmp_path / "late.log").read_text() == "run ended\n"
