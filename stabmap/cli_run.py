@@ -23,6 +23,7 @@ import gc
 import os
 import re
 import signal
+import stat
 import sys
 import types
 from collections.abc import Callable, Iterator, Sequence
@@ -67,6 +68,19 @@ def start_up_done() -> None:
     gc.freeze()
     if _resume_collection and _resume_collection[-1]:
         gc.enable()
+    import atexit
+
+    atexit.unregister(_unfreeze_for_open_files)  # once per process
+    atexit.register(_unfreeze_for_open_files)
+
+
+def _unfreeze_for_open_files() -> None:
+    """At exit: give back to the collector what :func:`start_up_done` froze when
+    a file is still open for writing.  The teardown frees objects in reference
+    cycles in its last collection only, which skips the frozen ones: a file
+    object that other code left open in a cycle was never flushed."""
+    if files_open_for_writing():
+        gc.unfreeze()
 
 
 # click's pattern of the ANSI colour and style codes that it strips from
@@ -323,7 +337,9 @@ def run_case(case_file: Path, output: Path | None = None, jobs: int | None = Non
               "published": f"the result {target} is complete; draw its figure with "
                            f"`{advice}`"}
     drawn = True
-    mode = "off" if quiet else ("bar" if sys.stderr.isatty() else "lines")
+    # no stderr at all (started with it closed: sys.stderr is None): no progress
+    mode = ("off" if quiet or sys.stderr is None
+            else "bar" if sys.stderr.isatty() else "lines")
     with Progress(mode, case.name) as progress:
 
         def publish(result: Any) -> None:  # inside the run's lock, result written
@@ -526,6 +542,64 @@ def completion_requested() -> bool:
 EXIT_DUTIES = ("multiprocessing", "joblib", "dask", "distributed", "matplotlib")
 
 
+# The frames of ``python -m`` between the interpreter and a module's top level
+_RUNPY_FRAMES = ("_run_module_as_main", "_run_code")
+
+
+def called_from_top_level() -> bool:
+    """Whether :func:`main` was called by top-level code alone: the console
+    script, ``python -m stabmap`` (runpy's frames) or ``python -c``.
+
+    A function among the callers is a program that goes on after ``main``
+    raises ``SystemExit``: ``python -m cProfile`` writes its statistics then,
+    ``coverage run`` and ``python -m trace`` their data, a wrapper its report.
+    """
+    frame: types.FrameType | None = sys._getframe(1)
+    while frame is not None and frame.f_code is not main.__code__:
+        frame = frame.f_back
+    if frame is None:  # not called from main
+        return False
+    frame = frame.f_back
+    while frame is not None:
+        code = frame.f_code
+        if code.co_name != "<module>" and not (
+                code.co_name in _RUNPY_FRAMES and frame.f_globals.get("__name__") == "runpy"):
+            return False
+        frame = frame.f_back
+    return True
+
+
+def files_open_for_writing() -> bool:
+    """Whether a regular file besides stdin, stdout and stderr is open for writing
+    in this process (or that cannot be told: not Linux or a BSD).
+
+    A Python file object that other code wrote and never closed (a
+    sitecustomize's log) keeps its last writes in its buffer until the
+    teardown frees it; ``os._exit`` would drop them.  Every such object holds
+    its descriptor open, so the descriptors tell without a walk of the heap
+    (26 us).  Pipes and devices (a make jobserver's, /dev/null) do not count.
+    """
+    try:
+        import fcntl
+
+        descriptors = os.listdir("/proc/self/fd" if os.path.isdir("/proc/self/fd")
+                                 else "/dev/fd")
+    except (ImportError, OSError):
+        return True
+    for name in descriptors:
+        descriptor = int(name)
+        if descriptor <= 2:  # flushed before os._exit
+            continue
+        try:
+            mode = os.fstat(descriptor).st_mode
+            flags = fcntl.fcntl(descriptor, fcntl.F_GETFL)
+        except OSError:  # the listing's own descriptor, closed since
+            continue
+        if stat.S_ISREG(mode) and flags & os.O_ACCMODE != os.O_RDONLY:
+            return True
+    return False
+
+
 def exit_without_teardown(code: int) -> None:
     """End a finished run with exit code ``code`` now, without the interpreter's teardown.
 
@@ -542,9 +616,14 @@ def exit_without_teardown(code: int) -> None:
 
     Returns, and the normal exit follows, where that is not known to be safe:
     a module of :data:`EXIT_DUTIES` imported, an HDF5 object still open,
-    CPython's exit hooks missing, a stream that cannot be flushed.
+    CPython's exit hooks missing, a stream that cannot be flushed, or
+    :func:`main` called by a program with work left after it
+    (:func:`called_from_top_level`: a profiler's statistics, ``coverage
+    run``'s data), a file other than the standard streams open for writing
+    (:func:`files_open_for_writing`: a buffer the teardown would flush).
     """
-    if any(name in sys.modules for name in EXIT_DUTIES):
+    if any(name in sys.modules for name in EXIT_DUTIES) or not called_from_top_level() \
+            or files_open_for_writing():
         return
     if "h5py" in sys.modules:
         from h5py import h5f
@@ -562,6 +641,9 @@ def exit_without_teardown(code: int) -> None:
         return
     shutdown()
     run_handlers()
+    if files_open_for_writing():  # opened by a handler: the teardown flushes it
+        gc.unfreeze()  # (the handler that would have done this ran before)
+        return
     try:
         for stream in {id(s): s for s in (sys.stdout, sys.stderr, sys.__stdout__,
                                           sys.__stderr__) if s is not None}.values():
