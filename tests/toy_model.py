@@ -46,23 +46,25 @@ from stabmap.models.base import (
 REPO = Path(__file__).resolve().parent.parent
 
 # ``stabmap`` as a subprocess with the toy analyses registered (and, when the
-# environment variable STABMAP_TEST_WRITE_DELAY is set, the HDF5 write held
-# open that many seconds after filling the temporary file: a test-only hook to
-# kill a run in the middle of publishing its result).
+# environment variable STABMAP_TEST_WRITE_DELAY is set, the result's temporary
+# file held that many seconds once written, before its fsync returns and it is
+# renamed into place: a test-only hook to kill a run in the middle of publishing
+# its result).  The store builds the HDF5 image in memory, so the temporary
+# exists only from its plain write on; the hook waits there.
 CLI_SCRIPT = f"""
-import os, sys, time
+import os, re, sys, time
 sys.path.insert(0, {str(REPO)!r})
 import tests.toy_model
 tests.toy_model.register()
 delay = float(os.environ.get("STABMAP_TEST_WRITE_DELAY", "0"))
 if delay:
-    import stabmap.store as store
-    fill = store._fill
-    def _slow_fill(handle, result):
-        fill(handle, result)
-        handle.flush()
-        time.sleep(delay)
-    store._fill = _slow_fill
+    fsync = os.fsync
+    def _slow_fsync(descriptor):
+        fsync(descriptor)
+        name = os.path.basename(os.readlink(f"/proc/self/fd/{{descriptor}}"))
+        if re.fullmatch(r"[.].+[.]h5[.][0-9]+[.]tmp", name):  # the result's temporary
+            time.sleep(delay)
+    os.fsync = _slow_fsync
 from stabmap.cli import app
 app()
 """
