@@ -46,7 +46,7 @@ from math import factorial, sqrt
 
 import numpy as np
 
-from stabmap.numerics import floquet_kernel
+from stabmap.numerics import floquet_arithmetic, floquet_kernel
 from stabmap.numerics.threads import single_thread
 
 Stiffness = Callable[[np.ndarray, np.ndarray], np.ndarray]
@@ -468,9 +468,9 @@ def floquet_even(
 def _result(z: np.ndarray, z_error: np.ndarray, period: np.ndarray, steps: np.ndarray,
             block: np.ndarray) -> FloquetResult:
     """The :class:`FloquetResult` of unsorted roots ``z`` (row by row)."""
-    if floquet_kernel.ENABLED and z.shape[0] and floquet_kernel.roots_are_numpys():
+    if floquet_kernel.ENABLED and z.shape[0] and floquet_arithmetic.roots_are_numpys():
         # the same arithmetic compiled, GIL released (bitwise: checked once per process)
-        z, multipliers, growth = floquet_kernel.finish(z, period)
+        z, multipliers, growth = floquet_arithmetic.finish(z, period)
     else:
         z, multipliers, growth = _sorted_roots_numpy(z, period)
     return FloquetResult(
@@ -619,11 +619,11 @@ def half_period_steps(
     steps per half period) and the coupling of that variation with the
     fastest mode (steps per radian; values below 1 are allowed).
     """
-    if floquet_kernel.ENABLED and floquet_kernel.steps_are_numpys():
+    if floquet_kernel.ENABLED and floquet_arithmetic.steps_are_numpys():
         # the same operations compiled (bitwise: checked once per process)
         period, stiffness_norm = np.broadcast_arrays(np.asarray(period, dtype=float),
                                                      np.asarray(stiffness_norm, dtype=float))
-        return floquet_kernel.half_period_steps(
+        return floquet_arithmetic.half_period_steps(
             period.ravel(), stiffness_norm.ravel(), steps_per_radian, minimum_steps,
             granularity, limit).reshape(period.shape)
     return _half_period_steps_numpy(period, stiffness_norm, steps_per_radian, minimum_steps,

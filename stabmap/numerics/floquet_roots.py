@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from stabmap.numerics import floquet_kernel
+from stabmap.numerics import floquet_arithmetic, floquet_kernel
 
 
 def instability_distance(z: np.ndarray) -> np.ndarray:
@@ -177,21 +177,21 @@ def classify(z: np.ndarray, z_error: np.ndarray, floor: float = 1e-11) -> Classi
     Notes
     -----
     On the compiled route the whole of it is one C call with the GIL released
-    (:func:`stabmap.numerics.floquet_kernel.classify_roots`): ``|Z_i|``, the
+    (:func:`stabmap.numerics.floquet_arithmetic.classify_roots`): ``|Z_i|``, the
     distances from [-1, 1] and ``|Z_i - Z_j|`` by numpy's own arithmetic (its
     vectorised complex modulus, mirrored in C and checked against numpy once
-    per process, :func:`~stabmap.numerics.floquet_kernel.roots_are_numpys`),
+    per process, :func:`~stabmap.numerics.floquet_arithmetic.roots_are_numpys`),
     then the reductions and selections of the four functions.  Where that
     check fails numpy computes those elementwise parts and the compiled
-    :func:`stabmap.numerics.floquet_kernel.classify` the rest.  Either way
+    :func:`stabmap.numerics.floquet_arithmetic.classify` the rest.  Either way
     bitwise the numpy route (tests/unit/test_floquet_kernel.py).
     """
     z = np.asarray(z, dtype=complex)
     z_error = np.asarray(z_error, dtype=float)
     if floquet_kernel.ENABLED and z.shape[0]:
-        if floquet_kernel.roots_are_numpys():
+        if floquet_arithmetic.roots_are_numpys():
             # numpy's elementwise parts compiled too (bitwise: checked once per process)
-            return Classification(*floquet_kernel.classify_roots(z, z_error, floor))
+            return Classification(*floquet_arithmetic.classify_roots(z, z_error, floor))
         return Classification(*_classify_numpy_parts(z, z_error, floor))
     tolerance = z_tolerance(z_error, z, floor)
     return Classification(tolerance, region_type(z, tolerance), stability_margin(z, tolerance),
@@ -204,7 +204,7 @@ def _classify_numpy_parts(z: np.ndarray, z_error: np.ndarray, floor: float
     m = z.shape[-1]
     gap = (np.abs(z[:, :, None] - z[:, None, :]) if m > 1
            else np.zeros((z.shape[0], 1, 1)))
-    return floquet_kernel.classify(z, np.abs(z), instability_distance(z), gap, z_error, floor)
+    return floquet_arithmetic.classify(z, np.abs(z), instability_distance(z), gap, z_error, floor)
 
 
 def z_tolerance(z_error: np.ndarray, z: np.ndarray, floor: float = 1e-11) -> np.ndarray:

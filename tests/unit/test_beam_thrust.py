@@ -28,7 +28,7 @@ from stabmap.models.beam_thrust.matrices import (
 )
 from stabmap.models.beam_thrust.parameters import LAMBDA1_4, MAX_MODES
 from stabmap.models.beam_thrust.spectrum import constant_thrust_spectrum
-from stabmap.numerics import floquet_kernel
+from stabmap.numerics import floquet_arithmetic, floquet_kernel
 from stabmap.numerics.beam_modes import free_free_eigenvalues, free_free_modes
 
 
@@ -648,7 +648,7 @@ def test_compiled_pulsating_system_checks_its_indices() -> None:
     table = np.zeros((1, 2, 2))
     one = np.ones(1)
     with pytest.raises(ValueError, match="beyond"):
-        floquet_kernel.pulsating_system(np.eye(2), np.eye(2), table, np.array([1]), table,
+        floquet_arithmetic.pulsating_system(np.eye(2), np.eye(2), table, np.array([1]), table,
                                         np.array([0]), one, one, one, LAMBDA1_4)
 
 

@@ -18,7 +18,7 @@ import pytest
 
 from stabmap.models.beam_thrust import point_stability, pulsating_options
 from stabmap.numerics import floquet as fl
-from stabmap.numerics import floquet_kernel
+from stabmap.numerics import floquet_arithmetic, floquet_kernel
 from stabmap.numerics import floquet_roots as roots
 
 needs_kernel = pytest.mark.skipif(not floquet_kernel.AVAILABLE,
@@ -164,7 +164,7 @@ def test_compiled_sine_ratio_is_numpys(monkeypatch: pytest.MonkeyPatch) -> None:
     rng = np.random.default_rng(11)
     ratio = np.r_[0.0, 1.0, rng.uniform(-25.0, 25.0, 400), rng.uniform(0.0, 0.1, 400)]
     xi = np.r_[0.0, rng.uniform(0.0, 1.0, 77), 1.0]
-    compiled = floquet_kernel.sine_ratio(ratio, xi)
+    compiled = floquet_arithmetic.sine_ratio(ratio, xi)
     with np.errstate(divide="ignore", invalid="ignore"):
         expected = np.sin(np.pi * ratio[:, None] * xi) / np.sin(np.pi * ratio[:, None])
     assert compiled.shape == (ratio.size, xi.size)
@@ -175,7 +175,7 @@ def test_compiled_sine_ratio_is_numpys(monkeypatch: pytest.MonkeyPatch) -> None:
     portable.stabmap_sine_ratio.restype = None
     portable.stabmap_sine_ratio.argtypes = floquet_kernel._load().stabmap_sine_ratio.argtypes
     monkeypatch.setattr(floquet_kernel, "_library", portable)
-    np.testing.assert_array_equal(floquet_kernel.sine_ratio(ratio, xi), compiled)
+    np.testing.assert_array_equal(floquet_arithmetic.sine_ratio(ratio, xi), compiled)
 
 
 @needs_kernel
@@ -297,7 +297,8 @@ def _roots_of_batches(modes: int, seed: int) -> np.ndarray:
         (fl._ALPHA_1, fl._ALPHA_2), fl._QUADRATIC_COEFFICIENTS, fl._SCALED_NORM)[2]
     rng = np.random.default_rng(seed)
     near = rng.choice([-1.0, 1.0, 0.5], (300, modes)) + rng.normal(0, 1e-9, (300, modes))
-    return np.concatenate([values, near.astype(complex), floquet_kernel._probe_roots(200, modes)])
+    return np.concatenate([values, near.astype(complex),
+                           floquet_arithmetic._probe_roots(200, modes)])
 
 
 @needs_kernel
@@ -312,8 +313,8 @@ def test_compiled_roots_are_numpys_on_x86_64_with_fma(monkeypatch: pytest.Monkey
     if platform.machine().lower() not in ("x86_64", "amd64") or not (
             __cpu_features__.get("FMA3") and __cpu_features__.get("AVX2")):
         pytest.skip("numpy's complex loops here are not its x86-64 FMA3 ones")
-    monkeypatch.setattr(floquet_kernel, "_roots_check", None)
-    assert floquet_kernel.roots_are_numpys()
+    monkeypatch.setattr(floquet_arithmetic, "_roots_check", None)
+    assert floquet_arithmetic.roots_are_numpys()
 
 
 @needs_kernel
@@ -322,13 +323,13 @@ def test_compiled_finish_and_classification_are_bitwise_numpys(modes: int) -> No
     """Sorted roots, multipliers, growth rates and the classification from one C call
     each: the bits of numpy's arithmetic (sort, multipliers_from_z, _growth_rate, and
     classify's moduli, distances and gaps), where the one-time check passed."""
-    if not floquet_kernel.roots_are_numpys():
+    if not floquet_arithmetic.roots_are_numpys():
         pytest.skip("numpy's complex arithmetic here is not the one mirrored")
     z = _roots_of_batches(modes, seed=20 + modes)
     period = np.linspace(0.3, 90.0, z.shape[0])
     z_error = np.where(np.arange(z.shape[0]) % 7 == 0, np.nan, 1e-9)
     with np.errstate(all="ignore"):
-        compiled = floquet_kernel.finish(z, period)
+        compiled = floquet_arithmetic.finish(z, period)
         reference = fl._sorted_roots_numpy(z, period)
         for name, value, expected in zip(("z", "multipliers", "growth"), compiled, reference,
                                          strict=True):
@@ -336,7 +337,7 @@ def test_compiled_finish_and_classification_are_bitwise_numpys(modes: int) -> No
             assert value.tobytes() == expected.tobytes(), name
         np.testing.assert_array_equal(compiled[1], fl.multipliers_from_z(reference[0]))
         ordered = reference[0]
-        classes = floquet_kernel.classify_roots(ordered, z_error, 1e-11)
+        classes = floquet_arithmetic.classify_roots(ordered, z_error, 1e-11)
         parts = roots._classify_numpy_parts(ordered, z_error, 1e-11)
         for value, expected in zip(classes, parts, strict=True):
             assert value.tobytes() == expected.tobytes()
@@ -359,10 +360,10 @@ def test_points_are_bitwise_the_same_where_the_check_fails(monkeypatch: pytest.M
               "thrust": rng.uniform(0.5, 26.5, n), "forcing_frequency": rng.uniform(0.05, 7.0, n)}
     options = pulsating_options.PulsatingOptions()
     monkeypatch.setattr(floquet_kernel, "ENABLED", True)
-    if not floquet_kernel.roots_are_numpys():
+    if not floquet_arithmetic.roots_are_numpys():
         pytest.skip("numpy's complex arithmetic here is not the one mirrored")
     compiled = point_stability.evaluate_points(points, options)
-    monkeypatch.setattr(floquet_kernel, "_roots_check", False)
+    monkeypatch.setattr(floquet_arithmetic, "_roots_check", False)
     kept = point_stability.evaluate_points(points, options)
     for name, value in compiled.items():
         assert value.tobytes() == kept[name].tobytes(), name
@@ -375,7 +376,7 @@ def test_compiled_step_counts_are_numpys(arguments: tuple, monkeypatch: pytest.M
                                          ) -> None:
     """half_period_steps compiled: numpy's counts, at the rungs of the ladder, over
     the limit, for zero, inf and NaN norms and periods; scalars and broadcasting too."""
-    if not floquet_kernel.steps_are_numpys():
+    if not floquet_arithmetic.steps_are_numpys():
         pytest.skip("numpy's float64 log and power here are not libm's")
     rng = np.random.default_rng(3)
     period = np.r_[rng.uniform(0.01, 200.0, 3000), 1.0, 0.0, np.inf, np.nan, np.full(400, 2.0)]
@@ -399,7 +400,7 @@ def test_numpys_step_counts_kept_where_the_check_fails(monkeypatch: pytest.Monke
     """With the one-time check failed the numpy ladder is used: the same counts here."""
     period, norm = np.linspace(0.1, 50.0, 300), np.linspace(0.0, 900.0, 300)
     compiled = fl.half_period_steps(period, norm, 1.0, 8)
-    monkeypatch.setattr(floquet_kernel, "_steps_check", False)
+    monkeypatch.setattr(floquet_arithmetic, "_steps_check", False)
     np.testing.assert_array_equal(fl.half_period_steps(period, norm, 1.0, 8), compiled)
 
 

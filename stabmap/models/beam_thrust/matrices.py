@@ -25,7 +25,7 @@ from stabmap.models.beam_thrust.basis import (
     is_structure_basis,
 )
 from stabmap.models.beam_thrust.parameters import LAMBDA1_4
-from stabmap.numerics import floquet_kernel
+from stabmap.numerics import floquet_arithmetic, floquet_kernel
 from stabmap.numerics.beam_modes import (
     gauss_legendre_unit,
 )
@@ -241,7 +241,7 @@ def longitudinal_force_shape(xi: np.ndarray, frequency_ratio: np.ndarray) -> np.
     if floquet_kernel.ENABLED:
         # the same operations compiled (bitwise numpy's where its sin is libm's):
         # without the (n, q) temporaries, 2-3x faster for a probe round's new σ̄
-        shape = floquet_kernel.sine_ratio(ratio[:, 0], xi[0])
+        shape = floquet_arithmetic.sine_ratio(ratio[:, 0], xi[0])
     else:
         with np.errstate(divide="ignore", invalid="ignore"):
             shape = np.sin(np.pi * ratio * xi) / np.sin(np.pi * ratio)
@@ -357,7 +357,7 @@ def pulsating_system(
     With the compiled kernel and a beam basis, the cached parts are gathered
     by index and the elementwise products, the test and the norms done in
     one call with the GIL released
-    (:func:`stabmap.numerics.floquet_kernel.pulsating_system`), bitwise the
+    (:func:`stabmap.numerics.floquet_arithmetic.pulsating_system`), bitwise the
     numpy formulas used otherwise: the same operations in the same order.
     """
     thrust, control_gain, sensor_station, frequency_ratio, thrust_ratio = np.broadcast_arrays(
@@ -370,7 +370,7 @@ def pulsating_system(
         control = _cached_rows(_reduced_control, modes, basis, stations)
         rows, row_index = _distinct_rows(frequency_ratio, control_gain, sensor_station)
         loads = _cached_rows(_pulsating_loads, modes, basis, rows)
-        return floquet_kernel.pulsating_system(base, axial, control, station_index, loads,
+        return floquet_arithmetic.pulsating_system(base, axial, control, station_index, loads,
                                                row_index, thrust, control_gain, thrust_ratio,
                                                LAMBDA1_4)
     arguments = (modes, thrust, control_gain, sensor_station)
