@@ -66,15 +66,20 @@ def test_kernel_point_does_not_depend_on_its_batch(monkeypatch: pytest.MonkeyPat
         np.testing.assert_array_equal(alone, together[pick])
 
 
+def _fig7_points(count: int, seed: int) -> dict[str, np.ndarray]:
+    """``count`` random points of the Fig. 7 chart (its fixed parameters)."""
+    rng = np.random.default_rng(seed)
+    return {"modes": np.full(count, 2), "control_gain": np.full(count, 1.0),
+            "sensor_station": np.full(count, 0.5), "thrust_ratio": np.full(count, 0.1),
+            "longitudinal_frequency": np.full(count, 100.0),
+            "thrust": rng.uniform(0.5, 26.5, count),
+            "forcing_frequency": rng.uniform(0.05, 7.0, count)}
+
+
 @needs_kernel
 def test_beam_thrust_points_agree_on_both_routes(monkeypatch: pytest.MonkeyPatch) -> None:
     """Fig. 7 parameters: every output the same to round-off, flags identical."""
-    rng = np.random.default_rng(4)
-    n = 300
-    points = {"modes": np.full(n, 2), "control_gain": np.full(n, 1.0),
-              "sensor_station": np.full(n, 0.5), "thrust_ratio": np.full(n, 0.1),
-              "longitudinal_frequency": np.full(n, 100.0),
-              "thrust": rng.uniform(0.5, 26.5, n), "forcing_frequency": rng.uniform(0.05, 7.0, n)}
+    points = _fig7_points(300, seed=4)
     options = pulsating_options.PulsatingOptions()
     monkeypatch.setattr(floquet_kernel, "ENABLED", True)
     compiled = point_stability.evaluate_points(points, options)
@@ -352,12 +357,7 @@ def test_points_are_bitwise_the_same_where_the_check_fails(monkeypatch: pytest.M
                                                            ) -> None:
     """With the one-time check failed, numpy's sort, multipliers and classification
     parts are used: the same outputs, here where both agree."""
-    rng = np.random.default_rng(8)
-    n = 500
-    points = {"modes": np.full(n, 2), "control_gain": np.full(n, 1.0),
-              "sensor_station": np.full(n, 0.5), "thrust_ratio": np.full(n, 0.1),
-              "longitudinal_frequency": np.full(n, 100.0),
-              "thrust": rng.uniform(0.5, 26.5, n), "forcing_frequency": rng.uniform(0.05, 7.0, n)}
+    points = _fig7_points(500, seed=8)
     options = pulsating_options.PulsatingOptions()
     monkeypatch.setattr(floquet_kernel, "ENABLED", True)
     if not floquet_arithmetic.roots_are_numpys():
