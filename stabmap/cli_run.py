@@ -145,6 +145,16 @@ def _os_message(error: OSError) -> str:
     return f"{where}: {cause}" if where else cause
 
 
+def _report(message: str) -> None:
+    """The one line of a failed command on stderr, if stderr can take it: where it
+    cannot (closed, or the same closed pipe as stdout: ``2>&1 | true``) the
+    exit code alone tells, instead of an uncaught error's 1."""
+    try:
+        echo(message, err=True)
+    except OSError:
+        pass
+
+
 def guard(action: Callable[[], int], stage: Stage | None = None) -> int:
     """Run a command body; its exit code, stabmap errors mapped to theirs
     with one line on stderr (the module docstring of :mod:`stabmap.cli`)."""
@@ -153,22 +163,22 @@ def guard(action: Callable[[], int], stage: Stage | None = None) -> int:
         with _sigterm_as_interrupt():
             return action()
     except (CaseError, ResultError) as error:
-        echo(f"error: {error}", err=True)
+        _report(f"error: {error}")
         return EXIT_INPUT
     except StabmapError as error:
-        echo(f"error: {error}", err=True)
+        _report(f"error: {error}")
         return EXIT_INTERNAL
     except KeyboardInterrupt as error:
         terminated = isinstance(error, _Terminated)
-        echo(f"{'terminated' if terminated else 'interrupted'}: {stage}", err=True)
+        _report(f"{'terminated' if terminated else 'interrupted'}: {stage}")
         return EXIT_TERMINATED if terminated else EXIT_INTERRUPTED
     except OSError as error:  # the user's environment (full disk, permissions)
-        echo(f"error: cannot write or read {_os_message(error)}; {stage}", err=True)
+        _report(f"error: cannot write or read {_os_message(error)}; {stage}")
         return EXIT_INPUT
     except Exception:  # noqa: BLE001 - an internal error, reported in full
         import traceback
 
-        echo("internal error (please report):\n" + traceback.format_exc(), err=True)
+        _report("internal error (please report):\n" + traceback.format_exc())
         return EXIT_INTERNAL
 
 

@@ -11,6 +11,7 @@ the normal way.
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -214,3 +215,31 @@ def test_a_file_an_atexit_handler_leaves_open_is_flushed(tmp_path: Path) -> None
                             "atexit.register(late)")
     assert code == 0, err
     assert (tmp_path / "late.log").read_text() == "run ended\n"
+
+
+def _run_into_closed_pipes(tmp_path: Path, stderr_too: bool) -> int:
+    """Exit code of a console run whose stdout (and ``stderr_too``: stderr) is a
+    pipe nobody reads any more (``stabmap run ... 2>&1 | true``)."""
+    read_end, write_end = os.pipe()
+    os.close(read_end)  # the reader has gone before the run writes anything
+    try:
+        process = subprocess.run(
+            [sys.executable, "-m", "stabmap", "run", "case.yaml", "--no-plot", "-o", "r.h5"],
+            cwd=tmp_path, stdout=write_end,
+            stderr=write_end if stderr_too else subprocess.DEVNULL)
+    finally:
+        os.close(write_end)
+    return process.returncode
+
+
+@pytest.mark.parametrize("stderr_too", [False, True], ids=["stdout", "stdout-and-stderr"])
+def test_closed_pipes_give_exit_2_and_keep_the_result(tmp_path: Path, stderr_too: bool
+                                                      ) -> None:
+    """The summary cannot reach a closed stdout: exit 2 (a file-system fault of
+    the user's environment), the published result kept.  With stderr in the
+    same closed pipe the one line cannot be written either; the exit code is
+    still 2, not an uncaught error's 1."""
+    (tmp_path / "case.yaml").write_text(CASE)
+    assert _run_into_closed_pipes(tmp_path, stderr_too) == 2
+    result = read_result(tmp_path / "r.h5")
+    assert np.all(np.asarray(result["status"]) >= 0)
