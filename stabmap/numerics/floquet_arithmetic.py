@@ -129,6 +129,41 @@ def pulsating_system(base: np.ndarray, axial: np.ndarray, control: np.ndarray,
     return mean, amplitude, finite.view(bool), norm
 
 
+_norms_check: bool | None = None
+
+
+def norms_are_numpys() -> bool:
+    """Whether :func:`pulsating_system`'s norms are numpy's bits here (once per process).
+
+    Its products are single IEEE operations, the same everywhere; its
+    Frobenius norms follow numpy's pairwise summation, which another numpy
+    may order otherwise.  Checked with ``F`` and ``γ G`` set to random
+    tables (zero axial and control parts, unit thrust and ratio) of 2 to 20
+    modes, the sums of every branch of the pairwise order, against
+    ``numpy.linalg.norm``; where they differ the caller keeps numpy's.
+    """
+    global _norms_check
+    with _load_lock:
+        checked = _norms_check
+    if checked is None:
+        rng = np.random.default_rng(0)
+        same = True
+        for modes in (2, 3, 12, 20):  # sums of 4, 9, 144, 400: every branch
+            base = rng.standard_normal((modes, modes))
+            loads = rng.standard_normal((7, modes, modes)) * 10.0 ** rng.uniform(-3, 3, (7, 1, 1))
+            zero, index, one = np.zeros((modes, modes)), np.arange(7), np.ones(7)
+            _, _, _, norm = pulsating_system(base, zero, zero[None], np.zeros(7, np.int64),
+                                             loads, index, one, np.zeros(7), one, 1.0)
+            # as the caller's numpy route: over the last two axes of a stack
+            means = np.repeat(base[None], 7, axis=0)
+            reference = (np.linalg.norm(means, axis=(-2, -1))
+                         + np.linalg.norm(loads, axis=(-2, -1)))
+            same = same and norm.tobytes() == reference.tobytes()
+        with _load_lock:
+            _norms_check = checked = bool(same)
+    return checked
+
+
 def classify(z: np.ndarray, modulus: np.ndarray, distance: np.ndarray, gap: np.ndarray,
              z_error: np.ndarray, floor: float
              ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:

@@ -652,6 +652,28 @@ def test_compiled_pulsating_system_checks_its_indices() -> None:
                                         np.array([0]), one, one, one, LAMBDA1_4)
 
 
+
+@pytest.mark.skipif(not floquet_kernel.AVAILABLE, reason="compiled kernel not built")
+def test_numpys_pulsating_system_kept_where_the_norm_check_fails(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """Where numpy sums the norms in another order than the compiled call (another
+    numpy), its own route is used: never the compiled call, the same outputs here."""
+    from stabmap.models.beam_thrust import matrices
+
+    monkeypatch.setattr(floquet_kernel, "ENABLED", True)
+    monkeypatch.setattr(floquet_arithmetic, "_norms_check", None)
+    arguments = (2, np.linspace(0.5, 26.5, 50), np.full(50, 1.0), np.full(50, 0.5),
+                 np.linspace(0.0005, 0.07, 50), np.full(50, 0.1))
+    compiled = matrices.pulsating_system(*arguments)
+    monkeypatch.setattr(floquet_arithmetic, "_norms_check", False)
+
+    def refused(*args: object) -> None:
+        raise AssertionError("the compiled call was used although the check failed")
+
+    monkeypatch.setattr(floquet_arithmetic, "pulsating_system", refused)
+    for value, reference in zip(matrices.pulsating_system(*arguments), compiled, strict=True):
+        assert value.tobytes() == reference.tobytes()
+
 def test_pulsating_point_with_an_unbounded_error_estimate_is_not_ok():
     """A point whose roots overflow (thrust_ratio 1e308, Hill's method: |Z| and the
     error estimate inf) is recorded in ``status``: ``inf <= max_z_error * inf``

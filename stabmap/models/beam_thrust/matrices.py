@@ -358,12 +358,15 @@ def pulsating_system(
     by index and the elementwise products, the test and the norms done in
     one call with the GIL released
     (:func:`stabmap.numerics.floquet_arithmetic.pulsating_system`), bitwise the
-    numpy formulas used otherwise: the same operations in the same order.
+    numpy formulas used otherwise: the same operations in the same order
+    (its norms' summation order checked against numpy once per process,
+    :func:`~stabmap.numerics.floquet_arithmetic.norms_are_numpys`).
     """
     thrust, control_gain, sensor_station, frequency_ratio, thrust_ratio = np.broadcast_arrays(
         *(np.atleast_1d(np.asarray(value, dtype=float))
           for value in (thrust, control_gain, sensor_station, frequency_ratio, thrust_ratio)))
-    if floquet_kernel.ENABLED and not is_structure_basis(basis):
+    if (floquet_kernel.ENABLED and not is_structure_basis(basis)
+            and floquet_arithmetic.norms_are_numpys()):
         modes = _check_modes(modes)
         base, axial = _constant_parts(modes, basis)
         stations, station_index = _distinct_rows(sensor_station)
