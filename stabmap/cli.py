@@ -6,7 +6,9 @@ Exit codes: 0 ok, 1 internal error, 2 bad input (or the environment: a full
 disk, a read-only folder), 3 finished with failed points (``run``) or files
 differ (``compare`` exits 1 as ``diff`` does), 4 the result is written but its
 figure is not (``stabmap plot`` draws it), 130 interrupted (Ctrl-C), 143
-terminated (SIGTERM).
+terminated (SIGTERM), 129 hung up (SIGHUP: the terminal or the ssh session
+closed; a run started with SIGHUP ignored, as under ``nohup``, keeps it
+ignored).
 """
 
 from __future__ import annotations
@@ -31,6 +33,7 @@ from stabmap import __version__
 from stabmap.cli_run import (  # noqa: F401 - the exit codes and PROGRESS_PREFIX are this module's API
     EXIT_FAILED_POINTS,
     EXIT_FIGURE,
+    EXIT_HUNG_UP,
     EXIT_INPUT,
     EXIT_INTERNAL,
     EXIT_INTERRUPTED,

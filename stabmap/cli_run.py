@@ -34,7 +34,8 @@ from stabmap.errors import CaseError, ResultError, StabmapError
 
 EXIT_OK, EXIT_INTERNAL, EXIT_INPUT, EXIT_FAILED_POINTS = 0, 1, 2, 3
 EXIT_FIGURE = 4  # the result is complete and published; only its figure failed
-EXIT_INTERRUPTED, EXIT_TERMINATED = 130, 128 + 15  # as a shell reports SIGINT, SIGTERM
+# as a shell reports SIGINT, SIGTERM, SIGHUP
+EXIT_INTERRUPTED, EXIT_TERMINATED, EXIT_HUNG_UP = 130, 128 + 15, 128 + 1
 
 
 # The garbage collector traversed the growing heap of imported modules some
@@ -107,6 +108,15 @@ class _Terminated(KeyboardInterrupt):
     """SIGTERM (``kill``, ``timeout``, a batch scheduler), handled as Ctrl-C is."""
 
 
+class _HungUp(KeyboardInterrupt):
+    """SIGHUP (the terminal or the ssh session closed), handled as SIGTERM is."""
+
+
+# how an interruption is reported: its word and exit code (Ctrl-C's otherwise)
+_STOPS: dict[type[KeyboardInterrupt], tuple[str, int]] = {
+    _Terminated: ("terminated", EXIT_TERMINATED), _HungUp: ("hung up", EXIT_HUNG_UP)}
+
+
 class Stage:
     """What an interruption or a file-system fault leaves behind, for the
     one line that reports it."""
@@ -122,19 +132,49 @@ def _raise_terminated(signum: int, frame: object) -> None:
     raise _Terminated()
 
 
+def _hang_up_once() -> Callable[[int, object], None]:
+    """A SIGHUP handler that raises :class:`_HungUp` the first time only.
+
+    A closed terminal hangs its job up twice (the shell resends its SIGHUP to
+    the job, the kernel sends one more when the shell has exited), and there
+    is nobody left to insist: a second raise would cut short the clean-up the
+    first one started.
+    """
+    received: list[int] = []
+
+    def raise_hung_up(signum: int, frame: object) -> None:
+        if not received:
+            received.append(signum)
+            raise _HungUp()
+
+    return raise_hung_up
+
+
 @contextlib.contextmanager
-def _sigterm_as_interrupt() -> Iterator[None]:
-    """Turn SIGTERM into an exception in the main thread, so that every
-    ``finally`` (lock, temporaries, worker pool) runs as it does on Ctrl-C."""
+def _signals_as_interrupts() -> Iterator[None]:
+    """Turn SIGTERM, and SIGHUP where it has its default action, into
+    exceptions in the main thread, so that every ``finally`` (lock,
+    temporaries, worker pool) runs as it does on Ctrl-C; the previous
+    dispositions are restored at the end.
+
+    A SIGHUP ignored when the command starts (``nohup``, ``setsid`` and daemon
+    tools) stays ignored, and a handler of an embedding program's (or one
+    Python cannot name: ``getsignal`` None) stays in place.
+    """
+    installed: dict[int, Any] = {}
     try:
-        previous = signal.signal(signal.SIGTERM, _raise_terminated)
+        installed[signal.SIGTERM] = signal.signal(signal.SIGTERM, _raise_terminated)
+        hang_up = getattr(signal, "SIGHUP", None)  # not on Windows
+        if hang_up is not None and signal.getsignal(hang_up) is signal.SIG_DFL:
+            installed[hang_up] = signal.signal(hang_up, _hang_up_once())
     except ValueError:  # not the main thread: leave signals alone
         yield
         return
     try:
         yield
     finally:
-        signal.signal(signal.SIGTERM, previous)
+        for number, previous in installed.items():
+            signal.signal(number, previous)
 
 
 def _os_message(error: OSError) -> str:
@@ -160,7 +200,7 @@ def guard(action: Callable[[], int], stage: Stage | None = None) -> int:
     with one line on stderr (the module docstring of :mod:`stabmap.cli`)."""
     stage = stage or Stage()
     try:
-        with _sigterm_as_interrupt():
+        with _signals_as_interrupts():
             return action()
     except (CaseError, ResultError) as error:
         _report(f"error: {error}")
@@ -169,9 +209,9 @@ def guard(action: Callable[[], int], stage: Stage | None = None) -> int:
         _report(f"error: {error}")
         return EXIT_INTERNAL
     except KeyboardInterrupt as error:
-        terminated = isinstance(error, _Terminated)
-        _report(f"{'terminated' if terminated else 'interrupted'}: {stage}")
-        return EXIT_TERMINATED if terminated else EXIT_INTERRUPTED
+        word, code = _STOPS.get(type(error), ("interrupted", EXIT_INTERRUPTED))
+        _report(f"{word}: {stage}")
+        return code
     except OSError as error:  # the user's environment (full disk, permissions)
         _report(f"error: cannot write or read {_os_message(error)}; {stage}")
         return EXIT_INPUT
@@ -242,9 +282,12 @@ class Progress:
 
     def stop(self) -> None:
         """Take the bar off the terminal (idempotent): the sweep is over."""
-        if self.bar is not None:
-            self.bar.stop()
-            self.bar = None
+        bar, self.bar = self.bar, None
+        if bar is not None:
+            try:
+                bar.stop()
+            except OSError:  # the terminal is gone (hung up: EIO): nothing to take off
+                pass
 
     def _line(self, text: str) -> None:
         try:
@@ -690,7 +733,7 @@ def main() -> None:
         with collector_paused():
             code = guard(lambda: run_case(**options, stage=stage), stage)
     except KeyboardInterrupt:  # outside the command's body, as click reports it
-        echo("interrupted", err=True)
+        _report("interrupted")
         code = EXIT_INTERRUPTED
     if code in (EXIT_OK, EXIT_FAILED_POINTS):  # finished: the result is published
         exit_without_teardown(code)  # returns where that is not safe

@@ -70,10 +70,11 @@ def _watched_call(parent: int, function: Callable[..., Any], *args: Any) -> Any:
 class LokyExecutor:
     """Local worker processes through joblib's loky backend (``jobs == 1``: in process).
 
-    The workers start with SIGINT blocked (Ctrl-C is the run's to handle) and
+    The workers start with SIGINT blocked, and SIGHUP where the run handles
+    it (both reach the whole process group; they are the run's to handle), and
     exit on their own when the run is gone (SIGKILL, OOM killer); a worker
-    that dies mid-run is :class:`ExecutorLost`.  A Ctrl-C (SIGTERM) during
-    the pool's start-up is raised when the start-up ends, and a stream
+    that dies mid-run is :class:`ExecutorLost`.  A Ctrl-C (SIGTERM, SIGHUP)
+    during the pool's start-up is raised when the start-up ends, and a stream
     stopped early stops silently: the run's message stays one line.
     """
 
@@ -170,7 +171,7 @@ def _killing_workers_quietly() -> Iterator[None]:
 
 @contextlib.contextmanager
 def _interrupts_deferred() -> Iterator[None]:
-    """Hold Ctrl-C and SIGTERM back in the block; raise them when it ends.
+    """Hold Ctrl-C, SIGTERM and SIGHUP back in the block; raise them when it ends.
 
     The pool's start-up blocks SIGINT in the main thread so that the workers
     inherit the mask, but that keeps the signal from the workers only: the
@@ -180,8 +181,11 @@ def _interrupts_deferred() -> Iterator[None]:
     ``UnboundLocalError`` traceback) or between the pool's start and the
     code that stops it (joblib's "tasks cancelled" warning).
     Here the signal is recorded and, when the block ends, passed to the
-    handler it would have reached (the CLI's one line).  A second signal
-    reaches it at once: a start-up that hangs can still be interrupted.
+    handler it would have reached (the CLI's one line).  A second Ctrl-C or
+    SIGTERM reaches it at once: a start-up that hangs can still be
+    interrupted.  A second SIGHUP is the same hang-up again (the shell's, then
+    the kernel's), held back as the first.  Only signals with a Python handler
+    are held: an ignored SIGHUP (``nohup``) stays ignored.
     """
     if threading.current_thread() is not threading.main_thread():
         yield  # signal handlers belong to the main thread
@@ -189,15 +193,17 @@ def _interrupts_deferred() -> Iterator[None]:
     received: list[tuple[int, FrameType | None]] = []
     previous: dict[int, Any] = {}
     restoring = False
+    hang_up = getattr(signal, "SIGHUP", None)  # not on Windows
 
     def record(number: int, frame: FrameType | None) -> None:
-        if received and not restoring:  # a second signal: at once
+        if received and not restoring and number != hang_up:  # a second signal: at once
             previous[number](number, frame)
         else:
             received.append((number, frame))
 
     try:
-        for number in (int(signal.SIGINT), int(signal.SIGTERM)):
+        for number in (int(signal.SIGINT), int(signal.SIGTERM),
+                       *(() if hang_up is None else (int(hang_up),))):
             handler = signal.getsignal(number)
             if callable(handler):  # Python's handler (not SIG_DFL, SIG_IGN, None)
                 previous[number] = handler
@@ -210,6 +216,28 @@ def _interrupts_deferred() -> Iterator[None]:
     if received:
         number, frame = received[0]
         previous[number](number, frame)
+
+
+@contextlib.contextmanager
+def _hang_up_blocked() -> Iterator[None]:
+    """Block SIGHUP in this thread where the run handles it, while a local
+    dask cluster starts: its event-loop thread, nannies, workers and
+    multiprocessing's resource tracker inherit the mask, so a hang-up of the
+    whole process group is the run's alone (the tracker died of it, and its
+    relaunch printed a traceback per semaphore after the run's one line)."""
+    from stabmap.sweep.engine import handled_hang_up
+
+    block = getattr(signal, "pthread_sigmask", None)
+    held = handled_hang_up()
+    if block is None or not held:
+        yield
+        return
+    previous = block(signal.SIG_BLOCK, held)
+    try:
+        yield
+    finally:
+        block(signal.SIG_SETMASK, previous)
+
 
 class ThreadExecutor:
     """Threads of the run's own process, for analyses whose evaluate releases the GIL.
@@ -338,10 +366,11 @@ class DaskExecutor:
         else:
             # no dashboard; its health/metrics server on any free port, not on
             # 8787, which another cluster on this machine may hold
-            self._cluster = distributed.LocalCluster(
-                n_workers=jobs or 1, threads_per_worker=1, processes=True,
-                host="127.0.0.1", dashboard_address=None, silence_logs=logging.ERROR,
-                scheduler_kwargs={"dashboard_address": ":0"})
+            with _hang_up_blocked():
+                self._cluster = distributed.LocalCluster(
+                    n_workers=jobs or 1, threads_per_worker=1, processes=True,
+                    host="127.0.0.1", dashboard_address=None, silence_logs=logging.ERROR,
+                    scheduler_kwargs={"dashboard_address": ":0"})
             self.client = distributed.Client(self._cluster, set_as_default=False)
         try:
             self._check_versions()

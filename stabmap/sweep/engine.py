@@ -218,6 +218,15 @@ def _exit_with_parent(parent: int) -> None:
     threading.Thread(target=watch, name="stabmap-parent-watch", daemon=True).start()
 
 
+def handled_hang_up() -> set[int]:
+    """``{SIGHUP}`` where this process has a Python handler for it (the CLI's,
+    or an embedding program's), else nothing: the signal to block while
+    processes are started that would otherwise die of a hang-up their run
+    handles (ignored or at its default action, they share the run's fate)."""
+    hang_up = getattr(signal, "SIGHUP", None)  # not on Windows
+    return {hang_up} if hang_up is not None and callable(signal.getsignal(hang_up)) else set()
+
+
 @contextlib.contextmanager
 def _workers_without_sigint() -> Iterator[None]:
     """Block SIGINT in this thread while the pool starts its workers.
@@ -229,6 +238,14 @@ def _workers_without_sigint() -> Iterator[None]:
     mask is lifted here and stops the pool, as on any Ctrl-C.  Threads the
     pool starts meanwhile inherit the mask, so later workers are spawned the
     same way.
+
+    SIGHUP is blocked too where this thread has a Python handler for it (the
+    CLI's, which stops the run as SIGTERM does, or an embedding program's):
+    a closed terminal hangs up the whole process group, and workers that died
+    of it would be a lost worker instead of the run's one line.  It is
+    blocked before the resource trackers start, which then keep it blocked
+    (their launch unblocks SIGINT and SIGTERM only): they outlive the run to
+    clean up after it.  An ignored SIGHUP (``nohup``) is inherited as ignored.
     """
     block = getattr(signal, "pthread_sigmask", None)
     if block is None or threading.current_thread() is not threading.main_thread():
@@ -248,16 +265,17 @@ def _workers_without_sigint() -> Iterator[None]:
     # the -W options from sys.warnoptions when they are launched).
     quiet = [f"ignore::UserWarning:{tracker.__name__}"
              for tracker in (standard_tracker, loky_tracker)]
-    sys.warnoptions.extend(quiet)
+    previous = block(signal.SIG_BLOCK, handled_hang_up())
     try:
-        for tracker in (standard_tracker, loky_tracker):
-            with contextlib.suppress(Exception):  # a tracker is an optimisation here
-                tracker.ensure_running()  # type: ignore[attr-defined]
-    finally:
-        for option in quiet:
-            sys.warnoptions.remove(option)
-    previous = block(signal.SIG_BLOCK, {signal.SIGINT})
-    try:
+        sys.warnoptions.extend(quiet)
+        try:
+            for tracker in (standard_tracker, loky_tracker):
+                with contextlib.suppress(Exception):  # a tracker is an optimisation here
+                    tracker.ensure_running()  # type: ignore[attr-defined]
+        finally:
+            for option in quiet:
+                sys.warnoptions.remove(option)
+        block(signal.SIG_BLOCK, {signal.SIGINT})
         yield
     finally:
         block(signal.SIG_SETMASK, previous)

@@ -449,15 +449,16 @@ def test_ctrl_c_during_worker_start_up_is_one_line(work: Path, delay: float) -> 
 
 # Prepended to the CLI script: at one chosen call of the pool's start-up the run
 # is sent Ctrl-C as the terminal sends it (to the process group; or SIGTERM to
-# the run, as `kill` does) and its main thread is given 0.2 s to handle it
-# there.  STABMAP_TEST_CTRL_C_AT is MODULE:FUNCTION:before|after:CALLER_FILE
-# (only calls from that file; empty: any).  The file ctrl-c-sent says the hook
-# fired: an internal of joblib that moved fails the test instead of passing it
-# without its signal.
+# the run, as `kill` does; or SIGHUP twice to the process group, as the shell
+# and then the kernel send it when the terminal closes) and its main thread is
+# given 0.2 s to handle it there.  STABMAP_TEST_CTRL_C_AT is
+# MODULE:FUNCTION:before|after:CALLER_FILE (only calls from that file; empty:
+# any).  The file ctrl-c-sent says the hook fired: an internal of joblib that
+# moved fails the test instead of passing it without its signal.
 CTRL_C_HOOK = """
 import importlib, os, signal, sys, threading, time
 _module, _name, _when, _caller = os.environ["STABMAP_TEST_CTRL_C_AT"].split(":")
-_terminate = os.environ.get("STABMAP_TEST_SIGNAL") == "SIGTERM"
+_signal = os.environ.get("STABMAP_TEST_SIGNAL")
 _owner = importlib.import_module(_module)
 *_path, _attribute = _name.split(".")
 for _part in _path:
@@ -469,8 +470,11 @@ def _ctrl_c():
     if not _sent:
         _sent.append(True)
         open("ctrl-c-sent", "w").close()
-        if _terminate:
+        if _signal == "SIGTERM":
             os.kill(os.getpid(), signal.SIGTERM)
+        elif _signal == "SIGHUP":
+            os.killpg(os.getpgrp(), signal.SIGHUP)
+            os.killpg(os.getpgrp(), signal.SIGHUP)
         else:
             os.killpg(os.getpgrp(), signal.SIGINT)
         time.sleep(0.2)
@@ -504,10 +508,11 @@ threading.Thread(target=threading.Event().wait, daemon=True).start()
     "os:pipe:before:resource_tracker.py",
 ], ids=["spawning-a-worker", "first-task-submitted", "pool-started", "first-result-awaited",
         "tracker-starting"])
-@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM], ids=["ctrl-c", "sigterm"])
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM, signal.SIGHUP],
+                         ids=["ctrl-c", "sigterm", "sighup"])
 def test_ctrl_c_at_each_moment_of_the_pool_start_up_is_one_line(work: Path, moment: str,
                                                                 signum: int) -> None:
-    """The timing test above, made exact: Ctrl-C (or SIGTERM) at a chosen call
+    """The timing test above, made exact: Ctrl-C (SIGTERM, SIGHUP) at a chosen call
     of the pool's start-up.  Blocking SIGINT in the main thread keeps it from
     the workers, not from the run: another thread receives it and Python
     raises it in the main thread wherever that is (under load a joblib warning
@@ -518,11 +523,15 @@ def test_ctrl_c_at_each_moment_of_the_pool_start_up_is_one_line(work: Path, mome
                                cwd=work, text=True, stdout=subprocess.PIPE,
                                stderr=subprocess.PIPE, start_new_session=True,
                                env={**os.environ, "STABMAP_TEST_CTRL_C_AT": moment,
-                                    "STABMAP_TEST_SIGNAL": signal.Signals(signum).name})
+                                    "STABMAP_TEST_SIGNAL": signal.Signals(signum).name},
+                               # SIGHUP at its default action, as in a terminal,
+                               # even where the tests run under nohup
+                               preexec_fn=lambda: signal.signal(signal.SIGHUP, signal.SIG_DFL))
     try:
         _, stderr = process.communicate(timeout=TIMEOUT)
         assert (work / "ctrl-c-sent").exists(), stderr  # the hook fired
-        code, word = (130, "interrupted") if signum == signal.SIGINT else (143, "terminated")
+        code, word = {signal.SIGINT: (130, "interrupted"), signal.SIGTERM: (143, "terminated"),
+                      signal.SIGHUP: (129, "hung up")}[signum]
         assert process.returncode == code, stderr
         assert _lines(stderr) == [f"{word}: the finished chunks are kept in "
                                   "results/toy.h5.partial; rerun with --resume"], stderr
