@@ -15,6 +15,7 @@ from __future__ import annotations
 import contextlib
 import fcntl
 import os
+import select
 import signal
 import subprocess
 import sys
@@ -249,63 +250,72 @@ def _controlling_terminal(terminal: int) -> Callable[[], None]:
     return start
 
 
-def _drain(descriptor: int) -> None:
-    """Read the terminal's output until it is gone (a terminal nobody reads fills up)."""
+def _drain(terminal: int, stop: threading.Event) -> None:
+    """Read the terminal's output until ``stop`` (a terminal nobody reads fills up
+    and blocks its writers)."""
+    while not stop.is_set():
+        if select.select([terminal], [], [], 0.05)[0]:
+            try:
+                os.read(terminal, 65536)
+            except OSError:  # EIO: the run has closed its side
+                return
+
+
+@pytest.mark.parametrize("route", sorted(ROUTES))
+def test_hang_up_of_the_controlling_terminal_is_exit_129(
+        tmp_path: Path, route: str, processes: Callable[..., Any]) -> None:
+    """The run's terminal closes: the kernel sends SIGHUP to the run (its
+    session's leader here), and every write to the terminal fails with EIO, the
+    one line's and the progress bar's.  Still exit 129 (not an uncaught error's
+    1, nor 2 for an OSError of the bar, nor Python's 120 for a stream it cannot
+    flush at exit), the checkpoint kept."""
+    (tmp_path / "case.yaml").write_text(CASE)
+    master, terminal = os.openpty()
+    stop = threading.Event()
+    reader = threading.Thread(target=_drain, args=(master, stop), daemon=True)
+    reader.start()
     try:
-        while os.read(descriptor, 65536):
-            pass
-    except OSError:  # EIO once the other side is closed
-        pass
+        process = processes(subprocess.Popen(
+            [*ROUTES[route], *RUN], cwd=tmp_path, stdin=terminal, stdout=terminal,
+            stderr=terminal, preexec_fn=_controlling_terminal(terminal)))
+        _wait_for_chunks(process, tmp_path)
+    finally:
+        stop.set()
+        reader.join()
+        os.close(terminal)
+        os.close(master)  # the last of the terminal's master side: it hangs up
+    process.wait(timeout=TIMEOUT)
+    assert process.returncode == 129
+    _assert_kept_for_resume(tmp_path)
 
 
-@pytest.mark.parametrize("stderr", ["terminal-gone", "broken-pipe", "closed"])
+@pytest.mark.parametrize("stderr", ["broken-pipe", "closed"])
 @pytest.mark.parametrize("route", sorted(ROUTES))
 def test_hang_up_where_stderr_cannot_be_written_is_still_exit_129(
         tmp_path: Path, route: str, stderr: str, processes: Callable[..., Any]) -> None:
-    """The one line cannot be written: the terminal is gone (every write fails
-    with EIO, the bar's too), stderr is a pipe whose reader has gone (EPIPE), or
-    there is no stderr at all.  Still exit 129 (not an uncaught error's 1, nor
-    Python's 120 for a stream it cannot flush at exit), the checkpoint kept."""
+    """The one line cannot be written: stderr is a pipe whose reader has gone
+    (EPIPE), or there is no stderr at all.  Still exit 129, the checkpoint kept."""
     (tmp_path / "case.yaml").write_text(CASE)
-    streams: dict[str, Any] = {"stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL}
-    start: Callable[[], None] = _hang_up_default
-    reader = terminal = None
-    if stderr == "terminal-gone":
-        master, terminal = os.openpty()
-        reader = threading.Thread(target=_drain, args=(master,), daemon=True)
-        reader.start()
-        streams = {"stdin": terminal, "stdout": terminal, "stderr": terminal}
-        start = _controlling_terminal(terminal)
-    elif stderr == "broken-pipe":
-        read_end, write_end = os.pipe()
-        os.close(read_end)
-        streams["stderr"] = write_end
-    else:
+    read_end, write_end = os.pipe()
+    os.close(read_end)
 
-        def start() -> None:
-            _hang_up_default()
+    def start() -> None:
+        _hang_up_default()
+        if stderr == "closed":
             os.close(2)
 
     # no stderr at all: loky cannot start workers then (it flushes sys.stderr,
     # None), a fault of its own; the run's one job is what is tested here
     run = RUN_ONE_JOB if stderr == "closed" else RUN
-    process = processes(subprocess.Popen(
-        [*ROUTES[route], *run], cwd=tmp_path,
-        start_new_session=stderr != "terminal-gone", preexec_fn=start, **streams))
-    if stderr == "broken-pipe":
-        os.close(write_end)
     try:
-        _wait_for_chunks(process, tmp_path)
-        if stderr == "terminal-gone":
-            os.close(terminal)
-            terminal = None
-            os.close(master)  # the terminal hangs up: the kernel sends SIGHUP
-        else:
-            os.killpg(process.pid, signal.SIGHUP)
-        process.wait(timeout=TIMEOUT)
+        process = processes(subprocess.Popen(
+            [*ROUTES[route], *run], cwd=tmp_path, stdout=subprocess.DEVNULL,
+            stderr=write_end, start_new_session=True, preexec_fn=start))
     finally:
-        if terminal is not None:
-            os.close(terminal)
+        os.close(write_end)
+    _wait_for_chunks(process, tmp_path)
+    os.killpg(process.pid, signal.SIGHUP)
+    process.wait(timeout=TIMEOUT)
     assert process.returncode == 129
     _assert_kept_for_resume(tmp_path)
 
