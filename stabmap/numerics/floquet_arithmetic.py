@@ -132,25 +132,34 @@ def pulsating_system(base: np.ndarray, axial: np.ndarray, control: np.ndarray,
 _norms_check: bool | None = None
 
 
+def _sine_uniform(shape: tuple[int, ...], frequency: float, phase: float) -> np.ndarray:
+    """Pseudo-random numbers in [0, 1): the fractional part of a scaled
+    ``|sin(k a + b)|`` over ``k = 0, 1, ...``; deterministic, no numpy.random."""
+    k = np.arange(int(np.prod(shape)), dtype=float).reshape(shape)
+    return np.modf(np.abs(np.sin(k * frequency + phase)) * 43758.5453)[0]
+
+
 def norms_are_numpys() -> bool:
     """Whether :func:`pulsating_system`'s norms are numpy's bits here (once per process).
 
     Its products are single IEEE operations, the same everywhere; its
     Frobenius norms follow numpy's pairwise summation, which another numpy
-    may order otherwise.  Checked with ``F`` and ``γ G`` set to random
+    may order otherwise.  Checked with ``F`` and ``γ G`` set to pseudo-random
     tables (zero axial and control parts, unit thrust and ratio) of 2 to 20
     modes, the sums of every branch of the pairwise order, against
-    ``numpy.linalg.norm``; where they differ the caller keeps numpy's.
+    ``numpy.linalg.norm``; where they differ the caller keeps numpy's.  The
+    tables come from :func:`_sine_uniform`: numpy.random would cost a run
+    17-24 ms of import.
     """
     global _norms_check
     with _load_lock:
         checked = _norms_check
     if checked is None:
-        rng = np.random.default_rng(0)
         same = True
         for modes in (2, 3, 12, 20):  # sums of 4, 9, 144, 400: every branch
-            base = rng.standard_normal((modes, modes))
-            loads = rng.standard_normal((7, modes, modes)) * 10.0 ** rng.uniform(-3, 3, (7, 1, 1))
+            base = _sine_uniform((modes, modes), 12.9898, 0.1) - 0.5
+            scale = 10.0 ** (6.0 * _sine_uniform((7, 1, 1), 37.719, 0.3) - 3.0)
+            loads = (_sine_uniform((7, modes, modes), 78.233, 0.7) - 0.5) * scale
             zero, index, one = np.zeros((modes, modes)), np.arange(7), np.ones(7)
             _, _, _, norm = pulsating_system(base, zero, zero[None], np.zeros(7, np.int64),
                                              loads, index, one, np.zeros(7), one, 1.0)
@@ -302,8 +311,7 @@ def _probe_roots(count: int, modes: int) -> np.ndarray:
     hypot): moduli over 12 decades, real roots about +-1, conjugate pairs
     (equal real parts), zeros of both signs, inf and NaN parts.  Pseudo-random
     from sines (numpy.random is not imported by a run)."""
-    k = np.arange(count * modes, dtype=float).reshape(count, modes)
-    uniform = [np.modf(np.abs(np.sin(k * a + b)) * 43758.5453)[0]
+    uniform = [_sine_uniform((count, modes), a, b)
                for a, b in ((12.9898, 0.1), (78.233, 0.7), (37.719, 0.3))]
     scale = 10.0 ** (12.0 * uniform[0] - 6.0)
     z = (uniform[1] - 0.5) * scale + 1j * (uniform[2] - 0.5) * scale

@@ -33,6 +33,8 @@ solver: {method: floquet}
 # milliseconds to a second of start-up).
 NOT_IMPORTED = ("matplotlib", "joblib", "xarray", "h5netcdf", "pandas", "dask",
                 "distributed", "rich", "scipy", "numba", "numpy.ma",
+                # 17-24 ms: the once-per-process kernel checks use sines instead
+                "numpy.random",
                 "stabmap.models.beam_thrust.constant", "stabmap.models.beam_thrust.critical",
                 # a structure's finite elements (15 ms) and Hill's method: other cases'
                 "stabmap.models.structure", "stabmap.numerics.beam_elements",

@@ -674,6 +674,26 @@ def test_numpys_pulsating_system_kept_where_the_norm_check_fails(
     for value, reference in zip(matrices.pulsating_system(*arguments), compiled, strict=True):
         assert value.tobytes() == reference.tobytes()
 
+
+@pytest.mark.skipif(not floquet_kernel.AVAILABLE, reason="compiled kernel not built")
+def test_norm_check_passes_here_and_tells_another_summation_order(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """The once-per-process norm check passes against this numpy and fails
+    against a numpy that sums in another order (here: exactly rounded sums)."""
+    import math
+
+    monkeypatch.setattr(floquet_arithmetic, "_norms_check", None)
+    assert floquet_arithmetic.norms_are_numpys()
+
+    def exact_norm(stack: np.ndarray, axis: tuple[int, int]) -> np.ndarray:
+        rows = stack.reshape(stack.shape[0], -1)
+        return np.array([math.sqrt(math.fsum(float(v) * float(v) for v in row))
+                         for row in rows])
+
+    monkeypatch.setattr(np.linalg, "norm", exact_norm)
+    monkeypatch.setattr(floquet_arithmetic, "_norms_check", None)
+    assert not floquet_arithmetic.norms_are_numpys()
+
 def test_pulsating_point_with_an_unbounded_error_estimate_is_not_ok():
     """A point whose roots overflow (thrust_ratio 1e308, Hill's method: |Z| and the
     error estimate inf) is recorded in ``status``: ``inf <= max_z_error * inf``
