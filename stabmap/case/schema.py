@@ -1,23 +1,24 @@
-"""The case structure: the pydantic schema of a case file, the validated
-:class:`Case`, and pydantic's refusals as one-line messages."""
+"""The case structure: the pydantic schema of a case file and pydantic's
+refusals as one-line messages.
+
+A well-formed case is read without pydantic (:mod:`stabmap.case.plain`); this
+schema decides every other one, and its refusals are the messages a user
+sees.  The validated :class:`~stabmap.case.validated.Case` is re-exported
+here."""
 
 from __future__ import annotations
 
-import hashlib
-import json
-import math
 import types
 import typing
-from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
-from pathlib import Path
-from typing import Annotated, Any, Literal
+from collections.abc import Sequence
+from typing import Annotated, Any, Literal, NoReturn
 
-import numpy as np
 import pydantic
 
 from stabmap.case.source import _fail, _Source
-from stabmap.models.base import Analysis
+from stabmap.case.validated import Case, _jsonable
+
+__all__ = ["AxisSpec", "Case", "CaseSpec", "OutputSpec", "_jsonable", "_raise_pydantic"]
 
 # --------------------------------------------------------------------------
 # The case structure
@@ -70,74 +71,6 @@ class CaseSpec(_Strict):
     output: OutputSpec = pydantic.Field(default_factory=OutputSpec)
 
 
-@dataclass(frozen=True)
-class Case:
-    """A validated, normalised case: everything a run depends on."""
-
-    name: str
-    model: str
-    analysis: Analysis
-    fixed: dict[str, Any]
-    axes: dict[str, np.ndarray]
-    solver: pydantic.BaseModel
-    output_file: Path
-    figure_file: Path
-    text: str
-    source_path: str
-    # the case leaves a documented validity range of the model's data: one
-    # line each, printed as warnings (errors under --strict)
-    warnings: tuple[str, ...] = ()
-
-    @property
-    def shape(self) -> tuple[int, ...]:
-        return tuple(len(values) for values in self.axes.values())
-
-    @property
-    def size(self) -> int:
-        return int(np.prod(self.shape, dtype=np.int64))
-
-    def normalised(self) -> dict[str, Any]:
-        """The case as plain JSON-able data (defaults filled in)."""
-        return {
-            "name": self.name,
-            "model": self.model,
-            "axes": list(self.axes),  # order matters: it fixes the grid layout
-            "analysis": self.analysis.name,
-            # a parameter this analysis does not use is not stored as if used
-            "parameters": {key: _jsonable(value) for key, value in self.fixed.items()
-                           if key not in self.unused},
-            "sweep": {key: values.tolist() for key, values in self.axes.items()},
-            "solver": _jsonable(self.solver.model_dump(mode="json")),
-        }
-
-    @property
-    def unused(self) -> set[str]:
-        """Parameters this analysis does not use (their defaults are passed,
-        never stored)."""
-        return {p.name for p in self.analysis.parameters if p.unused_reason}
-
-    @property
-    def sha256(self) -> str:
-        """Hash of the normalised case: what a resume must match."""
-        text = json.dumps(self.normalised(), sort_keys=True, separators=(",", ":"))
-        return hashlib.sha256(text.encode()).hexdigest()
-
-
-def _jsonable(value: Any) -> Any:
-    if isinstance(value, pydantic.BaseModel):
-        return _jsonable(value.model_dump(mode="json"))
-    if isinstance(value, Mapping):
-        return {str(k): _jsonable(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_jsonable(v) for v in value]
-    if isinstance(value, (np.floating, float)):
-        number = float(value)
-        return "inf" if number == math.inf else ("-inf" if number == -math.inf else number)
-    if isinstance(value, np.integer):
-        return int(value)
-    return value
-
-
 def _pydantic_message(error: dict[str, Any]) -> str:
     got = error.get("input")
     text = str(error["msg"])
@@ -182,7 +115,7 @@ def _allowed_keys(schema: type[pydantic.BaseModel], location: Sequence[Any]
 def _raise_pydantic(source: _Source, prefix: tuple[Any, ...],
                     error: pydantic.ValidationError,
                     allowed: Sequence[str] | None = None,
-                    schema: type[pydantic.BaseModel] | None = None) -> None:
+                    schema: type[pydantic.BaseModel] | None = None) -> NoReturn:
     first = error.errors()[0]
     location = prefix + tuple(part for part in first["loc"] if part not in
                               ("function-after", "list[float]"))

@@ -1,4 +1,4 @@
-"""Validate parsed case data into a :class:`~stabmap.case.schema.Case`: model
+"""Validate parsed case data into a :class:`~stabmap.case.validated.Case`: model
 and analysis, sweep axes, parameters, solver options, output paths.
 
 Validation happens once, here, at the boundary.  Every error is a
@@ -15,13 +15,12 @@ import types
 import typing
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import pydantic
 
 from stabmap import models as _models
-from stabmap.case.schema import AxisSpec, Case, CaseSpec, _raise_pydantic
+from stabmap.case.plain import PlainAxis, PlainSpec, plain_spec
 from stabmap.case.source import (
     _dotted,
     _fail,
@@ -31,8 +30,17 @@ from stabmap.case.source import (
     load_yaml,
     read_case_text,
 )
+from stabmap.case.validated import Case
 from stabmap.errors import CaseError
 from stabmap.models.base import Analysis, Parameter
+
+if TYPE_CHECKING:
+    from stabmap.case.schema import AxisSpec, CaseSpec
+
+# pydantic (stabmap.case.schema, pydantic's own modules: 0.15-0.18 s of a
+# run's start-up) is imported only where a case is not plain: a structured
+# parameter, a solver mapping or a case structure that plain_spec and
+# Options.fast_values leave to it, and every refusal of one.
 
 FIGURE_SUFFIXES = (".png", ".pdf", ".svg")  # the formats stabmap writes
 MAX_GRID_POINTS = 5_000_000  # about 1 GB of float64 per output variable at most
@@ -54,7 +62,8 @@ DERIVED_PATH_BYTES = 64
 # --------------------------------------------------------------------------
 
 
-def _axis_values(spec: AxisSpec, source: _Source, location: tuple[Any, ...]) -> np.ndarray:
+def _axis_values(spec: AxisSpec | PlainAxis, source: _Source,
+                 location: tuple[Any, ...]) -> np.ndarray:
     forms = {"values": spec.values is not None, "num": spec.num is not None,
              "step": spec.step is not None}
     if forms["values"]:
@@ -154,18 +163,32 @@ def _check_scalar(parameter: Parameter, value: Any, source: _Source,
     return value
 
 
+def plain_structured(schema: Any, value: Any) -> bool:
+    """Whether ``value`` is valid for ``schema`` as it is, decided without
+    pydantic: one of the names of a ``Literal`` of strings (pydantic returns
+    such a value unchanged).  False leaves the decision to pydantic."""
+    return (typing.get_origin(schema) is typing.Literal and type(value) is str
+            and value in typing.get_args(schema))
+
+
 def _check_structured(parameter: Parameter, value: Any, source: _Source,
                       location: tuple[Any, ...]) -> Any:
     schema = parameter.schema if parameter.schema_loader is None else parameter.schema_loader()
     if schema is None:
         return value
+    if plain_structured(schema, value):
+        return value
+    import pydantic
+
+    from stabmap.case.schema import _raise_pydantic
+
     try:
         return pydantic.TypeAdapter(schema).validate_python(value)
     except pydantic.ValidationError as error:
         _raise_pydantic(source, location, error)
 
 
-def _validate_parameters(analysis: Analysis, spec: CaseSpec, source: _Source,
+def _validate_parameters(analysis: Analysis, spec: CaseSpec | PlainSpec, source: _Source,
                          axes_specs: Mapping[str, np.ndarray]) -> dict[str, Any]:
     known = {parameter.name: parameter for parameter in analysis.parameters}
     for name in spec.parameters:
@@ -195,7 +218,7 @@ def _validate_parameters(analysis: Analysis, spec: CaseSpec, source: _Source,
     return fixed
 
 
-def _validate_axes(analysis: Analysis, spec: CaseSpec,
+def _validate_axes(analysis: Analysis, spec: CaseSpec | PlainSpec,
                    source: _Source) -> dict[str, np.ndarray]:
     known = {parameter.name: parameter for parameter in analysis.parameters}
     if not 1 <= len(spec.sweep) <= MAX_AXES:
@@ -285,7 +308,7 @@ def check_derived_names(path: Path, option: str) -> None:
         raise CaseError(f"{option} {_shown(str(path))}: {problem}")
 
 
-def _refuse_bool_numbers(schema: type[pydantic.BaseModel], values: Mapping[str, Any],
+def _refuse_bool_numbers(schema: Any, values: Mapping[str, Any],
                          source: _Source) -> None:
     """A boolean where a solver setting is a number: `yes` would become 1."""
     for key, value in values.items():
@@ -339,6 +362,35 @@ def _validate_figure_slice(chosen: Mapping[str, float], axes: Mapping[str, np.nd
                     f"at most {len(axes) - 1} of: {', '.join(axes)}")
 
 
+def _schema_spec(data: Any, source: _Source) -> CaseSpec:
+    """The case structure by the pydantic schema: a case plain_spec leaves to it."""
+    import pydantic
+
+    from stabmap.case.schema import CaseSpec, _raise_pydantic
+
+    try:
+        return CaseSpec.model_validate(data)
+    except pydantic.ValidationError as error:
+        _raise_pydantic(source, (), error, allowed=list(CaseSpec.model_fields),
+                        schema=CaseSpec)
+
+
+def _solver_options(schema: Any, values: Mapping[str, Any], source: _Source) -> Any:
+    """The analysis's solver options: without pydantic where they are plain
+    (:meth:`stabmap.models.options.Options.fast_values`), else by pydantic."""
+    fast = getattr(schema, "fast_values", None)
+    if fast is not None and fast(values) is not None:
+        return schema.model_validate(values)
+    import pydantic
+
+    from stabmap.case.schema import _raise_pydantic
+
+    try:
+        return schema.model_validate(values)
+    except pydantic.ValidationError as error:
+        _raise_pydantic(source, ("solver",), error, allowed=list(schema.model_fields))
+
+
 def validate_case(data: Any, source: _Source, text: str,
                   working: Path | None = None) -> Case:
     """Validate parsed case data into a :class:`Case`."""
@@ -359,11 +411,7 @@ def validate_case(data: Any, source: _Source, text: str,
             else repr(analysis_name)
         raise _fail(source, ("analysis",), f"expected one of: "
                     f"{', '.join(_models.analyses_of(model))}; got {got}")
-    try:
-        spec = CaseSpec.model_validate(data)
-    except pydantic.ValidationError as error:
-        _raise_pydantic(source, (), error, allowed=list(CaseSpec.model_fields),
-                        schema=CaseSpec)
+    spec = plain_spec(data) or _schema_spec(data, source)
     analysis = _models.get_analysis(str(model), str(analysis_name))
     axes = _validate_axes(analysis, spec, source)
     fixed = _validate_parameters(analysis, spec, source, axes)
@@ -373,11 +421,7 @@ def validate_case(data: Any, source: _Source, text: str,
         except ValueError as error:
             raise CaseError(f"{source.path}: {error}") from None
     _refuse_bool_numbers(analysis.solver_options, spec.solver, source)
-    try:
-        solver = analysis.solver_options.model_validate(spec.solver)
-    except pydantic.ValidationError as error:
-        _raise_pydantic(source, ("solver",), error,
-                        allowed=list(analysis.solver_options.model_fields))
+    solver = _solver_options(analysis.solver_options, spec.solver, source)
     if analysis.check_sweep is not None:
         try:
             analysis.check_sweep(fixed, axes, solver)
@@ -408,7 +452,7 @@ def validate_case(data: Any, source: _Source, text: str,
                 text=text, source_path=source.path, warnings=warnings)
 
 
-def _validity_warnings(analysis: Analysis, spec: CaseSpec, fixed: Mapping[str, Any],
+def _validity_warnings(analysis: Analysis, spec: CaseSpec | PlainSpec, fixed: Mapping[str, Any],
                        axes: Mapping[str, np.ndarray], source: _Source) -> tuple[str, ...]:
     """One line per parameter whose value (fixed, or any axis value) leaves
     the range the model's data are documented for."""

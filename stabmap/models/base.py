@@ -17,7 +17,8 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-import pydantic
+
+from stabmap.models.options import Options
 
 # Status codes stored in the ``status`` variable (int8).  0 is success.  Codes
 # 1-9 are engine-wide; a model may define its own from 10 up and must list them
@@ -131,11 +132,8 @@ class Finalized:
     attributes: dict[str, Any] = field(default_factory=dict)
 
 
-class NoSolverOptions(pydantic.BaseModel):
+class NoSolverOptions(Options):
     """Solver options of an analysis that has none."""
-
-    # built on first validation: most analyses have options of their own
-    model_config = pydantic.ConfigDict(extra="forbid", frozen=True, defer_build=True)
 
 
 Evaluator = Callable[[Mapping[str, np.ndarray]], dict[str, np.ndarray]]
@@ -213,7 +211,9 @@ class Analysis:
     parameters
         Every parameter the model accepts, with defaults.
     solver_options
-        pydantic model (``extra="forbid"``) of the case's ``solver`` mapping.
+        pydantic model (``extra="forbid"``) of the case's ``solver`` mapping,
+        or an :class:`~stabmap.models.options.Options` subclass (numbers and
+        names only, validated without importing pydantic).
     outputs
         ``outputs(fixed, axes, solver) -> list[Variable]``: the per-point
         variables ``evaluate`` returns (``status`` is implicit).
@@ -290,7 +290,7 @@ class Analysis:
     parameters: Sequence[Parameter]
     outputs: Callable[..., list[Variable]]
     evaluate: Callable[..., dict[str, np.ndarray]]
-    solver_options: type[pydantic.BaseModel] = NoSolverOptions
+    solver_options: type[Any] = NoSolverOptions
     coordinates: Callable[..., list[Coordinate]] = lambda fixed, axes, solver: []
     finalize: Callable[..., Finalized] | None = None
     prepare: Callable[[dict[str, Any]], dict[str, Any]] | None = None

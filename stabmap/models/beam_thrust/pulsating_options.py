@@ -4,10 +4,10 @@ from __future__ import annotations
 
 from typing import Literal
 
-import pydantic
+from stabmap.models.options import Options, option
 
 
-class PulsatingOptions(pydantic.BaseModel):
+class PulsatingOptions(Options):
     """Solver options of the ``pulsating`` analysis.
 
     Attributes
@@ -69,28 +69,26 @@ class PulsatingOptions(pydantic.BaseModel):
         Size of the ``interval`` dimension (unstable intervals per row).
     """
 
-    model_config = pydantic.ConfigDict(extra="forbid", frozen=True)
-
     method: Literal["floquet", "hill"] = "floquet"
-    steps_per_radian: float = pydantic.Field(1.5, gt=0.0, le=100.0)
-    minimum_steps: int = pydantic.Field(8, ge=2, le=10_000)
-    extra_harmonics: int = pydantic.Field(8, ge=1, le=200)
-    check_harmonics: int = pydantic.Field(4, ge=1, le=50)
-    max_z_error: float = pydantic.Field(1e-7, gt=0.0)
-    refinements: int = pydantic.Field(3, ge=0, le=10)
+    steps_per_radian: float = option(1.5, gt=0.0, le=100.0)
+    minimum_steps: int = option(8, ge=2, le=10_000)
+    extra_harmonics: int = option(8, ge=1, le=200)
+    check_harmonics: int = option(4, ge=1, le=50)
+    max_z_error: float = option(1e-7, gt=0.0)
+    refinements: int = option(3, ge=0, le=10)
     # ~3 s per point at two modes; the Fig. 7-9 charts need at most 236
     # (1.9e3 after three refinements), far inside the budget
-    max_steps: int = pydantic.Field(100_000, ge=16, le=100_000_000)
+    max_steps: int = option(100_000, ge=16, le=100_000_000)
     # a complex eigenproblem of order 1200 takes ~1 s; the Fig. 7-9 charts need <= 468
-    max_matrix_size: int = pydantic.Field(1200, ge=16, le=20_000)
-    resonance_tolerance: float = pydantic.Field(1e-9, gt=0.0, lt=0.1)
-    loci_order: int = pydantic.Field(1, ge=1, le=4)
-    edge_tolerance: float = pydantic.Field(1e-8, gt=0.0, le=1e-2)
-    search_samples: int = pydantic.Field(9, ge=3, le=1000)
-    search_window: float = pydantic.Field(1.0, gt=0.0, le=20.0)
-    search_iterations: int = pydantic.Field(40, ge=0, le=200)
-    search_resolution: float = pydantic.Field(1e-6, gt=0.0, le=1e-2)
-    max_intervals: int = pydantic.Field(24, ge=1, le=1000)
+    max_matrix_size: int = option(1200, ge=16, le=20_000)
+    resonance_tolerance: float = option(1e-9, gt=0.0, lt=0.1)
+    loci_order: int = option(1, ge=1, le=4)
+    edge_tolerance: float = option(1e-8, gt=0.0, le=1e-2)
+    search_samples: int = option(9, ge=3, le=1000)
+    search_window: float = option(1.0, gt=0.0, le=20.0)
+    search_iterations: int = option(40, ge=0, le=200)
+    search_resolution: float = option(1e-6, gt=0.0, le=1e-2)
+    max_intervals: int = option(24, ge=1, le=1000)
 
 
 MAX_FREQUENCY_RATIO = 1.0e4
