@@ -46,6 +46,7 @@ from stabmap.cli_run import (  # noqa: F401 - the exit codes and PROGRESS_PREFIX
     echo,
     guard,
     refuse_non_directory_parents,
+    reopen_closed_streams,
     run_case,
     warn,
     without_pydantic_plugins,
@@ -113,6 +114,7 @@ def main(version: Annotated[bool, typer.Option("--version", metavar="", callback
     # pydantic looks for third-party plugins (importlib.metadata entry points,
     # about 20 ms) when the case schema is built; a command-line run has none
     without_pydantic_plugins()
+    reopen_closed_streams()  # as the console script does (app() called directly)
 
 
 def _guard(action: Callable[[], int], stage: Stage | None = None) -> None:

@@ -706,6 +706,31 @@ def exit_without_teardown(code: int) -> None:
     os._exit(code)
 
 
+def reopen_closed_streams() -> None:
+    """A standard stream closed at start (``2>&-``, ``>&-``): /dev/null in its place.
+
+    Python leaves ``sys.stdout``/``sys.stderr`` None then, and loky flushes
+    them while it starts a worker process (the run ended as an internal
+    error, exit 1, before its first chunk); a worker would also inherit the
+    closed descriptor, and the next file opened would take its number.  The
+    messages go nowhere, as they did.
+    """
+    for number, name, mode in ((0, "stdin", "r"), (1, "stdout", "w"), (2, "stderr", "w")):
+        if getattr(sys, name) is not None:
+            continue
+        try:
+            os.fstat(number)
+        except OSError:  # still closed: /dev/null takes its number
+            null = os.open(os.devnull, os.O_RDWR)
+            if null != number:
+                os.dup2(null, number)
+                os.close(null)
+            os.set_inheritable(number, True)  # os.open's are not; a standard stream is
+            setattr(sys, name, open(number, mode, encoding="utf-8", closefd=False))
+        else:  # a file opened before stabmap ran took the number: never write over it
+            setattr(sys, name, open(os.devnull, mode, encoding="utf-8"))
+
+
 def main() -> None:
     """The ``stabmap`` command: a plain ``run`` here, everything else by typer.
 
@@ -721,6 +746,7 @@ def main() -> None:
     # starts as its plain spelling (``--jobs 1``) does.  A value in the
     # environment wins.
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+    reopen_closed_streams()
     options = None if completion_requested() else parse_run(sys.argv[1:])
     if options is None:
         from stabmap.cli import app

@@ -304,12 +304,9 @@ def test_hang_up_where_stderr_cannot_be_written_is_still_exit_129(
         if stderr == "closed":
             os.close(2)
 
-    # no stderr at all: loky cannot start workers then (it flushes sys.stderr,
-    # None), a fault of its own; the run's one job is what is tested here
-    run = RUN_ONE_JOB if stderr == "closed" else RUN
     try:
         process = processes(subprocess.Popen(
-            [*ROUTES[route], *run], cwd=tmp_path, stdout=subprocess.DEVNULL,
+            [*ROUTES[route], *RUN], cwd=tmp_path, stdout=subprocess.DEVNULL,
             stderr=write_end, start_new_session=True, preexec_fn=start))
     finally:
         os.close(write_end)
@@ -389,3 +386,41 @@ def test_workers_start_with_hang_up_blocked_while_the_run_handles_it() -> None:
     assert signal.SIGINT in masks[0] and signal.SIGHUP not in masks[0]
     assert {signal.SIGINT, signal.SIGHUP} <= masks[1]
     assert signal.SIGHUP not in signal.pthread_sigmask(signal.SIG_BLOCK, set())
+
+
+@pytest.mark.parametrize("route", sorted(ROUTES))
+@pytest.mark.parametrize("closed", [1, 2])
+def test_a_run_with_a_closed_stream_and_worker_processes_finishes(tmp_path: Path, route: str,
+                                                                  closed: int) -> None:
+    """``stabmap run case --jobs 2 2>&-`` with worker processes (a cron job):
+    Python's sys.stderr is None, and loky flushes it as it starts a worker,
+    so the run ended as an internal error (exit 1) before its first chunk."""
+    (tmp_path / "case.yaml").write_text(CASE.replace("delay: 0.25", "delay: 0.0"))
+
+    def close() -> None:
+        _hang_up_default()
+        os.close(closed)
+
+    done = subprocess.run(ROUTES[route] + RUN, cwd=tmp_path, capture_output=True, text=True,
+                          timeout=TIMEOUT, preexec_fn=close)  # noqa: PLW1509
+    assert done.returncode == 0, done.stderr
+    assert sorted(p.name for p in (tmp_path / "results").iterdir()) == ["toy.h5"]
+
+
+def test_a_file_that_took_a_closed_streams_number_is_left_alone(tmp_path: Path) -> None:
+    """A program started with stderr closed opens its log, which gets descriptor
+    2, then starts stabmap's command: /dev/null must not be put over the log;
+    sys.stderr then writes to a /dev/null of its own."""
+    program = ("import os, sys\n"
+               "log = open('audit.log', 'w', buffering=1)\n"
+               "assert log.fileno() == 2 and sys.stderr is None\n"
+               "from stabmap.cli_run import reopen_closed_streams\n"
+               "reopen_closed_streams()\n"
+               "sys.stderr.write('lost\\n')\n"
+               "log.write('after\\n')\n"
+               "print(os.readlink('/proc/self/fd/2'), sys.stderr.name)\n")
+    done = subprocess.run([sys.executable, "-c", program], cwd=tmp_path, capture_output=True,
+                          text=True, timeout=TIMEOUT, preexec_fn=lambda: os.close(2))  # noqa: PLW1509
+    assert done.returncode == 0, done.stdout
+    assert done.stdout.split() == [str(tmp_path / "audit.log"), os.devnull]
+    assert (tmp_path / "audit.log").read_text() == "after\n"
