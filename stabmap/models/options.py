@@ -23,15 +23,20 @@ where pydantic would accept it and give the same values
 
 from __future__ import annotations
 
+import copy
 import math
+import threading
 import typing
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
-from typing import Any, ClassVar
+from typing import Any, ClassVar, Self
 
 # Integers whose float is exact: pydantic converts an int to float for a float
 # field; beyond 2**53 the fast route leaves the conversion to pydantic.
 _EXACT_INTEGER = 2**53
+
+# pydantic_model() of every class: one build even when threads ask at once
+_BUILD_LOCK = threading.Lock()
 
 
 @dataclass(frozen=True)
@@ -40,7 +45,8 @@ class Option:
 
     ``annotation`` is ``float``, ``int`` or a ``Literal`` of strings (what
     pydantic's ``FieldInfo.annotation`` holds, read the same way by the case
-    validation); ``choices`` the Literal's names.
+    validation); ``choices`` the Literal's names.  ``default`` is ``...``
+    (pydantic's mark) for a required field.
     """
 
     name: str
@@ -50,6 +56,10 @@ class Option:
     ge: float | None = None
     lt: float | None = None
     le: float | None = None
+
+    @property
+    def required(self) -> bool:
+        return self.default is ...
 
     @property
     def choices(self) -> tuple[str, ...] | None:
@@ -86,7 +96,8 @@ class Option:
 
 def option(default: Any, *, gt: float | None = None, ge: float | None = None,
            lt: float | None = None, le: float | None = None) -> Any:
-    """An option's default and bounds, as ``pydantic.Field(default, gt=..., ...)``."""
+    """An option's default and bounds, as ``pydantic.Field(default, gt=..., ...)``
+    (``option(...)``: required, as ``pydantic.Field(...)``)."""
     return _Declared(default, gt, ge, lt, le)
 
 
@@ -114,11 +125,16 @@ class Options:
     def __init_subclass__(cls, **kwargs: Any) -> None:
         super().__init_subclass__(**kwargs)
         hints = typing.get_type_hints(cls)
+        # the bases' fields first, an overridden one where its base declared
+        # it: pydantic's inheritance and order
         fields: dict[str, Option] = {}
+        for base in reversed(cls.__mro__[1:]):
+            fields.update(base.__dict__.get("model_fields", {}))
         for name in cls.__dict__.get("__annotations__", {}):
             if typing.get_origin(hints[name]) is ClassVar:
                 continue
-            declared = cls.__dict__.get(name)
+            # no default: required, as pydantic reads ``steps: int``
+            declared = cls.__dict__.get(name, ...)
             if not isinstance(declared, _Declared):
                 declared = _Declared(declared, None, None, None, None)
             annotation = hints[name]
@@ -139,9 +155,12 @@ class Options:
             object.__setattr__(self, name, value)
 
     @classmethod
-    def model_validate(cls, data: Any) -> Options:
+    def model_validate(cls, data: Any) -> Self:
         """The options of the mapping ``data``; raises pydantic's ``ValidationError``
-        where pydantic refuses it."""
+        where pydantic refuses it.  An instance of the class is returned as it
+        is (pydantic's ``revalidate_instances="never"``)."""
+        if isinstance(data, cls):
+            return data
         instance = cls.__new__(cls)
         for name, value in cls._validated_values(data).items():
             object.__setattr__(instance, name, value)
@@ -160,6 +179,8 @@ class Options:
         """Every field's value, or None where pydantic must decide."""
         if type(data) is not dict:
             return None
+        if any(field.required and name not in data for name, field in cls.model_fields.items()):
+            return None  # pydantic's "Field required"
         values = {name: field.default for name, field in cls.model_fields.items()}
         for key, value in data.items():
             field = cls.model_fields.get(key) if type(key) is str else None
@@ -173,23 +194,39 @@ class Options:
     @classmethod
     def pydantic_model(cls) -> Any:
         """The pydantic model of the same declarations (built on first use)."""
-        if cls._pydantic is None:
-            import pydantic
-
-            definitions: dict[str, Any] = {}
-            for name, field in cls.model_fields.items():
-                bounds = {key: getattr(field, key) for key in ("gt", "ge", "lt", "le")
-                          if getattr(field, key) is not None}
-                definitions[name] = (field.annotation, pydantic.Field(field.default, **bounds))
-            cls._pydantic = pydantic.create_model(
-                cls.__name__, __config__=pydantic.ConfigDict(extra="forbid", frozen=True),
-                __doc__=cls.__doc__, __module__=cls.__module__, **definitions)
+        with _BUILD_LOCK:
+            if cls._pydantic is None:
+                cls._pydantic = cls._build_pydantic_model()
         return cls._pydantic
+
+    @classmethod
+    def _build_pydantic_model(cls) -> Any:
+        import pydantic
+
+        definitions: dict[str, Any] = {}
+        for name, field in cls.model_fields.items():
+            bounds = {key: getattr(field, key) for key in ("gt", "ge", "lt", "le")
+                      if getattr(field, key) is not None}
+            definitions[name] = (field.annotation, pydantic.Field(field.default, **bounds))
+        return pydantic.create_model(
+            cls.__name__, __config__=pydantic.ConfigDict(extra="forbid", frozen=True),
+            __doc__=cls.__doc__, __module__=cls.__module__, **definitions)
 
     def model_dump(self, mode: str = "python") -> dict[str, Any]:
         """The values by field, in declaration order (numbers and names: the
         same in pydantic's ``python`` and ``json`` modes)."""
         return {name: getattr(self, name) for name in self.model_fields}
+
+    def model_copy(self, *, update: Mapping[str, Any] | None = None,
+                   deep: bool = False) -> Self:
+        """A copy with ``update``'s values, not validated (pydantic's ``model_copy``)."""
+        values = self.model_dump()
+        values.update(update or {})
+        return _rebuild(type(self), copy.deepcopy(values) if deep else values)
+
+    def __iter__(self) -> Iterator[tuple[str, Any]]:
+        """``(name, value)`` by field, as a pydantic model iterates (``dict(options)``)."""
+        yield from self.model_dump().items()
 
     def __setattr__(self, name: str, value: Any) -> None:
         raise TypeError(f"{type(self).__name__} is frozen: {name} cannot be set")
@@ -205,15 +242,22 @@ class Options:
     def __hash__(self) -> int:
         return hash((type(self), tuple(self.model_dump().items())))
 
+    def __str__(self) -> str:
+        # pydantic's: the fields apart by spaces, without the class name
+        return " ".join(f"{name}={value!r}" for name, value in self.model_dump().items())
+
     def __repr__(self) -> str:
-        shown = " ".join(f"{name}={value!r}" for name, value in self.model_dump().items())
+        shown = ", ".join(f"{name}={value!r}" for name, value in self.model_dump().items())
         return f"{type(self).__name__}({shown})"
 
     def __reduce__(self) -> tuple[Any, ...]:
         return (_rebuild, (type(self), self.model_dump()))
 
 
-def _rebuild(cls: type[Options], values: Mapping[str, Any]) -> Options:
+_Built = typing.TypeVar("_Built", bound=Options)
+
+
+def _rebuild(cls: type[_Built], values: Mapping[str, Any]) -> _Built:
     instance = cls.__new__(cls)
     for name, value in values.items():
         object.__setattr__(instance, name, value)

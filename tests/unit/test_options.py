@@ -161,3 +161,132 @@ def test_an_options_field_is_a_number_or_a_name() -> None:
     with pytest.raises(TypeError, match="float, int or a Literal"):
         class Listed(Options):  # noqa: F841 - refused while it is declared
             samples: list = option([1, 2])  # type: ignore[type-arg]
+
+
+# --------------------------------------------------------------------------
+# The pydantic surface Case.solver had (review of c6c409a): stabmap.api.load
+# hands a case's solver options to callers, who used the pydantic model's API
+# --------------------------------------------------------------------------
+
+
+def test_model_validate_returns_an_instance_it_is_given_as_pydantic_did() -> None:
+    """pydantic's model_validate returns an instance of the class unchanged;
+    the Options route refused it ("Input should be a valid dictionary")."""
+    options = PulsatingOptions(method="hill", edge_tolerance=1e-9)
+    assert PydanticPulsatingOptions.model_validate(
+        PydanticPulsatingOptions(method="hill")).method == "hill"
+    assert PulsatingOptions.model_validate(options) is options
+    assert NoSolverOptions.model_validate(NoSolverOptions()) == NoSolverOptions()
+    # another class's instance is still refused with pydantic's message
+    with pytest.raises(pydantic.ValidationError, match="valid dictionary or instance"):
+        PulsatingOptions.model_validate(NoSolverOptions())
+
+
+def test_options_repr_and_str_are_the_pydantic_models() -> None:
+    data = {"method": "hill", "edge_tolerance": 1e-9, "max_z_error": math.inf}
+    reference = PydanticPulsatingOptions.model_validate(data)
+    options = PulsatingOptions.model_validate(data)
+    assert repr(options) == repr(reference)
+    assert str(options) == str(reference)
+    assert repr(NoSolverOptions()) == "NoSolverOptions()" and str(NoSolverOptions()) == ""
+
+
+def test_options_iterate_and_copy_as_the_pydantic_model_did() -> None:
+    data = {"method": "hill", "minimum_steps": 12}
+    reference = PydanticPulsatingOptions.model_validate(data)
+    options = PulsatingOptions.model_validate(data)
+    assert list(options) == list(reference)
+    changed = options.model_copy(update={"edge_tolerance": 1e-9})
+    expected = reference.model_copy(update={"edge_tolerance": 1e-9})
+    assert type(changed) is PulsatingOptions and changed.model_dump() == expected.model_dump()
+    assert options.model_dump()["edge_tolerance"] == 1e-8  # the original unchanged
+    assert options.model_copy() == options and options.model_copy(deep=True) == options
+
+
+def test_options_fields_are_inherited_in_pydantic_order() -> None:
+    """A subclass keeps its bases' fields (pydantic's order: the bases' first,
+    an overridden field where the base declared it)."""
+
+    class Base(Options):
+        method: Literal["a", "b"] = "a"
+        steps: int = option(8, ge=2)
+
+    class Derived(Base):
+        tolerance: float = option(1e-8, gt=0.0)
+        steps: int = option(10, ge=3)  # type: ignore[assignment]
+
+    class PydanticBase(pydantic.BaseModel):
+        model_config = pydantic.ConfigDict(extra="forbid", frozen=True)
+        method: Literal["a", "b"] = "a"
+        steps: int = pydantic.Field(8, ge=2)
+
+    class PydanticDerived(PydanticBase):
+        tolerance: float = pydantic.Field(1e-8, gt=0.0)
+        steps: int = pydantic.Field(10, ge=3)
+
+    assert list(Derived.model_fields) == list(PydanticDerived.model_fields)
+    for data in ({}, {"method": "b"}, {"steps": 3}, {"steps": 2}, {"tolerance": 1},
+                 {"method": "c"}):
+        try:
+            expected: Any = _typed(PydanticDerived.model_validate(data).model_dump())
+        except pydantic.ValidationError as error:
+            expected = _first_error(error)
+        try:
+            got: Any = _typed(Derived.model_validate(data).model_dump())
+        except pydantic.ValidationError as error:
+            got = _first_error(error)
+        assert got == expected, data
+
+
+def test_an_options_field_without_a_default_is_required_as_in_pydantic() -> None:
+    """``steps: int`` (or ``option(...)``) is required, as pydantic reads it;
+    the fast route gave it the default None."""
+
+    class Required(Options):
+        steps: int
+        tolerance: float = option(..., gt=0.0)
+
+    class PydanticRequired(pydantic.BaseModel):
+        model_config = pydantic.ConfigDict(extra="forbid", frozen=True)
+        steps: int
+        tolerance: float = pydantic.Field(..., gt=0.0)
+
+    for data in ({}, {"steps": 3}, {"tolerance": 1.0}, {"steps": 3, "tolerance": 1.0}):
+        try:
+            expected: Any = _typed(PydanticRequired.model_validate(data).model_dump())
+        except pydantic.ValidationError as error:
+            expected = _first_error(error)
+        try:
+            got: Any = _typed(Required.model_validate(data).model_dump())
+        except pydantic.ValidationError as error:
+            got = _first_error(error)
+        assert got == expected, data
+    assert Required.fast_values({"steps": 3}) is None
+
+
+def test_the_pydantic_model_is_built_once_under_threads(monkeypatch: pytest.MonkeyPatch
+                                                        ) -> None:
+    """Threads asking for the pydantic model at once get one model, built once."""
+    import threading
+    import time
+
+    class Fresh(Options):
+        steps: int = option(8, ge=2)
+
+    built = []
+    create_model = pydantic.create_model
+
+    def slow_create_model(*args: Any, **kwargs: Any) -> Any:
+        built.append(1)
+        time.sleep(0.05)  # widens the window between the check and the store
+        return create_model(*args, **kwargs)
+
+    monkeypatch.setattr(pydantic, "create_model", slow_create_model)
+    models: list[Any] = []
+    threads = [threading.Thread(target=lambda: models.append(Fresh.pydantic_model()))
+               for _ in range(6)]
+    for thread in threads:
+        thread.start()
+    for thread in threads:
+        thread.join()
+    assert len(built) == 1 and all(model is models[0] for model in models)
