@@ -60,6 +60,32 @@ def _construct_int(loader: yaml.SafeLoader, node: yaml.ScalarNode) -> int:
 
 
 _CaseLoader.add_constructor("tag:yaml.org,2002:int", _construct_int)
+
+
+def _construct_float(loader: yaml.SafeLoader, node: yaml.ScalarNode) -> float:
+    """PyYAML's float, refused in one line where an explicit ``!!float`` tags
+    other text (``!!float 0x10``): PyYAML raised ValueError or IndexError."""
+    try:
+        return float(loader.construct_yaml_float(node))  # type: ignore[attr-defined]
+    except (ValueError, IndexError):
+        raise yaml.constructor.ConstructorError(
+            None, None, f"expected a number; got {loader.construct_scalar(node)!r}",
+            node.start_mark) from None
+
+
+def _construct_bool(loader: yaml.SafeLoader, node: yaml.ScalarNode) -> bool:
+    """PyYAML's bool, refused in one line where an explicit ``!!bool`` tags
+    other text (``!!bool maybe``): PyYAML raised KeyError."""
+    try:
+        return bool(loader.construct_yaml_bool(node))  # type: ignore[attr-defined]
+    except KeyError:
+        raise yaml.constructor.ConstructorError(
+            None, None, f"expected true or false; got {loader.construct_scalar(node)!r}",
+            node.start_mark) from None
+
+
+_CaseLoader.add_constructor("tag:yaml.org,2002:float", _construct_float)
+_CaseLoader.add_constructor("tag:yaml.org,2002:bool", _construct_bool)
 _CaseLoader.add_implicit_resolver(
     "tag:yaml.org,2002:float",
     re.compile(

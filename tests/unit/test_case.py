@@ -76,6 +76,23 @@ def test_yaml_11_sexagesimal_refused_as_parameter() -> None:
     assert message == "c.yaml:4: parameters.b: expected a number; got '1:30'"
 
 
+@pytest.mark.parametrize("text, expected", [
+    ("!!float 0x10", "expected a number; got '0x10'"),
+    ("!!float abc", "expected a number; got 'abc'"),
+    ("!!float ''", "expected a number; got ''"),
+    ("!!bool maybe", "expected true or false; got 'maybe'"),
+    ("!!bool ''", "expected true or false; got ''"),
+])
+def test_an_explicit_number_or_bool_tag_on_other_text_is_refused_in_one_line(
+        text: str, expected: str) -> None:
+    """``!!float 0x10`` and ``!!bool maybe`` were internal errors (ValueError,
+    KeyError, IndexError from PyYAML's constructors: exit 1 with a traceback),
+    as ``!!int abc`` is not."""
+    with pytest.raises(CaseError) as caught:
+        load_yaml(f"x: {text}", "c.yaml")
+    assert str(caught.value) == f"c.yaml:1: not valid YAML ({expected})"
+
+
 def test_nan_is_a_float_and_refused() -> None:
     assert np.isnan(load_yaml("x: .nan")[0]["x"])
     assert "expected a finite number" in _error(TOY.replace("b: 2.0", "b: .nan"))
