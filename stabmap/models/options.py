@@ -36,7 +36,8 @@ from typing import Any, ClassVar, Self
 _EXACT_INTEGER = 2**53
 
 # pydantic_model() of every class: one build even when threads ask at once
-_BUILD_LOCK = threading.Lock()
+# (reentrant: a build that needs another class's model does not wait on itself)
+_BUILD_LOCK = threading.RLock()
 
 
 @dataclass(frozen=True)
