@@ -8,6 +8,7 @@ it; and a pulsating run of a plain case must not import pydantic at all.
 
 from __future__ import annotations
 
+import json
 import math
 import random
 import subprocess
@@ -21,7 +22,9 @@ import pytest
 from stabmap.case import plain, validation
 from stabmap.case.plain import plain_spec
 from stabmap.case.schema import CaseSpec
-from stabmap.case.validation import load_case
+from stabmap.case.validation import load_case, load_case_text
+from stabmap.errors import CaseError
+from stabmap.models.beam_thrust.pulsating_options import PulsatingOptions
 from stabmap.models.options import Options
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -171,3 +174,43 @@ def test_a_refusal_still_names_the_field(tmp_path: Path) -> None:
     with pytest.raises(Exception, match=r"solver\.edge_tolerance: expected less than or "
                                          r"equal to 0\.01; got 1\.0"):
         load_case(case, working=tmp_path)
+
+
+# YAML spellings of a solver value: YAML 1.2 and 1.1 numbers, explicit tags,
+# bounds and their neighbours, huge, signed-zero and non-finite values
+YAML_VALUES = ["1", "0", "-0", "-0.0", "+1", "8.0", "1e-8", "1E-8", "1.e-3", ".5", "1_0.5",
+               "0x10", "0o17", "017", "1:30", "1_000", ".inf", "-.inf", ".nan", "!!float 1",
+               "!!float '1e-8'", "!!int 8", "!!int '0x10'", "!!str 8", "'8'", "!!bool true",
+               "yes", "on", "~", "''", "floquet", "hill", "Floquet", "!!str hill", "[1]", "{}",
+               "2001-12-14", "!!binary aGk=", "9007199254740992", "9007199254740993",
+               "100000000000000000000", "1e400", "4.9e-324", "0.1", "0.09999999999999999",
+               "0.01", "0.010000000000000002", "100", "100.0", "100.00000000000001", "20.0",
+               "16", "15", "200", "201", "!!float 0x10", "!!bool maybe"]
+
+
+def _outcome(text: str, working: Path) -> Any:
+    try:
+        case = load_case_text(text, "c.yaml", working=working)
+    except CaseError as error:
+        return str(error)
+    return (case.sha256, json.dumps(case.normalised(), sort_keys=True),
+            [(name, type(value).__name__, repr(value))
+             for name, value in case.solver.model_dump().items()])
+
+
+def test_yaml_solver_values_are_read_as_by_the_schema_alone(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Every YAML spelling of every pulsating solver setting: the same
+    acceptance, values, types, hash and one-line refusal by either route."""
+    head = ("model: beam-thrust\nanalysis: pulsating\nparameters: {modes: 2}\n"
+            "sweep: {thrust: {values: [10.0]}, forcing_frequency: {values: [1.0]}}\n")
+    texts = [head + f"solver:\n  {name}: {value}\n"
+             for name in list(PulsatingOptions.model_fields) + ["unknown"]
+             for value in YAML_VALUES]
+    fast = [_outcome(text, tmp_path) for text in texts]
+    _schema_only(monkeypatch)
+    slow = [_outcome(text, tmp_path) for text in texts]
+    for text, got, expected in zip(texts, fast, slow, strict=True):
+        assert got == expected, text
+    accepted = sum(not isinstance(outcome, str) for outcome in fast)
+    assert 100 < accepted < len(texts) - 300, accepted
