@@ -31,6 +31,7 @@ import pytest
 
 from stabmap import cli_run
 from stabmap.cli import PROGRESS_PREFIX
+from tests.processes import GROUP, live_processes
 from tests.toy_model import CLI, CLI_SCRIPT
 
 pytestmark = pytest.mark.skipif(not sys.platform.startswith("linux"),
@@ -86,18 +87,8 @@ def _alive(pid: int) -> bool:
 
 
 def _group(pgid: int) -> set[int]:
-    """Live processes of process group ``pgid`` (Linux /proc)."""
-    found = set()
-    for entry in os.listdir("/proc"):
-        if entry.isdigit():
-            try:
-                with open(f"/proc/{entry}/stat") as handle:
-                    fields = handle.read().rsplit(")", 1)[1].split()
-            except OSError:
-                continue
-            if int(fields[2]) == pgid and fields[0] != "Z":
-                found.add(int(entry))
-    return found
+    """Live processes of process group ``pgid``."""
+    return live_processes(GROUP, pgid)
 
 
 def _chunks(work: Path) -> int:
@@ -171,21 +162,30 @@ def _resume_gives_the_uninterrupted_result(work: Path, reference: Path) -> None:
     _assert_same_data(work / "results" / "toy.h5", reference)
 
 
+def _hung_up_twice(processes: Callable[..., Any], command: list[str], work: Path
+                   ) -> tuple[subprocess.Popen[bytes], str]:
+    """Start ``command`` in its own process group, hang the group up twice once
+    chunks are on disk (the shell, then the kernel), wait: exit 129 asserted;
+    the process and its stderr."""
+    process = processes(subprocess.Popen(
+        command, cwd=work, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+        start_new_session=True, preexec_fn=_hang_up_default))
+    _wait_for_chunks(process, work)
+    os.killpg(process.pid, signal.SIGHUP)
+    os.killpg(process.pid, signal.SIGHUP)
+    _, stderr_bytes = process.communicate(timeout=TIMEOUT)
+    stderr = stderr_bytes.decode()
+    assert process.returncode == 129, stderr
+    return process, stderr
+
+
 @pytest.mark.parametrize("route", sorted(ROUTES))
 def test_hang_up_mid_run_is_one_line_exit_129_and_resumes(
         tmp_path: Path, route: str, reference: Path, processes: Callable[..., Any]) -> None:
     """The hang-up reaches the run and its workers (the shell sends it to the job's
     process group, and the kernel again when the shell has exited: twice)."""
     (tmp_path / "case.yaml").write_text(CASE)
-    process = processes(subprocess.Popen(
-        [*ROUTES[route], *RUN], cwd=tmp_path, stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE, start_new_session=True, preexec_fn=_hang_up_default))
-    _wait_for_chunks(process, tmp_path)
-    os.killpg(process.pid, signal.SIGHUP)
-    os.killpg(process.pid, signal.SIGHUP)
-    _, stderr_bytes = process.communicate(timeout=TIMEOUT)
-    stderr = stderr_bytes.decode()
-    assert process.returncode == 129, stderr
+    process, stderr = _hung_up_twice(processes, [*ROUTES[route], *RUN], tmp_path)
     assert "Traceback" not in stderr, stderr
     assert _lines(stderr) == [f"hung up: {KEPT}"], stderr  # no worker's or loky's lines
     # the workers and the resource trackers go with the run (the workers poll
@@ -206,15 +206,7 @@ def test_hang_up_on_a_local_dask_cluster_is_one_line(tmp_path: Path,
     tracker's relaunch printed a traceback per semaphore after the one line)."""
     pytest.importorskip("distributed")
     (tmp_path / "case.yaml").write_text(CASE)
-    process = processes(subprocess.Popen(
-        [*CONSOLE, *RUN, "--backend", "dask"], cwd=tmp_path, stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE, start_new_session=True, preexec_fn=_hang_up_default))
-    _wait_for_chunks(process, tmp_path)
-    os.killpg(process.pid, signal.SIGHUP)
-    os.killpg(process.pid, signal.SIGHUP)
-    _, stderr_bytes = process.communicate(timeout=TIMEOUT)
-    stderr = stderr_bytes.decode()
-    assert process.returncode == 129, stderr
+    _, stderr = _hung_up_twice(processes, [*CONSOLE, *RUN, "--backend", "dask"], tmp_path)
     assert _lines(stderr) == [f"hung up: {KEPT}"], stderr
     _assert_kept_for_resume(tmp_path)
 

@@ -27,6 +27,7 @@ from typer.testing import CliRunner, Result
 from stabmap.cli import PROGRESS_PREFIX, app
 from stabmap.sweep.checkpoint import partial_directory
 from tests import toy_model
+from tests.processes import PARENT, live_processes
 from tests.toy_model import CLI
 
 CASE = """\
@@ -321,19 +322,8 @@ SLOW = CASE.replace("num: 10}", "num: 40}").replace(
 
 
 def _children(pid: int) -> set[int]:
-    """Processes whose parent is ``pid`` (Linux /proc)."""
-    found = set()
-    for entry in os.listdir("/proc"):
-        if not entry.isdigit():
-            continue
-        try:
-            with open(f"/proc/{entry}/stat") as handle:
-                fields = handle.read().rsplit(")", 1)[1].split()
-        except OSError:
-            continue
-        if int(fields[1]) == pid and fields[0] != "Z":
-            found.add(int(entry))
-    return found
+    """Live processes whose parent is ``pid``."""
+    return live_processes(PARENT, pid)
 
 
 def _alive(pid: int) -> bool:
