@@ -9,7 +9,9 @@ PARENT, GROUP = 1, 2  # fields of /proc/PID/stat after the command's ")"
 
 
 def live_processes(field: int, value: int) -> set[int]:
-    """Pids of the live (not zombie) processes whose stat ``field`` is ``value``."""
+    """Pids of the live processes whose stat ``field`` is ``value`` (zombies
+    awaiting their reaper, which a container's init may be slow to be, and
+    dead ones do not count)."""
     found = set()
     for entry in os.listdir("/proc"):
         if not entry.isdigit():
@@ -19,6 +21,15 @@ def live_processes(field: int, value: int) -> set[int]:
                 fields = handle.read().rsplit(")", 1)[1].split()
         except OSError:
             continue
-        if int(fields[field]) == value and fields[0] != "Z":
+        if int(fields[field]) == value and fields[0] not in ("Z", "X"):
             found.add(int(entry))
     return found
+
+
+def alive(pid: int) -> bool:
+    """Whether process ``pid`` runs (a zombie does not)."""
+    try:
+        with open(f"/proc/{pid}/stat") as handle:
+            return handle.read().rsplit(")", 1)[1].split()[0] not in ("Z", "X")
+    except OSError:
+        return False

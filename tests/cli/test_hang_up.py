@@ -31,7 +31,7 @@ import pytest
 
 from stabmap import cli_run
 from stabmap.cli import PROGRESS_PREFIX
-from tests.processes import GROUP, live_processes
+from tests.processes import GROUP, alive, live_processes
 from tests.toy_model import CLI, CLI_SCRIPT
 
 pytestmark = pytest.mark.skipif(not sys.platform.startswith("linux"),
@@ -78,14 +78,6 @@ def _hang_up_ignored() -> None:
     signal.signal(signal.SIGHUP, signal.SIG_IGN)
 
 
-def _alive(pid: int) -> bool:
-    try:
-        with open(f"/proc/{pid}/stat") as handle:
-            return handle.read().rsplit(")", 1)[1].split()[0] != "Z"
-    except OSError:
-        return False
-
-
 def _group(pgid: int) -> set[int]:
     """Live processes of process group ``pgid``."""
     return live_processes(GROUP, pgid)
@@ -117,7 +109,7 @@ def processes() -> Iterator[Callable[[subprocess.Popen[bytes]], subprocess.Popen
     yield track
     for process in started:
         for pid in _group(process.pid):
-            if _alive(pid):
+            if alive(pid):
                 os.kill(pid, signal.SIGKILL)
         if process.poll() is None:
             process.kill()

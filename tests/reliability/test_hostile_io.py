@@ -27,7 +27,7 @@ from typer.testing import CliRunner, Result
 from stabmap.cli import PROGRESS_PREFIX, app
 from stabmap.sweep.checkpoint import partial_directory
 from tests import toy_model
-from tests.processes import PARENT, live_processes
+from tests.processes import PARENT, alive, live_processes
 from tests.toy_model import CLI
 
 CASE = """\
@@ -326,14 +326,6 @@ def _children(pid: int) -> set[int]:
     return live_processes(PARENT, pid)
 
 
-def _alive(pid: int) -> bool:
-    try:
-        with open(f"/proc/{pid}/stat") as handle:
-            return handle.read().rsplit(")", 1)[1].split()[0] != "Z"
-    except OSError:
-        return False
-
-
 def _start_slow_run(work: Path) -> subprocess.Popen[str]:
     (work / "slow.yaml").write_text(SLOW)
     process = subprocess.Popen([*CLI, "run", "slow.yaml", "--jobs", "2", "--chunk-size",
@@ -352,7 +344,7 @@ def _start_slow_run(work: Path) -> subprocess.Popen[str]:
 def _kill_all(process: subprocess.Popen[str], pids: set[int]) -> None:
     """Clean-up: whatever the test left, by pid (only our own processes)."""
     for pid in pids | {process.pid}:
-        if _alive(pid):
+        if alive(pid):
             os.kill(pid, signal.SIGKILL)
     try:
         os.killpg(process.pid, signal.SIGKILL)
@@ -377,9 +369,9 @@ def test_workers_exit_when_only_the_run_is_killed(work: Path, signum: int) -> No
         # every worker (and the resource tracker, through its pipe) must go:
         # PARENT_POLL_SECONDS is 0.5 s; 20 s allows a loaded machine
         deadline = time.monotonic() + 20.0
-        while any(_alive(pid) for pid in descendants) and time.monotonic() < deadline:
+        while any(alive(pid) for pid in descendants) and time.monotonic() < deadline:
             time.sleep(0.1)
-        left = {pid for pid in descendants if _alive(pid)}
+        left = {pid for pid in descendants if alive(pid)}
         assert not left, f"processes still running after their run died: {left}"
     finally:
         _kill_all(process, workers)

@@ -30,6 +30,7 @@ import pytest
 from typer.testing import CliRunner
 
 from stabmap.cli import PROGRESS_PREFIX, app
+from tests.processes import GROUP, live_processes
 from tests.toy_model import CLI
 
 pytestmark = pytest.mark.resume
@@ -138,18 +139,7 @@ def _group_alive(group: int) -> bool:
         except ProcessLookupError:
             return False
         return True
-    for entry in os.listdir("/proc"):
-        if not entry.isdigit():
-            continue
-        try:
-            with open(f"/proc/{entry}/stat") as handle:
-                fields = handle.read().rsplit(")", 1)[1].split()
-        except OSError:  # exited meanwhile
-            continue
-        state, pgid = fields[0], int(fields[2])
-        if pgid == group and state not in ("Z", "X"):
-            return True
-    return False
+    return bool(live_processes(GROUP, group))
 
 
 def _wait_group_gone(group: int) -> None:
