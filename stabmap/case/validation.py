@@ -378,16 +378,15 @@ def _schema_spec(data: Any, source: _Source) -> CaseSpec:
 def _solver_options(schema: Any, values: Mapping[str, Any], source: _Source) -> Any:
     """The analysis's solver options: without pydantic where they are plain
     (:meth:`stabmap.models.options.Options.fast_values`), else by pydantic."""
-    fast = getattr(schema, "fast_values", None)
-    if fast is not None and fast(values) is not None:
-        return schema.model_validate(values)
-    import pydantic
-
-    from stabmap.case.schema import _raise_pydantic
-
     try:
         return schema.model_validate(values)
-    except pydantic.ValidationError as error:
+    except Exception as error:
+        import pydantic  # loaded already: whatever refused the mapping was pydantic
+
+        from stabmap.case.schema import _raise_pydantic
+
+        if not isinstance(error, pydantic.ValidationError):
+            raise
         _raise_pydantic(source, ("solver",), error, allowed=list(schema.model_fields))
 
 

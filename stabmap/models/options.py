@@ -162,10 +162,7 @@ class Options:
         is (pydantic's ``revalidate_instances="never"``)."""
         if isinstance(data, cls):
             return data
-        instance = cls.__new__(cls)
-        for name, value in cls._validated_values(data).items():
-            object.__setattr__(instance, name, value)
-        return instance
+        return _rebuild(cls, cls._validated_values(data))
 
     @classmethod
     def _validated_values(cls, data: Any) -> dict[str, Any]:

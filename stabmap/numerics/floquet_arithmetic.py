@@ -173,6 +173,11 @@ def norms_are_numpys() -> bool:
     return checked
 
 
+def _classification_outputs(n: int) -> tuple[np.ndarray, ...]:
+    """Empty tolerance, kind (int8), margin, indicator and scale of ``n`` points."""
+    return (np.empty(n), np.empty(n, dtype=np.int8), np.empty(n), np.empty(n), np.empty(n))
+
+
 def classify(z: np.ndarray, modulus: np.ndarray, distance: np.ndarray, gap: np.ndarray,
              z_error: np.ndarray, floor: float
              ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -213,8 +218,7 @@ def classify(z: np.ndarray, modulus: np.ndarray, distance: np.ndarray, gap: np.n
     if not (modulus.shape == distance.shape == (n, m) and gap.shape == (n, m, m)
             and z_error.shape == (n,)):
         raise ValueError("classify: z, modulus, distance (n, m), gap (n, m, m), z_error (n,)")
-    tolerance, margin, indicator, scale = (np.empty(n) for _ in range(4))
-    kind = np.empty(n, dtype=np.int8)
+    tolerance, kind, margin, indicator, scale = _classification_outputs(n)
     _load().stabmap_classify(n, m, z.ctypes.data, modulus.ctypes.data, distance.ctypes.data,
                              gap.ctypes.data, z_error.ctypes.data, float(floor),
                              tolerance.ctypes.data, kind.ctypes.data, margin.ctypes.data,
@@ -293,8 +297,7 @@ def classify_roots(z: np.ndarray, z_error: np.ndarray, floor: float
     z_error = np.ascontiguousarray(z_error, dtype=np.float64)
     if z_error.shape != (n,) or m > _MAX_ROOTS:
         raise ValueError(f"classify_roots: z (n, m <= {_MAX_ROOTS}) and z_error (n,) expected")
-    tolerance, margin, indicator, scale = (np.empty(n) for _ in range(4))
-    kind = np.empty(n, dtype=np.int8)
+    tolerance, kind, margin, indicator, scale = _classification_outputs(n)
     if _load().stabmap_classify_roots(n, m, z.ctypes.data, z_error.ctypes.data, float(floor),
                                       tolerance.ctypes.data, kind.ctypes.data,
                                       margin.ctypes.data, indicator.ctypes.data,

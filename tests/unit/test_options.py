@@ -105,17 +105,19 @@ def _first_error(error: pydantic.ValidationError) -> tuple[Any, ...]:
             error.error_count())
 
 
+def _outcome(model: Any, data: Any) -> Any:
+    """The typed values ``model`` validates ``data`` into, or its first error."""
+    try:
+        return _typed(model.model_validate(data).model_dump())
+    except pydantic.ValidationError as error:
+        return _first_error(error)
+
+
 def test_options_accept_and_refuse_as_the_pydantic_model_did() -> None:
     decided_fast = refused = 0
     for data in _mappings(3000, seed=13):
-        try:
-            expected: Any = _typed(PydanticPulsatingOptions.model_validate(data).model_dump())
-        except pydantic.ValidationError as error:
-            expected = _first_error(error)
-        try:
-            got: Any = _typed(PulsatingOptions.model_validate(data).model_dump())
-        except pydantic.ValidationError as error:
-            got = _first_error(error)
+        expected = _outcome(PydanticPulsatingOptions, data)
+        got = _outcome(PulsatingOptions, data)
         assert got == expected, data
         fast = PulsatingOptions.fast_values(data)
         if fast is not None:
@@ -227,14 +229,8 @@ def test_options_fields_are_inherited_in_pydantic_order() -> None:
     assert list(Derived.model_fields) == list(PydanticDerived.model_fields)
     for data in ({}, {"method": "b"}, {"steps": 3}, {"steps": 2}, {"tolerance": 1},
                  {"method": "c"}):
-        try:
-            expected: Any = _typed(PydanticDerived.model_validate(data).model_dump())
-        except pydantic.ValidationError as error:
-            expected = _first_error(error)
-        try:
-            got: Any = _typed(Derived.model_validate(data).model_dump())
-        except pydantic.ValidationError as error:
-            got = _first_error(error)
+        expected = _outcome(PydanticDerived, data)
+        got = _outcome(Derived, data)
         assert got == expected, data
 
 
@@ -252,14 +248,8 @@ def test_an_options_field_without_a_default_is_required_as_in_pydantic() -> None
         tolerance: float = pydantic.Field(..., gt=0.0)
 
     for data in ({}, {"steps": 3}, {"tolerance": 1.0}, {"steps": 3, "tolerance": 1.0}):
-        try:
-            expected: Any = _typed(PydanticRequired.model_validate(data).model_dump())
-        except pydantic.ValidationError as error:
-            expected = _first_error(error)
-        try:
-            got: Any = _typed(Required.model_validate(data).model_dump())
-        except pydantic.ValidationError as error:
-            got = _first_error(error)
+        expected = _outcome(PydanticRequired, data)
+        got = _outcome(Required, data)
         assert got == expected, data
     assert Required.fast_values({"steps": 3}) is None
 
