@@ -678,12 +678,15 @@ def test_numpys_pulsating_system_kept_where_the_norm_check_fails(
 @pytest.mark.skipif(not floquet_kernel.AVAILABLE, reason="compiled kernel not built")
 def test_norm_check_passes_here_and_tells_another_summation_order(
         monkeypatch: pytest.MonkeyPatch) -> None:
-    """The once-per-process norm check passes against this numpy and fails
-    against a numpy that sums in another order (here: exactly rounded sums)."""
+    """The once-per-process norm check passes against a numpy that sums in the
+    compiled call's pairwise order and fails against one that sums in another
+    (here: exactly rounded sums).  On a numpy whose order differs already the
+    first half does not apply: its callers keep numpy's route there."""
     import math
 
     monkeypatch.setattr(floquet_arithmetic, "_norms_check", None)
-    assert floquet_arithmetic.norms_are_numpys()
+    if not floquet_arithmetic.norms_are_numpys():
+        pytest.skip("this numpy sums its norms in another order")
 
     def exact_norm(stack: np.ndarray, axis: tuple[int, int]) -> np.ndarray:
         rows = stack.reshape(stack.shape[0], -1)
