@@ -40,6 +40,7 @@ import numpy as np
 import yaml
 from baseline import baseline_tree
 from machine import report as machine_ceiling
+from refinement_lane import report as refinement_lanes
 from scipy.integrate import solve_ivp
 
 from stabmap.models.beam_thrust import point_stability, pulsating_options
@@ -419,7 +420,15 @@ def edges_split(directory: Path) -> None:
     """Finalize (edges and loci) against the grid of the 12,000-point and Fig. 7 charts, at
     jobs 1 and 2: wall and CPU of each (in-process stage timer, minimum of the repeats),
     probe rounds and points, against the baseline tree measured in the same run
-    (alternating fresh processes); then every row's intervals against the baseline's."""
+    (alternating fresh processes); then every row's intervals against the baseline's;
+    then finalize's two lanes apart, the edge refinement and the narrow-region search,
+    each against the grid (:mod:`refinement_lane`)."""
+    _edges_against_baseline(directory)
+    refinement_lanes(directory, [("12,000-point chart", CHART_12K),
+                                 ("Fig. 7 (loci_order 2)", _fig7(2))])
+
+
+def _edges_against_baseline(directory: Path) -> None:
     tree = baseline_tree(directory, EDGES_BASELINE_REF, "edges_baseline")
     print(f"finalize (edges and loci) against the grid, in-process; minimum of {REPEAT} "
           f"finalize calls in each of 2 alternating processes per tree; baseline "
