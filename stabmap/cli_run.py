@@ -378,9 +378,8 @@ def run_case(case_file: Path, output: Path | None = None, jobs: int | None = Non
     workers = jobs
     cores = usable_cores()
     if workers is not None and workers > cores:
-        echo(f"warning: --jobs {workers}: this machine gives stabmap {cores} "
-                   f"cores; using {cores} (more workers only compete for them)",
-                   err=True)
+        warn((f"--jobs {workers}: this machine gives stabmap {cores} cores; using "
+              f"{cores} (more workers only compete for them)",))
         workers = cores
     if backend is not None or scheduler is not None:
         quiet_distributed_logs()
@@ -461,8 +460,14 @@ def draw_figure(result_file: Path, figure: Path) -> None:
 
 
 def warn(warnings: tuple[str, ...]) -> None:
+    """One ``warning:`` line each on stderr, dropped where stderr cannot take
+    them (a pipe whose reader has gone): like the progress lines, a warning is
+    not worth the run."""
     for warning in warnings:
-        echo(f"warning: {warning}", err=True)
+        try:
+            echo(f"warning: {warning}", err=True)
+        except OSError:
+            return
 
 
 
