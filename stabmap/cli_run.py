@@ -377,7 +377,8 @@ def run_case(case_file: Path, output: Path | None = None, jobs: int | None = Non
 
     workers = jobs
     cores = usable_cores()
-    if workers is not None and workers > cores:
+    # with --scheduler, --jobs is refused (the cluster decides): that one line only
+    if workers is not None and workers > cores and scheduler is None:
         warn((f"--jobs {workers}: this machine gives stabmap {cores} cores; using "
               f"{cores} (more workers only compete for them)",))
         workers = cores
