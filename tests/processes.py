@@ -5,7 +5,18 @@ from __future__ import annotations
 
 import os
 
+import pytest
+
+from stabmap.api import usable_cores
+
 PARENT, GROUP = 1, 2  # fields of /proc/PID/stat after the command's ")"
+
+# `stabmap run --jobs 2` caps the workers at the usable cores, with a warning
+# line: on one core (a 1-CPU runner, taskset -c 0) it runs in process, so a test
+# of what happens to the run's worker processes has nothing to test there.
+needs_worker_processes = pytest.mark.skipif(
+    usable_cores() < 2, reason="one usable core: --jobs 2 is capped to 1 and runs in "
+                               "process, without the worker processes this test follows")
 
 
 def live_processes(field: int, value: int) -> set[int]:

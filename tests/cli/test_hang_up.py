@@ -31,7 +31,7 @@ import pytest
 
 from stabmap import cli_run
 from stabmap.cli import PROGRESS_PREFIX
-from tests.processes import GROUP, alive, live_processes
+from tests.processes import GROUP, alive, live_processes, needs_worker_processes
 from tests.toy_model import CLI, CLI_SCRIPT
 
 pytestmark = pytest.mark.skipif(not sys.platform.startswith("linux"),
@@ -171,6 +171,7 @@ def _hung_up_twice(processes: Callable[..., Any], command: list[str], work: Path
     return process, stderr
 
 
+@needs_worker_processes
 @pytest.mark.parametrize("route", sorted(ROUTES))
 def test_hang_up_mid_run_is_one_line_exit_129_and_resumes(
         tmp_path: Path, route: str, reference: Path, processes: Callable[..., Any]) -> None:
@@ -190,6 +191,7 @@ def test_hang_up_mid_run_is_one_line_exit_129_and_resumes(
     _resume_gives_the_uninterrupted_result(tmp_path, reference)
 
 
+@needs_worker_processes
 @pytest.mark.cluster
 def test_hang_up_on_a_local_dask_cluster_is_one_line(tmp_path: Path,
                                                      processes: Callable[..., Any]) -> None:
@@ -203,6 +205,7 @@ def test_hang_up_on_a_local_dask_cluster_is_one_line(tmp_path: Path,
     _assert_kept_for_resume(tmp_path)
 
 
+@needs_worker_processes
 @pytest.mark.parametrize("route", sorted(ROUTES))
 def test_hang_up_ignored_at_start_stays_ignored(
         tmp_path: Path, route: str, reference: Path, processes: Callable[..., Any]) -> None:
@@ -372,6 +375,7 @@ def test_workers_start_with_hang_up_blocked_while_the_run_handles_it() -> None:
     assert signal.SIGHUP not in signal.pthread_sigmask(signal.SIG_BLOCK, set())
 
 
+@needs_worker_processes
 @pytest.mark.parametrize("route", sorted(ROUTES))
 @pytest.mark.parametrize("closed", [1, 2])
 def test_a_run_with_a_closed_stream_and_worker_processes_finishes(tmp_path: Path, route: str,

@@ -27,7 +27,7 @@ from typer.testing import CliRunner, Result
 from stabmap.cli import PROGRESS_PREFIX, app
 from stabmap.sweep.checkpoint import partial_directory
 from tests import toy_model
-from tests.processes import PARENT, alive, live_processes
+from tests.processes import PARENT, alive, live_processes, needs_worker_processes
 from tests.toy_model import CLI
 
 CASE = """\
@@ -353,6 +353,7 @@ def _kill_all(process: subprocess.Popen[str], pids: set[int]) -> None:
     process.communicate(timeout=TIMEOUT)
 
 
+@needs_worker_processes
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
 @pytest.mark.parametrize("signum", [signal.SIGKILL, signal.SIGTERM])
 def test_workers_exit_when_only_the_run_is_killed(work: Path, signum: int) -> None:
@@ -377,6 +378,7 @@ def test_workers_exit_when_only_the_run_is_killed(work: Path, signum: int) -> No
         _kill_all(process, workers)
 
 
+@needs_worker_processes
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
 def test_sigterm_is_handled_like_ctrl_c(work: Path) -> None:
     process = _start_slow_run(work)
@@ -402,6 +404,7 @@ def test_sigterm_is_handled_like_ctrl_c(work: Path) -> None:
     assert "finished chunks reused" in resumed.stdout
 
 
+@needs_worker_processes
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
 @pytest.mark.parametrize("delay", [0.0, 0.1, 0.2, 0.35, 0.6])
 def test_ctrl_c_during_worker_start_up_is_one_line(work: Path, delay: float) -> None:
@@ -478,6 +481,7 @@ threading.Thread(target=threading.Event().wait, daemon=True).start()
 """
 
 
+@needs_worker_processes
 @pytest.mark.parametrize("moment", [
     # loky's own traceback (UnboundLocalError: parent_r) before the fix
     "os:pipe:before:popen_loky_posix.py",

@@ -30,7 +30,7 @@ import pytest
 from typer.testing import CliRunner
 
 from stabmap.cli import PROGRESS_PREFIX, app
-from tests.processes import GROUP, live_processes
+from tests.processes import GROUP, live_processes, needs_worker_processes
 from tests.toy_model import CLI
 
 pytestmark = pytest.mark.resume
@@ -267,6 +267,7 @@ def test_sigkill_at_random_points_then_resume_equals_clean_run(
     assert {"startup", "before-first-chunk", "finalize", "write", "progress"} <= kinds
 
 
+@needs_worker_processes
 def test_worker_that_dies_loses_no_finished_chunk(reference: dict[str, Path],
                                                   tmp_path: Path) -> None:
     """A joblib worker killed outright (segfault, OOM killer) mid-sweep: the run
