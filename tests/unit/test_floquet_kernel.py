@@ -306,18 +306,37 @@ def _roots_of_batches(modes: int, seed: int) -> np.ndarray:
                            floquet_arithmetic._probe_roots(200, modes)])
 
 
+def _numpys_complex_loops_are_its_fma3_ones() -> bool:
+    """Whether numpy runs its AVX2/FMA3 builds of the complex product and modulus
+    here.  Asked of numpy (numpy >= 2.0), not of the processor: numpy picks
+    another build where NPY_DISABLE_CPU_FEATURES says so, and on AVX-512 its
+    X86_V4 modulus, whose bits nobody here has compared; numpy 1.26 cannot
+    tell, and the processor's flags stand in."""
+    import platform
+
+    if platform.machine().lower() not in ("x86_64", "amd64"):
+        return False
+    try:
+        from numpy.lib.introspect import opt_func_info
+    except ImportError:  # numpy 1.26
+        from numpy.core._multiarray_umath import __cpu_features__
+
+        return bool(__cpu_features__.get("FMA3") and __cpu_features__.get("AVX2"))
+    loops = opt_func_info(func_name="^(multiply|absolute)$", signature="complex128")
+    current = [loop["current"] for name in ("multiply", "absolute")
+               for loop in loops.get(name, {}).values()]
+    # numpy 2.4 names the build X86_V3, numpy 2.0-2.3 after its features (FMA3__AVX2)
+    return len(current) == 2 and all(
+        "X86_V3" in target or ("AVX2" in target and "FMA3" in target) for target in current)
+
+
 @needs_kernel
 def test_compiled_roots_are_numpys_on_x86_64_with_fma(monkeypatch: pytest.MonkeyPatch) -> None:
     """numpy's complex loops on x86-64 with FMA3 are what the compiled finish and
     classification mirror: there the one-time check passes (and the compiled route
     is taken); elsewhere it may fail, and numpy's parts are kept."""
-    import platform
-
-    from numpy._core._multiarray_umath import __cpu_features__
-
-    if platform.machine().lower() not in ("x86_64", "amd64") or not (
-            __cpu_features__.get("FMA3") and __cpu_features__.get("AVX2")):
-        pytest.skip("numpy's complex loops here are not its x86-64 FMA3 ones")
+    if not _numpys_complex_loops_are_its_fma3_ones():
+        pytest.skip("numpy's complex loops here are not its x86-64 AVX2/FMA3 ones")
     monkeypatch.setattr(floquet_arithmetic, "_roots_check", None)
     assert floquet_arithmetic.roots_are_numpys()
 
