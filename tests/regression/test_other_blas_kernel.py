@@ -66,6 +66,10 @@ def test_stored_maps_hold_on_another_blas_kernel(coretype: str) -> None:
     native = _openblas_kernels(_environment(None))
     if not native:
         pytest.skip("numpy/scipy are not linked to OpenBLAS here")
+    if coretype.lower() in {kernel.lower() for kernel in native}:
+        # an Ivy Bridge (AVX, no AVX2) runs Sandybridge, a CPU without AVX may run
+        # Nehalem: forcing it changes nothing, and the other coretype still runs
+        pytest.skip(f"{coretype} is this machine's own OpenBLAS kernel")
     environment = _environment(coretype)
     forced = _openblas_kernels(environment)
     assert forced and set(forced).isdisjoint(native), (
