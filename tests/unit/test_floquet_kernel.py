@@ -128,18 +128,22 @@ def test_threaded_sweep_is_bitwise_the_serial_one(tmp_path) -> None:  # noqa: AN
 
 
 def _compiler_present() -> bool:
-    """Whether the C compiler Python was built with (setuptools' default) is on PATH."""
-    compiler = (sysconfig.get_config_var("CC") or "cc").split()[0]
-    return shutil.which(compiler) is not None
+    """Whether a C compiler is on PATH: the one setuptools would call (``CC``, else
+    the one Python was built with) or plain ``cc``."""
+    names = [os.environ.get("CC"), sysconfig.get_config_var("CC"), "cc"]
+    return any(shutil.which(name.split()[0]) for name in names if name and name.split())
 
 
-@pytest.mark.skipif(not (os.environ.get("CI") or _compiler_present()),
-                    reason="no C compiler here and not in CI: the numpy route is expected")
+@pytest.mark.skipif(not _compiler_present(),
+                    reason="no C compiler here: the numpy route is expected")
 def test_kernel_was_built_where_it_can_be() -> None:
-    """An optional extension fails silently at install: without it runs are 5x slower."""
+    """An optional extension fails silently at install: without it runs are 5x slower.
+
+    Asked wherever a compiler exists, CI or not; a machine without one (CI's
+    included) runs the numpy route, which the docs promise works."""
     assert floquet_kernel.AVAILABLE, (
         "stabmap/numerics/_floquet_kernel.c was not built although a C compiler is "
-        "available (or CI is set): see the output of pip install -e . for the error")
+        "available: see the output of pip install -e . for the error")
 
 
 @needs_kernel
