@@ -311,11 +311,11 @@ def _roots_of_batches(modes: int, seed: int) -> np.ndarray:
 
 
 def _numpys_complex_loops_are_its_fma3_ones() -> bool:
-    """Whether numpy runs its AVX2/FMA3 builds of the complex product and modulus
-    here.  Asked of numpy (numpy >= 2.0), not of the processor: numpy picks
-    another build where NPY_DISABLE_CPU_FEATURES says so, and on AVX-512 its
-    X86_V4 modulus, whose bits nobody here has compared; numpy 1.26 cannot
-    tell, and the processor's flags stand in."""
+    """Whether numpy runs a fused-multiply-add build of its complex product and
+    modulus here (AVX2/FMA3, or AVX-512 on a processor that has it).  Asked of
+    numpy (numpy >= 2.0), not of the processor: with NPY_DISABLE_CPU_FEATURES, or
+    a numpy built without run-time dispatch, an FMA3 processor runs numpy's
+    baseline loops; numpy 1.26 cannot tell, and the processor's flags stand in."""
     import platform
 
     if platform.machine().lower() not in ("x86_64", "amd64"):
@@ -329,9 +329,11 @@ def _numpys_complex_loops_are_its_fma3_ones() -> bool:
     loops = opt_func_info(func_name="^(multiply|absolute)$", signature="complex128")
     current = [loop["current"] for name in ("multiply", "absolute")
                for loop in loops.get(name, {}).values()]
-    # numpy 2.4 names the build X86_V3, numpy 2.0-2.3 after its features (FMA3__AVX2)
+    # numpy 2.4 names its builds X86_V3 / X86_V4, numpy 2.0-2.3 after their
+    # features (FMA3__AVX2, AVX512F); baseline(X86_V2) has no FMA
     return len(current) == 2 and all(
-        "X86_V3" in target or ("AVX2" in target and "FMA3" in target) for target in current)
+        any(name in target for name in ("X86_V3", "X86_V4", "FMA3", "AVX512"))
+        for target in current)
 
 
 @needs_kernel
@@ -340,7 +342,7 @@ def test_compiled_roots_are_numpys_on_x86_64_with_fma(monkeypatch: pytest.Monkey
     classification mirror: there the one-time check passes (and the compiled route
     is taken); elsewhere it may fail, and numpy's parts are kept."""
     if not _numpys_complex_loops_are_its_fma3_ones():
-        pytest.skip("numpy's complex loops here are not its x86-64 AVX2/FMA3 ones")
+        pytest.skip("numpy's complex loops here are not its x86-64 FMA ones")
     monkeypatch.setattr(floquet_arithmetic, "_roots_check", None)
     assert floquet_arithmetic.roots_are_numpys()
 
