@@ -97,6 +97,21 @@ def test_shear_function_is_orthonormal_and_carries_end_shear(modes: int) -> None
     assert max(abs(second[0]), abs(second[1]), abs(third[0])) < 1e-9 * scale
 
 
+@pytest.mark.parametrize("modes", [1, 2, 4, 10])
+@pytest.mark.parametrize("derivative", [0, 1])
+def test_shear_function_at_a_station_does_not_depend_on_the_others(modes: int,
+                                                                  derivative: int) -> None:
+    """Pointwise, bit for bit: a sweep's chunk holds the distinct sensor stations
+    of its points, so ψ at a station must not depend on how many others the call
+    has (with BLAS's gemv it did, and configs/beal_fig4_converged.yaml changed in
+    round-off with the chunk size; under OPENBLAS_CORETYPE=Sandybridge too)."""
+    xi = np.random.default_rng(1).uniform(0.0, 1.0, 90)
+    together = bt_basis.shear_function(modes, xi, derivative)
+    for pick in (slice(0, 1), slice(3, 7), slice(0, 90, 11), slice(None, None, -1)):
+        np.testing.assert_array_equal(bt_basis.shear_function(modes, xi[pick], derivative),
+                                      together[pick])
+
+
 def test_coordinates_and_shapes() -> None:
     assert bt_basis.coordinate_names(3, ENRICHED) == ["q1", "q2", "q3", "qS", "qB"]
     assert bt_basis.rigid_coordinate_index(3, ENRICHED) == 4

@@ -247,9 +247,12 @@ def shear_function(modes: int, xi: np.ndarray, derivative: int = 0) -> np.ndarra
     """
     coefficients, norm = _shear_coefficients(int(modes))
     xi = np.asarray(xi, dtype=float)
-    values = _shear_polynomial(xi, derivative) - _free_free_basis(modes, xi,
-                                                                  derivative) @ coefficients
-    return values / norm
+    # c·b summed per station, not as one matrix-vector product: BLAS's gemv
+    # sums a row in an order that depends on how many rows the call has, so a
+    # station's ψ (and a sweep's results) depended on the other stations of its
+    # chunk (configs/beal_fig4_converged.yaml differed with the chunk size)
+    projection = (_free_free_basis(modes, xi, derivative) * coefficients).sum(axis=-1)
+    return (_shear_polynomial(xi, derivative) - projection) / norm
 
 
 def _reduce(full: np.ndarray, modes: int, basis: str = BASIS_FREE_FREE) -> np.ndarray:
