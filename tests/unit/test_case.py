@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 
 from stabmap.case import (
     MAX_CASE_BYTES,
@@ -105,8 +106,12 @@ def test_node_bomb_without_aliases_refused_fast() -> None:
     with pytest.raises(CaseError, match=f"more than {MAX_YAML_NODES} YAML nodes"):
         load_yaml(text, "c.yaml")
     # the exit-2-in-a-second promise; CPU time, robust on a loaded runner (the
-    # pure-Python parser took 20 s here; libyaml's takes about 0.25 s)
-    assert time.process_time() - started < 1.0
+    # pure-Python parser took 20 s here; libyaml's takes about 0.25 s).  A PyYAML
+    # built without libyaml (from source without its headers) has only the
+    # pure-Python parser: refused all the same, but not in a second
+    # (docs/reliability.md)
+    if yaml.__with_libyaml__:
+        assert time.process_time() - started < 1.0
 
 
 def test_oversized_file_refused(tmp_path: Path) -> None:
