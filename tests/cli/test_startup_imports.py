@@ -11,6 +11,7 @@ imported counts.
 
 from __future__ import annotations
 
+import functools
 import json
 import subprocess
 import sys
@@ -68,9 +69,20 @@ else:
 """
 
 
+@functools.cache
+def _imported_by_numpy() -> frozenset[str]:
+    """What ``import numpy`` loads by itself in this interpreter: numpy 1.26 imports
+    numpy.ma and numpy.random there (numpy 2 on first use), which no run can avoid."""
+    done = subprocess.run([sys.executable, "-c", "import json, sys, numpy\n"
+                           "print(json.dumps(sorted(sys.modules)))"],
+                          capture_output=True, text=True, check=True)
+    return frozenset(json.loads(done.stdout.splitlines()[-1]))
+
+
 def _imported(tmp_path: Path, case_text: str, route: str, jobs: str,
               forbidden: tuple[str, ...]) -> list[str]:
-    """What of ``forbidden`` a ``--no-plot --quiet`` run of ``case_text`` imported."""
+    """What of ``forbidden`` a ``--no-plot --quiet`` run of ``case_text`` imported
+    (beyond what ``import numpy`` itself imports)."""
     case = tmp_path / "chart.yaml"
     case.write_text(case_text)
     done = subprocess.run([sys.executable, "-c", RUN, route, "run", str(case), "-o",
@@ -78,7 +90,7 @@ def _imported(tmp_path: Path, case_text: str, route: str, jobs: str,
                            "--quiet"], capture_output=True, text=True, cwd=tmp_path)
     assert done.returncode in (0, 3), done.stderr
     report = json.loads(done.stdout.splitlines()[-1])
-    modules = set(report["modules"])
+    modules = set(report["modules"]) - _imported_by_numpy()
     return [name for name in forbidden
             if any(m == name or m.startswith(name + ".") for m in modules)]
 
