@@ -128,18 +128,22 @@ def test_threaded_sweep_is_bitwise_the_serial_one(tmp_path) -> None:  # noqa: AN
 
 
 def _compiler_present() -> bool:
-    """Whether the C compiler Python was built with (setuptools' default) is on PATH."""
-    compiler = (sysconfig.get_config_var("CC") or "cc").split()[0]
-    return shutil.which(compiler) is not None
+    """Whether a C compiler is on PATH: the one setuptools would call (``CC``, else
+    the one Python was built with) or plain ``cc``."""
+    names = [os.environ.get("CC"), sysconfig.get_config_var("CC"), "cc"]
+    return any(shutil.which(name.split()[0]) for name in names if name and name.split())
 
 
-@pytest.mark.skipif(not (os.environ.get("CI") or _compiler_present()),
-                    reason="no C compiler here and not in CI: the numpy route is expected")
+@pytest.mark.skipif(not _compiler_present(),
+                    reason="no C compiler here: the numpy route is expected")
 def test_kernel_was_built_where_it_can_be() -> None:
-    """An optional extension fails silently at install: without it runs are 5x slower."""
+    """An optional extension fails silently at install: without it runs are 5x slower.
+
+    Asked wherever a compiler exists, CI or not; a machine without one (CI's
+    included) runs the numpy route, which the docs promise works."""
     assert floquet_kernel.AVAILABLE, (
         "stabmap/numerics/_floquet_kernel.c was not built although a C compiler is "
-        "available (or CI is set): see the output of pip install -e . for the error")
+        "available: see the output of pip install -e . for the error")
 
 
 @needs_kernel
@@ -306,18 +310,39 @@ def _roots_of_batches(modes: int, seed: int) -> np.ndarray:
                            floquet_arithmetic._probe_roots(200, modes)])
 
 
+def _numpys_complex_loops_are_its_fma3_ones() -> bool:
+    """Whether numpy runs a fused-multiply-add build of its complex product and
+    modulus here (AVX2/FMA3, or AVX-512 on a processor that has it).  Asked of
+    numpy (numpy >= 2.0), not of the processor: with NPY_DISABLE_CPU_FEATURES, or
+    a numpy built without run-time dispatch, an FMA3 processor runs numpy's
+    baseline loops; numpy 1.26 cannot tell, and the processor's flags stand in."""
+    import platform
+
+    if platform.machine().lower() not in ("x86_64", "amd64"):
+        return False
+    try:
+        from numpy.lib.introspect import opt_func_info
+    except ImportError:  # numpy 1.26
+        from numpy.core._multiarray_umath import __cpu_features__
+
+        return bool(__cpu_features__.get("FMA3") and __cpu_features__.get("AVX2"))
+    loops = opt_func_info(func_name="^(multiply|absolute)$", signature="complex128")
+    current = [loop["current"] for name in ("multiply", "absolute")
+               for loop in loops.get(name, {}).values()]
+    # numpy 2.4 names its builds X86_V3 / X86_V4, numpy 2.0-2.3 after their
+    # features (FMA3__AVX2, AVX512F); baseline(X86_V2) has no FMA
+    return len(current) == 2 and all(
+        any(name in target for name in ("X86_V3", "X86_V4", "FMA3", "AVX512"))
+        for target in current)
+
+
 @needs_kernel
 def test_compiled_roots_are_numpys_on_x86_64_with_fma(monkeypatch: pytest.MonkeyPatch) -> None:
     """numpy's complex loops on x86-64 with FMA3 are what the compiled finish and
     classification mirror: there the one-time check passes (and the compiled route
     is taken); elsewhere it may fail, and numpy's parts are kept."""
-    import platform
-
-    from numpy._core._multiarray_umath import __cpu_features__
-
-    if platform.machine().lower() not in ("x86_64", "amd64") or not (
-            __cpu_features__.get("FMA3") and __cpu_features__.get("AVX2")):
-        pytest.skip("numpy's complex loops here are not its x86-64 FMA3 ones")
+    if not _numpys_complex_loops_are_its_fma3_ones():
+        pytest.skip("numpy's complex loops here are not its x86-64 FMA ones")
     monkeypatch.setattr(floquet_arithmetic, "_roots_check", None)
     assert floquet_arithmetic.roots_are_numpys()
 
