@@ -194,6 +194,10 @@ class BeamMatrices:
         Bending stiffness ∫ EI v'' w'' dx, shape (d, d) [N m, N, N/m].
     gauss_points, gauss_weights
         Quadrature abscissae and weights, shape (e, GAUSS_ORDER) [m].
+    curvature_root
+        √(EI(x_q) w_q) N_i''(x_q) at the Gauss points, shape (e, GAUSS_ORDER, 4)
+        [N^1/2 m^1/2 per unit DOF]: the rows of the stiffness factor
+        (:meth:`stiffness_factor`).
     """
 
     nodes: np.ndarray
@@ -201,6 +205,7 @@ class BeamMatrices:
     stiffness: np.ndarray
     gauss_points: np.ndarray
     gauss_weights: np.ndarray
+    curvature_root: np.ndarray
 
     @property
     def size(self) -> int:
@@ -231,6 +236,45 @@ class BeamMatrices:
         weighted = load * self.gauss_weights
         element = np.einsum("...eq,eqi,eqj->...eij", weighted, slope, slope)
         return _scatter(element, self._element_dofs(), self.size)
+
+    def stiffness_factor(self) -> np.ndarray:
+        """G with K = Gᵀ G: one row per Gauss point, shape (e·GAUSS_ORDER, d).
+
+        Row (element, q) holds √(EI w_q) N''(x_q) in the element's DOF columns,
+        so ‖G v‖² = Σ_q w_q EI (v'')² = ∫ EI v''² dx = vᵀ K v: the same
+        quadrature as :attr:`stiffness` (equal to it to rounding, 2e-16 of
+        its largest entry).  G carries K's information without squaring its
+        condition number (∝ element count⁴); see :func:`beam_free_free_modes`.
+        """
+        elements, order, _ = self.curvature_root.shape
+        out = np.zeros((elements * order, self.size))
+        columns = np.repeat(self._element_dofs(), order, axis=0)
+        np.put_along_axis(out, columns, self.curvature_root.reshape(-1, 4), axis=1)
+        return out
+
+    def stiffness_triangle(self) -> np.ndarray:
+        """R, upper triangular with RᵀR = GᵀG (G = Q R), shape (d, d).
+
+        Householder QR of G one element at a time (Lawson & Hanson's
+        sequential banded least squares): the two rows of the previous
+        block's triangle that reach only the shared node are stacked on the
+        element's GAUSS_ORDER rows, and the 4 columns of the element's DOFs
+        are triangularised; the first two rows are final.  Orthogonal
+        transformations only, so backward stable like a dense QR of G, in
+        O(e) instead of O(e·d²) (21 ms against 180 ms at 480 elements).
+        """
+        elements = self.curvature_root.shape[0]
+        out = np.zeros((self.size, self.size))
+        carry = np.zeros((2, 4))
+        for element in range(elements):
+            block = np.vstack([carry, self.curvature_root[element]])
+            triangle = np.asarray(np.linalg.qr(block, mode="r"))
+            first = 2 * element
+            out[first:first + 2, first:first + 4] = triangle[:2]
+            carry = np.zeros((2, 4))
+            carry[:, :2] = triangle[2:4, 2:]
+        out[-2:, -2:] = carry[:, :2]
+        return out
 
     def rows(self, x: np.ndarray, derivative: int = 0) -> np.ndarray:
         """Interpolation rows r with r @ dofs = d^k w/dx^k at x, shape x.shape + (d,)."""
@@ -321,7 +365,8 @@ def assemble_beam(nodes: np.ndarray, bending_stiffness: PiecewiseLinear,
     # symmetric by construction; remove the rounding asymmetry of the scatter
     return BeamMatrices(nodes=nodes, mass=0.5 * (mass + mass.T),
                         stiffness=0.5 * (stiffness + stiffness.T),
-                        gauss_points=points, gauss_weights=weights)
+                        gauss_points=points, gauss_weights=weights,
+                        curvature_root=np.sqrt(ei)[..., None] * curvature)
 
 
 def load_fraction_ahead(x: np.ndarray, mass_per_length: PiecewiseLinear,
@@ -380,36 +425,54 @@ def beam_free_free_modes(beam: BeamMatrices, count: int,
 
     Notes
     -----
-    ``K φ = ω² M φ`` restricted to the M-orthogonal complement of the rigid
-    modes (which K annihilates exactly), so the rigid zeros never mix with
-    small elastic eigenvalues.
+    ``K φ = ω² M φ`` with K = GᵀG (:meth:`BeamMatrices.stiffness_factor`)
+    and M = L Lᵀ (Cholesky) is the singular value decomposition
+
+        A = R L⁻ᵀ = U Σ Vᵀ,   ω = σ,   φ = L⁻ᵀ v,
+
+    where G = Q R (R square, RᵀR = K) and v are the right singular vectors:
+    ‖A z‖ = ‖G L⁻ᵀ z‖ and ‖z‖ = ‖φ‖_M.  The error of a singular vector is
+    ~eps·σ_max/(σ gap) = eps·√(ω²_max)/(ω₂ − ω₁), against
+    eps·ω²_max/(ω₂² − ω₁²) for a generalised eigensolver on (K, M), which
+    grows like K's condition number (∝ element count⁴): at 240 elements
+    the eigensolver's first-mode slopes erred by 3e-7 to 4e-6 depending on
+    the BLAS kernel, these by 2e-9 (docs/models/structure.md).  The rigid
+    modes are G's null space: their two singular values (~eps·σ_max, 1e-12
+    to 1e-11 of ω₁ measured) are dropped and the elastic vectors
+    M-orthogonalised against ``rigid``; a Rayleigh-Ritz step with the
+    projected stiffness (G V)ᵀ(G V) (never formed from K) gives ω² (equal
+    to σ² to 1e-11) and exact M-orthonormality.
     """
     if rigid is None:
         rigid = rigid_modes(beam.nodes)
-    # basis of the M-orthogonal complement of the rigid modes
-    q, _ = np.linalg.qr(beam.mass @ rigid, mode="complete")
-    complement = q[:, rigid.shape[1]:]
-    k = complement.T @ beam.stiffness @ complement
-    m = complement.T @ beam.mass @ complement
-    count = min(count, complement.shape[1])
-    _, vectors = _linalg().eigh(0.5 * (k + k.T), 0.5 * (m + m.T),
-                                   subset_by_index=[0, count - 1])
-    values, shapes = _rayleigh_ritz(beam.stiffness, beam.mass, complement @ vectors)
+    linalg = _linalg()
+    count = min(count, beam.size - rigid.shape[1])
+    root = beam.stiffness_triangle()
+    lower = linalg.cholesky(beam.mass, lower=True, check_finite=False)
+    scaled = linalg.solve_triangular(lower, root.T, lower=True, check_finite=False).T
+    _, _, right = linalg.svd(scaled, check_finite=False, lapack_driver="gesdd")
+    # singular values descend: the last rows are the rigid pair, then ω₁, ω₂, ...
+    chosen = right[::-1][rigid.shape[1]: rigid.shape[1] + count].T
+    vectors = linalg.solve_triangular(lower, chosen, lower=True, trans="T",
+                                      check_finite=False)
+    rigid_mass = beam.mass @ rigid
+    vectors = vectors - rigid @ np.linalg.solve(rigid.T @ rigid_mass, rigid_mass.T @ vectors)
+    values, shapes = _rayleigh_ritz(beam.stiffness_factor(), beam.mass, vectors)
     # a deterministic sign (LAPACK's is not): deflection at the first node > 0; a
     # free end is never a node of a free-free mode
     return values, shapes * np.where(shapes[0] < 0.0, -1.0, 1.0)
 
 
-def _rayleigh_ritz(stiffness: np.ndarray, mass: np.ndarray,
+def _rayleigh_ritz(factor: np.ndarray, mass: np.ndarray,
                    vectors: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Eigenpairs of (K, M) in span(vectors), mass-normalised.
+    """Eigenpairs of (GᵀG, M) in span(vectors), mass-normalised.
 
-    The dense eigensolver's error in the lowest eigenvalues is ~eps·ω²_max
-    (5e-7 relative for ω1 at 240 elements); the small projected matrices,
-    formed from smooth vectors with the banded K, are accurate to ~1e-10
-    relative, and the Ritz values err by the square of the vector error.
+    The projected stiffness is the Gram matrix (G V)ᵀ(G V) of the computed
+    curvatures G v, not Vᵀ K V, which carries the rounding of the assembled
+    K (~eps·ω²_max, absolute).
     """
-    k = vectors.T @ stiffness @ vectors
+    image = factor @ vectors
+    k = image.T @ image
     m = vectors.T @ mass @ vectors
     values, small = _linalg().eigh(0.5 * (k + k.T), 0.5 * (m + m.T))
     return values, vectors @ small

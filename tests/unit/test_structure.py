@@ -185,6 +185,65 @@ def test_uniform_first_bending_mode_in_tomita_normalisation() -> None:
     np.testing.assert_allclose(fp, -free_free_modes(1, xi, 1)[:, 0], atol=1e-6)
 
 
+def _closed_form_dofs(beam: fe.BeamMatrices, modes: int, length: float) -> np.ndarray:
+    """DOFs (w, dw/dx per node) of the closed-form modes φn(x/l): their Hermite interpolant."""
+    xi = beam.nodes / length
+    dofs = np.zeros((beam.size, modes))
+    dofs[0::2] = free_free_modes(modes, xi)
+    dofs[1::2] = free_free_modes(modes, xi, 1) / length
+    return dofs
+
+
+@pytest.mark.parametrize("elements", [240, 480])
+def test_first_bending_mode_shape_and_slope_to_round_off(elements: int) -> None:
+    # the mode of the Tomita test above on 601 stations.  f: the closed form to
+    # 1e-8, above the interpolation error max|φ⁗| h⁴/384 = 7.8e-10 at 240
+    # elements (measured 4.2e-10; 3.8e-11 at 480); the eigensolver on (K, M)
+    # gave 4e-8..4.5e-7 at 240 and 7e-6 at 480, by BLAS kernel.  f': against
+    # the slope of the closed form's Hermite interpolant, which removes the
+    # O(h³) interpolation error of a cubic's slope (0.008 h³ max|φ⁗| =
+    # 5.8e-7 at 240) and leaves the nodal error (h⁴, measured 2.0e-9 and
+    # 2.2e-10) and round-off; the eigensolver gave 1e-6..4e-6 and 3e-5
+    structure = st.Structure(length=3.0, stations=[0.0, 3.0], bending_stiffness=[2e5, 2e5],
+                             mass_per_length=[40.0, 40.0])
+    mode = st.first_bending_mode(structure, elements)
+    xi = np.linspace(0.0, 1.0, 601)
+    f, fp = mode.values(3.0 * xi)
+    np.testing.assert_allclose(f, free_free_modes(1, xi)[:, 0], rtol=0, atol=1e-8)
+    beam = st.build(structure, elements).beam
+    interpolant = -3.0 * beam.rows(3.0 * xi, 1) @ _closed_form_dofs(beam, 1, 3.0)[:, 0]
+    np.testing.assert_allclose(fp, interpolant, rtol=0, atol=1e-8)
+
+
+@pytest.mark.parametrize("count", [3, 24])
+def test_free_free_modes_shapes_and_slopes_to_round_off(count: int) -> None:
+    # modes 1-3 of the unit uniform beam at 480 elements, on 1201 stations:
+    # nodal (h⁴) errors measured 2.8e-11/2.0e-10/7.7e-10 in φ and
+    # 2.1e-10/1.6e-9/8.5e-9 in φ' (whatever the count); 1e-8 and 2e-8 hold
+    # them with margin.  The eigensolver on (K, M) gave φ' errors of 9e-7
+    # (24 modes) to 2e-5 (3 modes): round-off ∝ (element count)⁴
+    model = st.build(UNIFORM, 480)
+    omega_sq, shapes = model.free_free_modes(count)
+    assert omega_sq[:3] ** 0.25 == pytest.approx(free_free_eigenvalues(3), rel=1e-9)
+    xi = np.linspace(0.0, 1.0, 1201)
+    exact = _closed_form_dofs(model.beam, 3, 1.0)
+    np.testing.assert_allclose(model.beam.rows(xi) @ shapes[:, :3], free_free_modes(3, xi),
+                               rtol=0, atol=1e-8)
+    np.testing.assert_allclose(model.beam.rows(xi, 1) @ shapes[:, :3],
+                               model.beam.rows(xi, 1) @ exact, rtol=0, atol=2e-8)
+
+
+def test_stiffness_is_the_gram_matrix_of_its_factor() -> None:
+    # piecewise-linear EI over 5 stations and two point masses (which enter M only)
+    model = st.build(st.Structure.model_validate(ISSUE_EXAMPLE))
+    factor = model.beam.stiffness_factor()
+    stiffness = model.beam.stiffness
+    assert factor.shape == (4 * (len(model.beam.nodes) - 1), model.beam.size)
+    np.testing.assert_allclose(factor.T @ factor, stiffness, rtol=0,
+                               atol=1e-15 * np.abs(stiffness).max())
+    assert np.abs(factor @ model.rigid_modes()).max() < 1e-12 * np.abs(factor).max()
+
+
 def test_tomita_station_sums_by_hand() -> None:
     structure = st.Structure(length=2.0, stations=[0.0, 2.0], bending_stiffness=[1e5, 1e5],
                              mass_per_length=[10.0, 10.0])
