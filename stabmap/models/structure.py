@@ -246,7 +246,7 @@ class StructureModel:
 
     def free_free_modes(self, count: int) -> tuple[np.ndarray, np.ndarray]:
         """Lowest ``count`` elastic modes: ω² [rad²/s²] (count,), shapes (d, count), φᵀMφ = I."""
-        with single_thread():  # LAPACK's eigensolver on two threads: other bits
+        with single_thread():  # LAPACK's SVD on two threads: other bits
             return beam_free_free_modes(self.beam, count, self.rigid_modes())
 
     def axial_frequencies(self, count: int) -> np.ndarray:
