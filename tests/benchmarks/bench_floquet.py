@@ -40,6 +40,7 @@ import numpy as np
 import yaml
 from baseline import baseline_tree
 from machine import report as machine_ceiling
+from refinement_lane import STEP_COUNTER
 from refinement_lane import report as refinement_lanes
 from scipy.integrate import solve_ivp
 
@@ -319,22 +320,7 @@ row_probe = pulsating._row_probe
 # ratio is that of the stages' kernel times while the probe points and their bits stay
 steps = {"grid_steps": 0, "finalize_steps": 0}
 stage = {"name": "grid_steps"}
-lock = threading.Lock()
-refined = getattr(floquet_kernel, "floquet_refined", None)  # absent in older trees
-
-def counting_refined(mean, amplitude, frequency, span, first, coarse, *args, **kwargs):
-    out = refined(mean, amplitude, frequency, span, first, coarse, *args, **kwargs)
-    first = np.broadcast_to(np.asarray(first), out[3].shape)
-    coarse = np.broadcast_to(np.asarray(coarse), out[3].shape)
-    # doublings 2s + 4s + ... + last = 2 last - 2 s
-    work = int((first + coarse + 2 * out[3] - 2 * first).sum())
-    with lock:
-        steps[stage["name"]] += work
-    return out
-
-if refined is not None and floquet_kernel.ENABLED:
-    floquet_kernel.floquet_refined = counting_refined
-
+""" + STEP_COUNTER + r"""
 def counting_row_probe(*args, **kwargs):
     probe = row_probe(*args, **kwargs)
     def counted(row, x):

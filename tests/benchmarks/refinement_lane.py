@@ -32,20 +32,13 @@ import yaml
 ROOT = Path(__file__).resolve().parents[2]
 REPEAT = int(os.environ.get("STABMAP_BENCH_REPEAT", "3"))
 
-_WORKER = r"""
-import json, sys, threading, time
-from pathlib import Path
-import numpy as np
-from stabmap.case import load_case
-from stabmap.models.beam_thrust import edges, pulsating, refinement
-from stabmap.numerics import floquet_kernel
-from stabmap.sweep.engine import Engine
-
-case_file, jobs, repeat, output = sys.argv[1], int(sys.argv[2]), int(sys.argv[3]), sys.argv[4]
+# Counts the kernel's half-period steps (first fine and coarse integrations,
+# then each doubling) into steps[stage["name"]]: a worker defines both dicts
+# and then runs this.  The same C code per step in the grid and in finalize, so
+# the ratio of two stages' counts is that of their kernel times.
+STEP_COUNTER = r"""
 lock = threading.Lock()
-steps = {"grid": 0, "refinement": 0, "search": 0, "finalize": 0}
-stage = {"name": "grid"}
-refined = floquet_kernel.floquet_refined
+refined = getattr(floquet_kernel, "floquet_refined", None)  # absent in older trees
 
 def counting_refined(mean, amplitude, frequency, span, first, coarse, *args, **kwargs):
     out = refined(mean, amplitude, frequency, span, first, coarse, *args, **kwargs)
@@ -57,8 +50,23 @@ def counting_refined(mean, amplitude, frequency, span, first, coarse, *args, **k
         steps[stage["name"]] += work
     return out
 
-if floquet_kernel.ENABLED:
+if refined is not None and floquet_kernel.ENABLED:
     floquet_kernel.floquet_refined = counting_refined
+"""
+
+_WORKER = r"""
+import json, sys, threading, time
+from pathlib import Path
+import numpy as np
+from stabmap.case import load_case
+from stabmap.models.beam_thrust import edges, pulsating, refinement
+from stabmap.numerics import floquet_kernel
+from stabmap.sweep.engine import Engine
+
+case_file, jobs, repeat, output = sys.argv[1], int(sys.argv[2]), int(sys.argv[3]), sys.argv[4]
+steps = {"grid": 0, "refinement": 0, "search": 0, "finalize": 0}
+stage = {"name": "grid"}
+""" + STEP_COUNTER + r"""
 
 # each lane's bookkeeping, exclusive: a search method that calls the refiner
 # (a seed's brackets) hands that time to the refinement
