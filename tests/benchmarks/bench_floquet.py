@@ -40,7 +40,7 @@ import numpy as np
 import yaml
 from baseline import baseline_tree
 from machine import report as machine_ceiling
-from refinement_lane import STEP_COUNTER
+from refinement_lane import STEP_COUNTER, worker_figures
 from refinement_lane import report as refinement_lanes
 from scipy.integrate import solve_ivp
 
@@ -360,15 +360,7 @@ def _edges_run(case_file: Path, jobs: int, tree: Path | None, intervals: Path
     """Grid (its first run in the process: the kernel's load included) and finalize of
     one chart in a fresh process: best CPU and wall of ``REPEAT`` finalize calls, probe
     rounds and points; the intervals are saved to ``intervals`` (npz)."""
-    env = dict(os.environ)
-    if tree is not None:
-        env["PYTHONPATH"] = str(tree)
-    done = subprocess.run([sys.executable, "-c", _EDGES_WORKER, str(case_file), str(jobs),
-                           str(REPEAT), str(intervals)], env=env, capture_output=True,
-                          text=True, cwd=tree or ROOT)
-    if done.returncode not in (0, 3):
-        raise RuntimeError(f"edges split failed: {done.stderr[-500:]}")
-    return json.loads(done.stdout.strip().splitlines()[-1])
+    return worker_figures(_EDGES_WORKER, case_file, jobs, intervals, tree, "edges split")
 
 
 def _best(runs: list[dict[str, float]]) -> dict[str, float]:

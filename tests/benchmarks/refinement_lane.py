@@ -159,18 +159,26 @@ print(json.dumps(best))
 """
 
 
-def lane_run(case_file: Path, jobs: int, output: Path, tree: Path | None = None
-             ) -> dict[str, float]:
-    """One fresh process: grid, finalize and each lane replayed (see the module)."""
+def worker_figures(script: str, case_file: Path, jobs: int, output: Path,
+                   tree: Path | None = None, what: str = "worker") -> dict[str, float]:
+    """Run a worker ``script`` (``case_file jobs REPEAT output`` as its arguments) in a
+    fresh process on ``tree``'s package (this tree's if None); its last stdout line,
+    JSON."""
     env = dict(os.environ)
     if tree is not None:
         env["PYTHONPATH"] = str(tree)
-    done = subprocess.run([sys.executable, "-c", _WORKER, str(case_file), str(jobs),
+    done = subprocess.run([sys.executable, "-c", script, str(case_file), str(jobs),
                            str(REPEAT), str(output)], env=env, capture_output=True,
                           text=True, cwd=tree or ROOT)
     if done.returncode not in (0, 3):
-        raise RuntimeError(f"refinement lane run failed: {done.stderr[-800:]}")
+        raise RuntimeError(f"{what} failed: {done.stderr[-800:]}")
     return json.loads(done.stdout.strip().splitlines()[-1])
+
+
+def lane_run(case_file: Path, jobs: int, output: Path, tree: Path | None = None
+             ) -> dict[str, float]:
+    """One fresh process: grid, finalize and each lane replayed (see the module)."""
+    return worker_figures(_WORKER, case_file, jobs, output, tree, "refinement lane run")
 
 
 def lane_costs(run: dict[str, float]) -> dict[str, float]:
