@@ -42,6 +42,7 @@ from stabmap.numerics.beam_elements import (
     bar_axial_force,
     bar_free_free_frequencies,
     beam_free_free_modes,
+    beam_static_deflection,
     load_fraction_ahead,
     refined_mesh,
 )
@@ -442,21 +443,21 @@ def attachment_function(model: StructureModel, basis: np.ndarray, at: float) -> 
 
     Notes
     -----
-    The force is balanced by the rigid-body inertia load (free body), the
-    singular K is solved on the complement of the rigid modes, and the result
-    is Gram-Schmidt orthogonalised (twice, in the M inner product) against the
-    rigid and elastic modes already in the basis, then M-normalised.  It
-    carries the end shear no free-free mode can, like the uniform model's
-    ``shear-enriched`` ψ.
+    The force is balanced by the rigid-body inertia load (free body) and the
+    deflection solved through the stiffness's square root
+    (:func:`~stabmap.numerics.beam_elements.beam_static_deflection`, the
+    last node held: a solve with K itself erred by eps·cond(K) and moved
+    this function by 6e-8 to 3e-6 relative between BLAS kernels).  The
+    result is Gram-Schmidt orthogonalised (twice, in the M inner product)
+    against the rigid and elastic modes already in the basis, which removes
+    its rigid part, then M-normalised.  It carries the end shear no
+    free-free mode can, like the uniform model's ``shear-enriched`` ψ.
     """
     beam = model.beam
     rigid = model.rigid_modes()
     force = beam.rows(np.array([at]))[0]
     relief = beam.mass @ rigid @ np.linalg.solve(rigid.T @ beam.mass @ rigid, rigid.T @ force)
-    q, _ = np.linalg.qr(beam.mass @ rigid, mode="complete")
-    complement = q[:, 2:]
-    k = complement.T @ beam.stiffness @ complement
-    u = complement @ np.linalg.solve(0.5 * (k + k.T), complement.T @ (force - relief))
+    u = beam_static_deflection(beam, force - relief)
     for _ in range(2):
         u = u - basis @ np.linalg.solve(basis.T @ beam.mass @ basis, basis.T @ beam.mass @ u)
     return u / np.sqrt(u @ beam.mass @ u)
@@ -517,7 +518,10 @@ def _thrust_projection(text: str, modes: int, elements: int,
     mass = basis.T @ beam.mass @ basis
     inverse_mass = np.linalg.inv(0.5 * (mass + mass.T))
     omega_ref_sq = model.reference_frequency**2
-    stiffness = basis.T @ beam.stiffness @ basis
+    # from K's square root, not K: (G b)ᵀ(G b) keeps the attachment function's
+    # row and column to round-off (basisᵀ K basis moved them between BLAS kernels)
+    root = beam.stiffness_factor() @ basis
+    stiffness = root.T @ root
     # K annihilates the rigid modes exactly; rounding leaves ~1e-9 of ω² there,
     # which would give the rigid rotation a spurious ω² at T -> 0
     stiffness[:2, :] = 0.0

@@ -38,6 +38,7 @@ __all__ = [
     "bar_axial_force",
     "bar_free_free_frequencies",
     "beam_free_free_modes",
+    "beam_static_deflection",
     "load_fraction_ahead",
     "load_linear_algebra",
     "refined_mesh",
@@ -461,6 +462,42 @@ def beam_free_free_modes(beam: BeamMatrices, count: int,
     # a deterministic sign (LAPACK's is not): deflection at the first node > 0; a
     # free end is never a node of a free-free mode
     return values, shapes * np.where(shapes[0] < 0.0, -1.0, 1.0)
+
+
+def beam_static_deflection(beam: BeamMatrices, load: np.ndarray) -> np.ndarray:
+    """A deflection u with K u = load, for a self-equilibrated ``load``.
+
+    Parameters
+    ----------
+    beam
+        Assembled matrices.
+    load
+        Nodal load vector, shape (d,) [N, N m], with no resultant force or
+        moment (orthogonal to the rigid modes).
+
+    Returns
+    -------
+    u
+        Shape (d,) [m, rad]: the particular solution with the last node's
+        deflection and slope zero.  A free-free deflection differs from it by
+        a rigid motion, which callers remove.
+
+    Notes
+    -----
+    K = RᵀR with R upper triangular (:meth:`BeamMatrices.stiffness_triangle`).
+    Its last two rows vanish on the first d − 2 columns, so the last node
+    held gives K₁₁ = R₁₁ᵀ R₁₁ and two triangular solves.  A self-equilibrated
+    load needs no reaction there, so the last two rows of K u = load hold
+    too.  The error is about eps·cond(R₁₁) = eps·√cond(K₁₁), against
+    eps·cond(K) for a solve with K itself (∝ element count⁴; docs/models/
+    structure.md, "Mode shapes and slopes").
+    """
+    linalg = _linalg()
+    root = beam.stiffness_triangle()[:-2, :-2]
+    inner = linalg.solve_triangular(root, load[:-2], trans="T", check_finite=False)
+    out = np.zeros(beam.size)
+    out[:-2] = linalg.solve_triangular(root, inner, check_finite=False)
+    return out
 
 
 def _rayleigh_ritz(factor: np.ndarray, mass: np.ndarray,

@@ -15,6 +15,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -80,3 +81,47 @@ def test_stored_maps_hold_on_another_blas_kernel(coretype: str) -> None:
         env=environment, cwd=ROOT, capture_output=True, text=True, timeout=900)
     assert done.returncode == 0, (
         f"under {coretype} ({forced}) the stored maps differ:\n{done.stdout[-4000:]}")
+
+
+# the sounding rocket of configs/sounding_rocket_pulsating.yaml, 3 modes + end shear
+STRUCTURE_ARRAYS = (
+    "import json, sys\n"
+    "from stabmap.models import structure as st\n"
+    "s = st.Structure(length=8.0, stations=[0.0, 1.5, 6.5, 8.0],\n"
+    "    bending_stiffness=[3.0e5, 2.5e6, 2.5e6, 1.5e6],\n"
+    "    mass_per_length=[12.0, 35.0, 35.0, 25.0],\n"
+    "    point_masses=[{'station': 0.8, 'mass': 45.0, 'rotary_inertia': 1.5},\n"
+    "                  {'station': 2.0, 'mass': 15.0},\n"
+    "                  {'station': 8.0, 'mass': 120.0, 'rotary_inertia': 6.0}])\n"
+    "p = st.thrust_projection(s, modes=3)\n"
+    "names = ('elastic', 'axial', 'basis')\n"
+    "print(json.dumps({name: getattr(p, name).tolist() for name in names}))\n"
+)
+
+
+def _structure_arrays(environment: dict[str, str]) -> dict[str, np.ndarray]:
+    done = subprocess.run([sys.executable, "-c", STRUCTURE_ARRAYS], env=environment, cwd=ROOT,
+                          capture_output=True, text=True, timeout=300, check=True)
+    return {name: np.asarray(value)
+            for name, value in json.loads(done.stdout.strip().splitlines()[-1]).items()}
+
+
+@pytest.mark.skipif(platform.machine().lower() not in ("x86_64", "amd64"),
+                    reason="OPENBLAS_CORETYPE names x86-64 kernels")
+@pytest.mark.parametrize("coretype", _kernels_to_try())
+def test_structure_galerkin_arrays_hold_on_another_blas_kernel(coretype: str) -> None:
+    native = _openblas_kernels(_environment(None))
+    if not native:
+        pytest.skip("numpy/scipy are not linked to OpenBLAS here")
+    if coretype.lower() in {kernel.lower() for kernel in native}:
+        pytest.skip(f"{coretype} is this machine's own OpenBLAS kernel")
+    here = _structure_arrays(_environment(None))
+    there = _structure_arrays(_environment(coretype))
+    # 1e-9 of each array's largest entry, the stored maps' width: the modes come
+    # from an SVD of K's square root and the end-shear function from triangular
+    # solves with it (measured 1e-10 to 1.7e-10 between Haswell, Sandybridge and
+    # Prescott); solves and products with K itself moved them by 6e-8 to 3e-6
+    for name, value in here.items():
+        scale = np.abs(value).max()
+        np.testing.assert_allclose(there[name], value, rtol=0, atol=1e-9 * scale,
+                                   err_msg=f"{name} under {coretype}")
