@@ -119,7 +119,7 @@ def test_structure_galerkin_arrays_hold_on_another_blas_kernel(coretype: str) ->
     there = _structure_arrays(_environment(coretype))
     # 1e-9 of each array's largest entry, the stored maps' width: the modes come
     # from an SVD of K's square root and the end-shear function from triangular
-    # solves with it (measured 1e-10 to 1.7e-10 between Haswell, Sandybridge and
+    # solves with it (measured 4.6e-11 to 1.7e-10 between Haswell, Sandybridge and
     # Prescott); solves and products with K itself moved them by 6e-8 to 3e-6
     for name, value in here.items():
         scale = np.abs(value).max()
