@@ -60,10 +60,9 @@ def _environment(coretype: str | None) -> dict[str, str]:
     return environment
 
 
-@pytest.mark.skipif(platform.machine().lower() not in ("x86_64", "amd64"),
-                    reason="OPENBLAS_CORETYPE names x86-64 kernels")
-@pytest.mark.parametrize("coretype", _kernels_to_try())
-def test_stored_maps_hold_on_another_blas_kernel(coretype: str) -> None:
+def _forced_environment(coretype: str) -> dict[str, str]:
+    """The environment that runs ``coretype``, checked to change the kernel; a skip
+    where OpenBLAS is absent or ``coretype`` is this machine's own kernel."""
     native = _openblas_kernels(_environment(None))
     if not native:
         pytest.skip("numpy/scipy are not linked to OpenBLAS here")
@@ -75,12 +74,20 @@ def test_stored_maps_hold_on_another_blas_kernel(coretype: str) -> None:
     forced = _openblas_kernels(environment)
     assert forced and set(forced).isdisjoint(native), (
         f"OPENBLAS_CORETYPE={coretype} did not change the kernel: {native} -> {forced}")
+    return environment
+
+
+@pytest.mark.skipif(platform.machine().lower() not in ("x86_64", "amd64"),
+                    reason="OPENBLAS_CORETYPE names x86-64 kernels")
+@pytest.mark.parametrize("coretype", _kernels_to_try())
+def test_stored_maps_hold_on_another_blas_kernel(coretype: str) -> None:
+    environment = _forced_environment(coretype)
     done = subprocess.run(
         [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider",
          "tests/regression/test_regression.py"],
         env=environment, cwd=ROOT, capture_output=True, text=True, timeout=900)
     assert done.returncode == 0, (
-        f"under {coretype} ({forced}) the stored maps differ:\n{done.stdout[-4000:]}")
+        f"under {coretype} the stored maps differ:\n{done.stdout[-4000:]}")
 
 
 # the sounding rocket of configs/sounding_rocket_pulsating.yaml, 3 modes + end shear
@@ -110,13 +117,8 @@ def _structure_arrays(environment: dict[str, str]) -> dict[str, np.ndarray]:
                     reason="OPENBLAS_CORETYPE names x86-64 kernels")
 @pytest.mark.parametrize("coretype", _kernels_to_try())
 def test_structure_galerkin_arrays_hold_on_another_blas_kernel(coretype: str) -> None:
-    native = _openblas_kernels(_environment(None))
-    if not native:
-        pytest.skip("numpy/scipy are not linked to OpenBLAS here")
-    if coretype.lower() in {kernel.lower() for kernel in native}:
-        pytest.skip(f"{coretype} is this machine's own OpenBLAS kernel")
+    there = _structure_arrays(_forced_environment(coretype))
     here = _structure_arrays(_environment(None))
-    there = _structure_arrays(_environment(coretype))
     # 1e-9 of each array's largest entry, the stored maps' width: the modes come
     # from an SVD of K's square root and the end-shear function from triangular
     # solves with it (measured 4.6e-11 to 1.7e-10 between Haswell, Sandybridge and
