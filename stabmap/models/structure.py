@@ -520,7 +520,7 @@ def _thrust_projection(text: str, modes: int, elements: int,
     omega_ref_sq = model.reference_frequency**2
     # from K's square root, not K: (G b)ᵀ(G b) keeps the attachment function's
     # row and column to round-off (basisᵀ K basis moved them between BLAS kernels)
-    root = beam.stiffness_factor() @ basis
+    root = beam.stiffness_factor @ basis
     stiffness = root.T @ root
     # K annihilates the rigid modes exactly; rounding leaves ~1e-9 of ω² there,
     # which would give the rigid rotation a spurious ω² at T -> 0

@@ -198,7 +198,7 @@ class BeamMatrices:
     curvature_root
         √(EI(x_q) w_q) N_i''(x_q) at the Gauss points, shape (e, GAUSS_ORDER, 4)
         [N^1/2 m^1/2 per unit DOF]: the rows of the stiffness factor
-        (:meth:`stiffness_factor`).
+        (:attr:`stiffness_factor`).
     """
 
     nodes: np.ndarray
@@ -238,8 +238,9 @@ class BeamMatrices:
         element = np.einsum("...eq,eqi,eqj->...eij", weighted, slope, slope)
         return _scatter(element, self._element_dofs(), self.size)
 
+    @cached_property
     def stiffness_factor(self) -> np.ndarray:
-        """G with K = Gᵀ G: one row per Gauss point, shape (e·GAUSS_ORDER, d).
+        """G with K = Gᵀ G: one row per Gauss point, shape (e·GAUSS_ORDER, d), read-only.
 
         Row (element, q) holds √(EI w_q) N''(x_q) in the element's DOF columns,
         so ‖G v‖² = Σ_q w_q EI (v'')² = ∫ EI v''² dx = vᵀ K v: the same
@@ -251,10 +252,12 @@ class BeamMatrices:
         out = np.zeros((elements * order, self.size))
         columns = np.repeat(self._element_dofs(), order, axis=0)
         np.put_along_axis(out, columns, self.curvature_root.reshape(-1, 4), axis=1)
+        out.flags.writeable = False  # computed once, shared by every caller
         return out
 
+    @cached_property
     def stiffness_triangle(self) -> np.ndarray:
-        """R, upper triangular with RᵀR = GᵀG (G = Q R), shape (d, d).
+        """R, upper triangular with RᵀR = GᵀG (G = Q R), shape (d, d), read-only.
 
         Householder QR of G one element at a time (Lawson & Hanson's
         sequential banded least squares): the two rows of the previous
@@ -275,6 +278,7 @@ class BeamMatrices:
             carry = np.zeros((2, 4))
             carry[:, :2] = triangle[2:4, 2:]
         out[-2:, -2:] = carry[:, :2]
+        out.flags.writeable = False  # the modes and the static deflection both use it
         return out
 
     def rows(self, x: np.ndarray, derivative: int = 0) -> np.ndarray:
@@ -426,7 +430,7 @@ def beam_free_free_modes(beam: BeamMatrices, count: int,
 
     Notes
     -----
-    ``K φ = ω² M φ`` with K = GᵀG (:meth:`BeamMatrices.stiffness_factor`)
+    ``K φ = ω² M φ`` with K = GᵀG (:attr:`BeamMatrices.stiffness_factor`)
     and M = L Lᵀ (Cholesky) is the singular value decomposition
 
         A = R L⁻ᵀ = U Σ Vᵀ,   ω = σ,   φ = L⁻ᵀ v,
@@ -448,7 +452,7 @@ def beam_free_free_modes(beam: BeamMatrices, count: int,
         rigid = rigid_modes(beam.nodes)
     linalg = _linalg()
     count = min(count, beam.size - rigid.shape[1])
-    root = beam.stiffness_triangle()
+    root = beam.stiffness_triangle
     lower = linalg.cholesky(beam.mass, lower=True, check_finite=False)
     scaled = linalg.solve_triangular(lower, root.T, lower=True, check_finite=False).T
     _, _, right = linalg.svd(scaled, check_finite=False, lapack_driver="gesdd")
@@ -458,7 +462,7 @@ def beam_free_free_modes(beam: BeamMatrices, count: int,
                                       check_finite=False)
     rigid_mass = beam.mass @ rigid
     vectors = vectors - rigid @ np.linalg.solve(rigid.T @ rigid_mass, rigid_mass.T @ vectors)
-    values, shapes = _rayleigh_ritz(beam.stiffness_factor(), beam.mass, vectors)
+    values, shapes = _rayleigh_ritz(beam.stiffness_factor, beam.mass, vectors)
     # a deterministic sign (LAPACK's is not): deflection at the first node > 0; a
     # free end is never a node of a free-free mode
     return values, shapes * np.where(shapes[0] < 0.0, -1.0, 1.0)
@@ -484,7 +488,7 @@ def beam_static_deflection(beam: BeamMatrices, load: np.ndarray) -> np.ndarray:
 
     Notes
     -----
-    K = RᵀR with R upper triangular (:meth:`BeamMatrices.stiffness_triangle`).
+    K = RᵀR with R upper triangular (:attr:`BeamMatrices.stiffness_triangle`).
     Its last two rows vanish on the first d − 2 columns, so the last node
     held gives K₁₁ = R₁₁ᵀ R₁₁ and two triangular solves.  A self-equilibrated
     load needs no reaction there, so the last two rows of K u = load hold
@@ -493,7 +497,7 @@ def beam_static_deflection(beam: BeamMatrices, load: np.ndarray) -> np.ndarray:
     structure.md, "Mode shapes and slopes").
     """
     linalg = _linalg()
-    root = beam.stiffness_triangle()[:-2, :-2]
+    root = beam.stiffness_triangle[:-2, :-2]
     inner = linalg.solve_triangular(root, load[:-2], trans="T", check_finite=False)
     out = np.zeros(beam.size)
     out[:-2] = linalg.solve_triangular(root, inner, check_finite=False)

@@ -236,7 +236,7 @@ def test_free_free_modes_shapes_and_slopes_to_round_off(count: int) -> None:
 def test_stiffness_is_the_gram_matrix_of_its_factor() -> None:
     # piecewise-linear EI over 5 stations and two point masses (which enter M only)
     model = st.build(st.Structure.model_validate(ISSUE_EXAMPLE))
-    factor = model.beam.stiffness_factor()
+    factor = model.beam.stiffness_factor
     stiffness = model.beam.stiffness
     assert factor.shape == (4 * (len(model.beam.nodes) - 1), model.beam.size)
     np.testing.assert_allclose(factor.T @ factor, stiffness, rtol=0,
