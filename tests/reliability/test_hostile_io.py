@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import errno
 import fcntl
+import io
 import os
 import signal
 import subprocess
@@ -673,17 +674,23 @@ def _disk_full(*args, **kwargs):
 def test_disk_full_at_the_checkpoint(work: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     import stabmap.sweep.checkpoint as checkpoint
 
-    real = checkpoint.np.savez
-    calls = [0]
+    opened = [0]
 
-    def savez(handle, **values):
-        calls[0] += 1
-        if calls[0] == 3:  # the third chunk: half written, then the disk is full
-            handle.write(b"PK\x03\x04 half")
+    class FillsUp(io.FileIO):
+        """The third chunk's file: half its bytes written, then the disk is full."""
+
+        def write(self, data):  # noqa: ANN001, ANN202 - io.FileIO's
+            super().write(bytes(data)[: len(data) // 2])
             _disk_full()
-        real(handle, **values)
 
-    monkeypatch.setattr(checkpoint.np, "savez", savez)
+    def open_chunk(path, mode="r", *args, **kwargs):  # noqa: ANN001, ANN202 - open's
+        if ".chunk_" in str(path) and "w" in mode:
+            opened[0] += 1
+            if opened[0] == 3:
+                return FillsUp(path, "wb")
+        return open(path, mode, *args, **kwargs)
+
+    monkeypatch.setattr(checkpoint, "open", open_chunk, raising=False)
     result = invoke("run", "case.yaml", "--jobs", "1", "--chunk-size", "3")
     _one_line(result, 2, "No space left on device",
               "the finished chunks are kept in results/toy.h5.partial; rerun with --resume")

@@ -1,0 +1,94 @@
+"""A chunk's arrays as the bytes of an uncompressed ``.npz``, built in memory.
+
+``numpy.savez`` writes each member through :mod:`zipfile` with small writes
+and seeks back to patch its header: about 1 ms of interpreter work a chunk
+(a 750-point chunk of 8 arrays: 66 writes, 26 seeks), in the run's main
+thread while the workers compute, holding the GIL they need between kernel
+calls.  :func:`npz_bytes` builds the same kind of archive (ZIP, method
+*stored*, each member ``<name>.npy`` in numpy's format 1.0 with numpy's own
+header) as one ``bytes`` for one write.  It is read back by ``numpy.load``,
+which checks every member's CRC-32, so a damaged chunk is still detected.
+
+The layout follows PKWARE's APPNOTE (4.3.7 local file header, 4.3.12
+central directory header, 4.3.16 end of central directory record).
+"""
+
+from __future__ import annotations
+
+import functools
+import io
+import struct
+import zlib
+from collections.abc import Mapping
+
+import numpy as np
+
+_LOCAL_HEADER = struct.Struct("<IHHHHHIIIHH")
+_CENTRAL_HEADER = struct.Struct("<IHHHHHHIIIHHHHHII")
+_END_OF_CENTRAL_DIRECTORY = struct.Struct("<IHHHHIIH")
+_VERSION = 20  # 2.0: what a stored member without ZIP64 needs
+_DOS_DATE = (0 << 9) | (1 << 5) | 1  # 1980-01-01, the format's first day; time 00:00
+_EXTERNAL_ATTRIBUTES = 0o100600 << 16  # a regular file, rw------- (as made on Unix)
+_MADE_BY = (3 << 8) | _VERSION  # Unix
+_LIMIT = 0xFFFFFFFF  # sizes and offsets past 4 GiB would need ZIP64: numpy.savez's
+
+
+@functools.lru_cache(maxsize=256)
+def _npy_header(descr: str, shape: tuple[int, ...]) -> bytes:
+    """numpy's own format-1.0 header of a C-ordered array (chunks repeat a few)."""
+    buffer = io.BytesIO()
+    np.lib.format.write_array_header_1_0(
+        buffer, {"descr": descr, "fortran_order": False, "shape": shape})
+    return buffer.getvalue()
+
+
+def _npy(array: np.ndarray) -> bytes | None:
+    """The ``.npy`` bytes of ``array``; None where numpy's writer must decide
+    (object arrays are pickled, structured dtypes described as lists, and a
+    header may not fit format 1.0)."""
+    if array.dtype.hasobject:
+        return None
+    descr = np.lib.format.dtype_to_descr(array.dtype)
+    if not isinstance(descr, str):
+        return None
+    if not array.flags.c_contiguous:
+        array = array.copy(order="C")
+    try:
+        header = _npy_header(descr, array.shape)
+    except ValueError:  # longer than format 1.0's 65,535 bytes
+        return None
+    return header + array.tobytes()
+
+
+def npz_bytes(values: Mapping[str, np.ndarray]) -> bytes | None:
+    """The bytes of an uncompressed ``.npz`` holding ``values`` (name -> array).
+
+    ``numpy.load`` of them gives each array with its dtype, shape and values.
+    Returns None where ``numpy.savez`` must write the archive instead: an
+    object or structured array, or one past the 4 GiB a plain ZIP records.
+    """
+    pieces: list[bytes] = []
+    central: list[bytes] = []
+    offset = 0
+    for name, value in values.items():
+        data = _npy(np.asanyarray(value))
+        if data is None:
+            return None
+        member = f"{name}.npy".encode()
+        crc = zlib.crc32(data)
+        size = len(data)
+        if size >= _LIMIT or offset >= _LIMIT:
+            return None
+        flags = 0x800 if not member.isascii() else 0  # names in UTF-8
+        pieces += [_LOCAL_HEADER.pack(0x04034B50, _VERSION, flags, 0, 0, _DOS_DATE, crc, size,
+                                      size, len(member), 0), member, data]
+        central += [_CENTRAL_HEADER.pack(0x02014B50, _MADE_BY, _VERSION, flags, 0, 0,
+                                         _DOS_DATE, crc, size, size, len(member), 0, 0, 0, 0,
+                                         _EXTERNAL_ATTRIBUTES, offset), member]
+        offset += _LOCAL_HEADER.size + len(member) + size
+    directory = b"".join(central)
+    if offset >= _LIMIT or len(values) > 0xFFFF:
+        return None
+    end = _END_OF_CENTRAL_DIRECTORY.pack(0x06054B50, 0, 0, len(values), len(values),
+                                         len(directory), offset, 0)
+    return b"".join(pieces) + directory + end
