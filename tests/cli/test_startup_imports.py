@@ -42,8 +42,10 @@ NOT_IMPORTED = ("matplotlib", "joblib", "xarray", "h5netcdf", "pandas", "dask",
                 "stabmap.numerics.hill")
 
 # ... and what the console entry point's fast path does without: typer (and
-# its click) 50-80 ms, importlib.metadata 17-26 ms (pydantic's plugin loader)
-NOT_IMPORTED_BY_CONSOLE = NOT_IMPORTED + ("typer", "click", "importlib.metadata")
+# its click) 50-80 ms, importlib.metadata 17-26 ms (pydantic's plugin loader),
+# zipfile 2-5 ms (the checkpoint's chunks are built by stabmap.sweep.archive;
+# importlib.metadata would import it)
+NOT_IMPORTED_BY_CONSOLE = NOT_IMPORTED + ("typer", "click", "importlib.metadata", "zipfile")
 
 # The 12,000-point chart's thrust rows at 20 frequencies: its edge search runs
 # the golden-section lane at the Mettler loci (models/beam_thrust/edges.py,
