@@ -25,6 +25,7 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner, Result
 
+from stabmap.case import NAME_MAX_BYTES
 from stabmap.cli import PROGRESS_PREFIX, app
 from stabmap.sweep.checkpoint import partial_directory
 from tests import toy_model
@@ -544,6 +545,8 @@ def test_long_name_refused_in_validation(work: Path, length: int) -> None:
 def test_longest_accepted_name_runs(work: Path) -> None:
     # 235 + ".png" = 239 bytes: the longest a figure name may be (its temporary
     # adds 16 to reach the 255-byte limit)
+    if os.pathconf(work, "PC_NAME_MAX") < NAME_MAX_BYTES:  # eCryptfs: 143
+        pytest.skip(f"this file system's names are shorter than {NAME_MAX_BYTES} bytes")
     _case(work, f"name: {'n' * 235}\n" + CASE.replace("output: {file: results/toy.h5}\n",
                                                       ""))
     result = invoke("run", "case.yaml", "--jobs", "1")
