@@ -130,8 +130,11 @@ def evaluate(points, solver):
 
 
 def finalize(axes, fixed, solver, grid, evaluate):
-    if solver.finalize_delay:
-        time.sleep(solver.finalize_delay)
+    # STABMAP_TEST_FINALIZE_HOLD: seconds more, outside the case (and its hash),
+    # for a trial that must kill the run inside finalize on a loaded machine
+    hold = solver.finalize_delay + float(os.environ.get("STABMAP_TEST_FINALIZE_HOLD", "0"))
+    if hold:
+        time.sleep(hold)
     # the first two values of the first axis, every other axis at its first value
     first = next(iter(axes))
     points = {name: np.repeat(values[:1], 2) for name, values in axes.items()}

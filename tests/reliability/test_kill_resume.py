@@ -50,6 +50,10 @@ PREVIOUS_CASE = CASE.replace("b: 2.0", "b: 3.0")  # a different complete result
 RUN = ["run", "case.yaml", "--chunk-size", "2", "--no-plot"]  # 80 points, 40 chunks
 SEED = 20261212
 WRITE_DELAY = "0.4"  # seconds the test hook holds the HDF5 temporary open
+# seconds the killed run's finalize waits beyond the case's 0.25 (the toy's
+# hook): the kill comes at most 0.15 s after the last chunk, and a loaded
+# machine may wake the polling test late
+FINALIZE_HOLD = "2.0"
 TIMEOUT = 60.0  # per subprocess; a hang is a failure, not a wait
 
 
@@ -215,7 +219,9 @@ def test_sigkill_at_random_points_then_resume_equals_clean_run(
             previous_digest = _digest(output)
             extra.append("--overwrite")
 
-        env = {"STABMAP_TEST_WRITE_DELAY": WRITE_DELAY} if trial.kind == "write" else None
+        env = ({"STABMAP_TEST_WRITE_DELAY": WRITE_DELAY} if trial.kind == "write"
+               else {"STABMAP_TEST_FINALIZE_HOLD": FINALIZE_HOLD} if trial.kind == "finalize"
+               else None)
         process = _start(work, extra, env)
         killed = _kill_when(process, _moment(trial.kind, trial.target, output),
                             trial.jitter)
