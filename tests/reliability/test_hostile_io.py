@@ -553,6 +553,37 @@ def test_longest_accepted_name_runs(work: Path) -> None:
     assert result.exit_code == 0, result.output
 
 
+def test_name_too_long_for_this_file_system_is_one_line(
+        work: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    # a file system with 143-byte names (eCryptfs) under a name the case
+    # validation accepts (it allows 255): refused by the first file created
+    import builtins
+
+    real_open, real_mkdir = builtins.open, Path.mkdir
+
+    def short_names(path: object) -> None:
+        if any(len(os.fsencode(part)) > 143 for part in Path(os.fspath(path)).parts):
+            raise OSError(errno.ENAMETOOLONG, "File name too long", os.fspath(path))
+
+    def open_short(file, *args, **kwargs):  # noqa: ANN001, ANN202 - open's
+        if isinstance(file, (str, os.PathLike)):
+            short_names(file)
+        return real_open(file, *args, **kwargs)
+
+    def mkdir_short(self, *args, **kwargs):  # noqa: ANN001, ANN202 - Path.mkdir's
+        short_names(self)
+        return real_mkdir(self, *args, **kwargs)
+
+    _case(work, f"name: {'n' * 200}\n" + CASE.replace("output: {file: results/toy.h5}\n", ""))
+    monkeypatch.setattr(builtins, "open", open_short)
+    monkeypatch.setattr(Path, "mkdir", mkdir_short)
+    result = invoke("run", "case.yaml", "--jobs", "1")
+    monkeypatch.undo()
+    _one_line(result, 2, "File name too long", "nothing was written")
+    assert sorted(p.name for p in work.rglob("*")) in (["case.yaml"],
+                                                      ["case.yaml", "results"])
+
+
 @pytest.mark.parametrize("path", ["results/" + "x" * 240 + ".h5",
                                   "/".join(["d" * 200] * 21) + "/x.h5",
                                   "results/" + "x" * 5000 + ".h5"])
