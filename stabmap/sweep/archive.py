@@ -61,11 +61,20 @@ def _npy(array: np.ndarray) -> bytes | None:
 
 
 def npz_bytes(values: Mapping[str, np.ndarray]) -> bytes | None:
-    """The bytes of an uncompressed ``.npz`` holding ``values`` (name -> array).
+    """The bytes of an uncompressed ``.npz`` holding ``values``.
 
-    ``numpy.load`` of them gives each array with its dtype, shape and values.
-    Returns None where ``numpy.savez`` must write the archive instead: an
-    object or structured array, or one past the 4 GiB a plain ZIP records.
+    Parameters
+    ----------
+    values
+        Member name -> array, in the order the members are written.
+
+    Returns
+    -------
+    bytes or None
+        The archive: ``numpy.load`` of it gives each array with its dtype,
+        shape and values (C order).  None where ``numpy.savez`` must write it
+        instead: an object or structured array, or an archive past the 4 GiB
+        a plain ZIP records.
     """
     pieces: list[bytes] = []
     central: list[bytes] = []
