@@ -181,6 +181,24 @@ def test_checkpoint_resume_reuses_exactly_the_saved_chunks(tmp_path: Path) -> No
         np.testing.assert_array_equal(values, resumed.variables[name])
 
 
+def test_chunks_numpy_savez_wrote_are_reused(tmp_path: Path) -> None:
+    # what stabmap wrote before sweep.archive (fb11d62 and earlier): an
+    # interrupted run of that version resumes in this one
+    case = _case()
+    output = tmp_path / "out.h5"
+    clean = Engine(case, jobs=1, chunk_size=3).run(output)
+    chunks = sorted(partial_directory(output).glob("chunk_*.npz"))
+    for chunk in chunks:
+        with np.load(chunk) as archive:
+            values = {name: archive[name] for name in archive.files}
+        with chunk.open("wb") as handle:
+            np.savez(handle, **values)
+    resumed = Engine(case, jobs=1, chunk_size=3).run(output, resume=True)
+    assert resumed.resumed_chunks == len(chunks) == 14
+    for name, values in clean.variables.items():
+        np.testing.assert_array_equal(values, resumed.variables[name])
+
+
 def _damage(chunk: Path, kind: str) -> None:
     data = chunk.read_bytes()
     if kind == "garbage":
