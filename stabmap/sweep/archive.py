@@ -1,13 +1,14 @@
-"""A chunk's arrays as the bytes of an uncompressed ``.npz``, built in memory.
+"""A chunk's arrays as an uncompressed ``.npz``, laid out in memory for one write.
 
 ``numpy.savez`` writes each member through :mod:`zipfile` with small writes
 and seeks back to patch its header: about 1 ms of interpreter work a chunk
 (a 750-point chunk of 8 arrays: 66 writes, 26 seeks), in the run's main
 thread while the workers compute, holding the GIL they need between kernel
-calls.  :func:`npz_bytes` builds the same kind of archive (ZIP, method
+calls.  :func:`npz_pieces` lays out the same kind of archive (ZIP, method
 *stored*, each member ``<name>.npy`` in numpy's format 1.0 with numpy's own
-header) as one ``bytes`` for one write.  It is read back by ``numpy.load``,
-which checks every member's CRC-32, so a damaged chunk is still detected.
+header) as a few pieces for one buffered write, the arrays' data uncopied.
+It is read back by ``numpy.load``, which checks every member's CRC-32, so a
+damaged chunk is still detected.
 
 The layout follows PKWARE's APPNOTE (4.3.7 local file header, 4.3.12
 central directory header, 4.3.16 end of central directory record).
@@ -42,26 +43,30 @@ def _npy_header(descr: str, shape: tuple[int, ...]) -> bytes:
     return buffer.getvalue()
 
 
-def _npy(array: np.ndarray) -> bytes | None:
-    """The ``.npy`` bytes of ``array``; None where numpy's writer must decide
-    (object arrays are pickled, structured dtypes described as lists, and a
-    header may not fit format 1.0)."""
+def _npy(array: np.ndarray) -> tuple[bytes, memoryview] | None:
+    """The ``.npy`` header of ``array`` and its data (a view, not a copy, where
+    the array is C-contiguous); None where numpy's writer must decide (object
+    arrays are pickled, structured dtypes described as lists, and a header
+    may not fit format 1.0)."""
     if array.dtype.hasobject:
         return None
     descr = np.lib.format.dtype_to_descr(array.dtype)
     if not isinstance(descr, str):
         return None
-    if not array.flags.c_contiguous:
-        array = array.copy(order="C")
     try:
         header = _npy_header(descr, array.shape)
     except ValueError:  # longer than format 1.0's 65,535 bytes
         return None
-    return header + array.tobytes()
+    # bytes of any dtype as one flat run (memoryview refuses datetimes, 0-d views)
+    data = np.ascontiguousarray(array).reshape(-1).view(np.uint8)
+    return header, memoryview(data)
 
 
-def npz_bytes(values: Mapping[str, np.ndarray]) -> bytes | None:
-    """The bytes of an uncompressed ``.npz`` holding ``values``.
+def npz_pieces(values: Mapping[str, np.ndarray]) -> list[bytes | memoryview] | None:
+    """An uncompressed ``.npz`` holding ``values``, as the pieces to write in order.
+
+    The arrays' data are views of them, not copies (as ``numpy.savez``
+    copies none), so a large chunk does not double the memory it takes.
 
     Parameters
     ----------
@@ -70,34 +75,35 @@ def npz_bytes(values: Mapping[str, np.ndarray]) -> bytes | None:
 
     Returns
     -------
-    bytes or None
-        The archive: ``numpy.load`` of it gives each array with its dtype,
-        shape and values (C order).  None where ``numpy.savez`` must write it
-        instead: an object or structured array, or an archive past the 4 GiB
-        a plain ZIP records.
+    list of bytes and memoryview, or None
+        The archive's bytes, in order: ``numpy.load`` of them joined gives
+        each array with its dtype, shape and values (C order).  None where
+        ``numpy.savez`` must write it instead: an object or structured array,
+        or an archive past the 4 GiB a plain ZIP records.
     """
-    pieces: list[bytes] = []
+    pieces: list[bytes | memoryview] = []
     central: list[bytes] = []
     offset = 0
     for name, value in values.items():
-        data = _npy(np.asanyarray(value))
-        if data is None:
+        npy = _npy(np.asanyarray(value))
+        if npy is None:
             return None
+        header, data = npy
         member = f"{name}.npy".encode()
-        crc = zlib.crc32(data)
-        size = len(data)
+        crc = zlib.crc32(data, zlib.crc32(header))
+        size = len(header) + data.nbytes
         if size >= _LIMIT or offset >= _LIMIT:
             return None
         flags = 0x800 if not member.isascii() else 0  # names in UTF-8
         pieces += [_LOCAL_HEADER.pack(0x04034B50, _VERSION, flags, 0, 0, _DOS_DATE, crc, size,
-                                      size, len(member), 0), member, data]
-        central += [_CENTRAL_HEADER.pack(0x02014B50, _MADE_BY, _VERSION, flags, 0, 0,
-                                         _DOS_DATE, crc, size, size, len(member), 0, 0, 0, 0,
-                                         _EXTERNAL_ATTRIBUTES, offset), member]
+                                      size, len(member), 0) + member + header, data]
+        central.append(_CENTRAL_HEADER.pack(0x02014B50, _MADE_BY, _VERSION, flags, 0, 0,
+                                            _DOS_DATE, crc, size, size, len(member), 0, 0, 0,
+                                            0, _EXTERNAL_ATTRIBUTES, offset) + member)
         offset += _LOCAL_HEADER.size + len(member) + size
     directory = b"".join(central)
     if offset >= _LIMIT or len(values) > 0xFFFF:
         return None
     end = _END_OF_CENTRAL_DIRECTORY.pack(0x06054B50, 0, 0, len(values), len(values),
                                          len(directory), offset, 0)
-    return b"".join(pieces) + directory + end
+    return [*pieces, directory + end]

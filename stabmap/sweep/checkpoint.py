@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from stabmap.errors import CaseError
-from stabmap.sweep.archive import npz_bytes
+from stabmap.sweep.archive import npz_pieces
 
 
 def partial_directory(output: Path) -> Path:
@@ -242,13 +242,13 @@ class Checkpoint:
         # No fsync: rename is atomic against a killed process, which is the
         # promise; after a machine crash a damaged chunk fails to load and is
         # recomputed.  fsync per chunk cost ~20 % of a fast map's wall time.
-        data = npz_bytes(values)  # one write: see stabmap.sweep.archive
+        pieces = npz_pieces(values)  # one buffered write: see stabmap.sweep.archive
         try:
             with open(temporary, "wb") as handle:
-                if data is None:
+                if pieces is None:
                     np.savez(handle, **values)  # type: ignore[arg-type]
                 else:
-                    handle.write(data)
+                    handle.writelines(pieces)
             os.replace(temporary, final)
         finally:  # a full disk leaves no partial temporary behind
             temporary.unlink(missing_ok=True)

@@ -8,7 +8,12 @@ import zipfile
 import numpy as np
 import pytest
 
-from stabmap.sweep.archive import npz_bytes
+from stabmap.sweep.archive import npz_pieces
+
+
+def npz_bytes(values: dict[str, np.ndarray]) -> bytes | None:
+    pieces = npz_pieces(values)
+    return None if pieces is None else b"".join(pieces)
 
 RNG = np.random.default_rng(7)
 VALUES = {
@@ -25,6 +30,9 @@ VALUES = {
     "fortran": np.asfortranarray(RNG.standard_normal((6, 4))),
     "strided": RNG.standard_normal(40)[::3],
     "special": np.array([np.nan, np.inf, -np.inf, -0.0, 5e-324]),
+    "when": np.array(["2026-12-17T23:00", "NaT"], dtype="datetime64[s]"),
+    "label": np.array(["σ", "ab"]),
+    "half": np.arange(3, dtype=np.float16),
 }
 
 
@@ -80,3 +88,12 @@ def test_what_numpy_must_write_is_left_to_it(value: np.ndarray) -> None:
 def test_no_arrays_is_an_empty_archive() -> None:
     with np.load(io.BytesIO(npz_bytes({})), allow_pickle=False) as archive:
         assert archive.files == []
+
+
+def test_the_arrays_data_are_written_from_the_arrays_themselves() -> None:
+    # a large chunk is not copied to be written (numpy.savez copies none either)
+    growth_rate = np.arange(100_000.0)
+    pieces = npz_pieces({"growth_rate": growth_rate})
+    assert any(isinstance(piece, memoryview)
+               and np.shares_memory(np.frombuffer(piece, dtype=np.uint8), growth_rate)
+               for piece in pieces)
