@@ -27,7 +27,7 @@ import numpy as np
 _LOCAL_HEADER = struct.Struct("<IHHHHHIIIHH")
 _CENTRAL_HEADER = struct.Struct("<IHHHHHHIIIHHHHHII")
 _END_OF_CENTRAL_DIRECTORY = struct.Struct("<IHHHHIIH")
-_VERSION = 20  # 2.0: what a stored member without ZIP64 needs
+_VERSION = 20  # 2.0, what zipfile records for a member without ZIP64
 _DOS_DATE = (0 << 9) | (1 << 5) | 1  # 1980-01-01, the format's first day; time 00:00
 _EXTERNAL_ATTRIBUTES = 0o100600 << 16  # a regular file, rw------- (as made on Unix)
 _MADE_BY = (3 << 8) | _VERSION  # Unix
