@@ -737,6 +737,49 @@ def reopen_closed_streams() -> None:
             setattr(sys, name, open(os.devnull, mode, encoding="utf-8"))
 
 
+# mallopt's parameters (glibc's malloc.h)
+_M_TRIM_THRESHOLD, _M_MMAP_THRESHOLD = -1, -3
+# glibc's largest: a block up to this comes from the heap, where a free keeps it
+LARGEST_HEAP_BLOCK = 32 << 20
+# free memory at the top of a heap kept for the next chunk, not given back
+KEPT_FREE_BYTES = 64 << 20
+
+
+def _glibc() -> bool:
+    """Whether this process's C library is glibc (``mallopt`` as below)."""
+    try:
+        return (os.confstr("CS_GNU_LIBC_VERSION") or "").startswith("glibc")
+    except (AttributeError, ValueError, OSError):  # not a GNU system
+        return False
+
+
+def keep_freed_memory() -> bool:
+    """Fix glibc's malloc thresholds for this process; True where it was done.
+
+    A chart's threads allocate and free the same few megabytes for every
+    chunk.  glibc's thresholds follow the largest block freed (a 0.3 MB
+    array: a heap top over 0.6 MB given back), so every chunk touched its
+    memory afresh: 190,000 page faults and 0.7 s of system time in a
+    1,000,000-point chart, 8-10 % of its run (docs/performance.md, "Freed
+    memory kept").  Fixed at :data:`LARGEST_HEAP_BLOCK` and
+    :data:`KEPT_FREE_BYTES`, the memory is reused; the peak stays as it was
+    (1-10 % more resident memory measured).  For the console process only: the
+    Python API leaves a host program's malloc as it is.  A ``glibc.malloc``
+    setting in ``GLIBC_TUNABLES`` is the user's choice and wins.  Where the C
+    library is not glibc nothing is changed.
+    """
+    if not _glibc() or "glibc.malloc." in os.environ.get("GLIBC_TUNABLES", ""):
+        return False
+    import ctypes
+
+    mallopt = ctypes.CDLL(None).mallopt
+    mallopt.argtypes, mallopt.restype = [ctypes.c_int, ctypes.c_int], ctypes.c_int
+    # mallopt returns 1 on success; the mmap threshold first (the trim
+    # threshold alone would also stop the mmap threshold's growth at 128 kB)
+    return bool(mallopt(_M_MMAP_THRESHOLD, LARGEST_HEAP_BLOCK)
+                and mallopt(_M_TRIM_THRESHOLD, KEPT_FREE_BYTES))
+
+
 def main() -> None:
     """The ``stabmap`` command: a plain ``run`` here, everything else by typer.
 
@@ -752,6 +795,7 @@ def main() -> None:
     # starts as its plain spelling (``--jobs 1``) does.  A value in the
     # environment wins.
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+    keep_freed_memory()  # before the imports allocate
     reopen_closed_streams()
     options = None if completion_requested() else parse_run(sys.argv[1:])
     if options is None:
