@@ -10,7 +10,10 @@ and says so).  Each ``REPEAT`` times in alternation; the minimum is kept.
 Printed per run: wall time, CPU time of the process and its workers
 (``getrusage`` of the children: the machine is shared, wall clock is only a
 guide), microseconds per grid point per core, and the ratios to the
-baselines measured in the same run.  Then: the grid evaluation alone per
+baselines measured in the same run; per chart its 2-job speed-up, beside
+the best a second core could give with the one-point run's start-up serial.
+A 1,000,000-point chart, where the compute outweighs the start-up, runs with
+this tree only.  Then: the grid evaluation alone per
 point (2048 random Fig. 7 points, one core, in subprocesses alternating with
 the numba baseline; here on both routes, C kernel and numpy), against a naive
 per-point ``solve_ivp`` monodromy, with the largest difference in Z; the
@@ -71,6 +74,11 @@ CHART_12K = {
     "solver": {"method": "floquet", "edge_tolerance": 1e-8},
 }
 
+# the 12k chart's ranges at 500 x 2000: the start-up is 3-5 % of its run
+CHART_1M = dict(CHART_12K, name="chart_1m", sweep={
+    "thrust": {"start": 0.5, "stop": 26.5, "num": 500},
+    "forcing_frequency": {"start": 0.05, "stop": 7.0, "num": 2000}})
+
 
 def _fig7(loci_order: int) -> dict:
     case = yaml.safe_load((ROOT / "configs" / "beal_fig7.yaml").read_text())
@@ -107,9 +115,10 @@ def _run(case_file: Path, jobs: int, output: Path, tree: Path | None,
     return wall, cpu
 
 
-def start_up(directory: Path, baselines: dict[str, Path]) -> None:
+def start_up(directory: Path, baselines: dict[str, Path]) -> float:
     """A one-point chart: interpreter, imports, validation, loading the kernel,
-    writing the file; what every run pays before (and after) its grid."""
+    writing the file; what every run pays before (and after) its grid.
+    Returns this tree's wall time (minimum)."""
     case = dict(CHART_12K, name="one_point",
                 sweep={"thrust": {"values": [10.0]}, "forcing_frequency": {"values": [1.0]}})
     case_file = directory / "one_point.yaml"
@@ -125,12 +134,18 @@ def start_up(directory: Path, baselines: dict[str, Path]) -> None:
         line += (f"{label} wall {min(v[0] for v in values):.2f} s, "
                  f"CPU {min(v[1] for v in values):.2f} s; ")
     print(line.rstrip("; "))
+    return min(v[0] for v in runs["this tree"])
 
 
-def whole_runs(directory: Path, baselines: dict[str, Path]) -> None:
-    charts = [("12,000-point chart", CHART_12K), ("Fig. 7, loci_order 1", _fig7(1)),
-              ("Fig. 7, shipped loci_order 2", _fig7(2))]
-    for label, case in charts:
+def whole_runs(directory: Path, baselines: dict[str, Path], start: float) -> None:
+    """Each chart at jobs 1 and 2, against the baselines; the 1,000,000-point
+    chart (where the compute outweighs the start-up ``start``) with this tree
+    only: the previous release would take minutes."""
+    charts = [("12,000-point chart", CHART_12K, baselines),
+              ("Fig. 7, loci_order 1", _fig7(1), baselines),
+              ("Fig. 7, shipped loci_order 2", _fig7(2), baselines),
+              ("1,000,000-point chart", CHART_1M, {})]
+    for label, case, trees in charts:
         case_file = directory / f"{case['name']}.yaml"
         case_file.write_text(yaml.safe_dump(case))
         size = int(np.prod([axis["num"] for axis in case["sweep"].values()]))
@@ -138,22 +153,25 @@ def whole_runs(directory: Path, baselines: dict[str, Path]) -> None:
         ours: dict[int, tuple[float, float]] = {}
         for jobs in (1, 2):
             runs: dict[str, list[tuple[float, float]]] = {"this tree": []}
-            runs.update({name: [] for name in baselines})
+            runs.update({name: [] for name in trees})
             for _ in range(REPEAT):
                 runs["this tree"].append(_run(case_file, jobs, directory / "ours.h5", None))
-                for name, tree in baselines.items():
+                for name, tree in trees.items():
                     runs[name].append(_run(case_file, jobs, directory / "base.h5", tree))
             wall = min(r[0] for r in runs["this tree"])
             cpu = min(r[1] for r in runs["this tree"])
             ours[jobs] = (wall, cpu)
             print(f"  jobs {jobs}: wall {wall:.2f} s ({wall * jobs / size * 1e6:.0f} us per "
                   f"point per core), CPU {cpu:.2f} s ({cpu / size * 1e6:.0f} us per point)")
-            for name in baselines:
+            for name in trees:
                 base_wall = min(r[0] for r in runs[name])
                 base_cpu = min(r[1] for r in runs[name])
                 print(f"    {name}: wall {base_wall:.2f} s, CPU {base_cpu:.2f} s: this tree "
                       f"x{base_wall / wall:.1f} wall, x{base_cpu / cpu:.1f} CPU")
-        print(f"  2-job speed-up (wall, noisy under load): x{ours[1][0] / ours[2][0]:.2f}")
+        # the start-up is serial: no second core can do better than halve the rest
+        bound = ours[1][0] / (start + max(ours[1][0] - start, 0.0) / 2)
+        print(f"  2-job speed-up (wall, noisy under load): x{ours[1][0] / ours[2][0]:.2f}; "
+              f"a perfect halving of all but the {start:.2f} s start-up: x{bound:.2f}")
 
 
 def _points(count: int, seed: int = 0) -> dict[str, np.ndarray]:
@@ -571,9 +589,9 @@ def main() -> None:
             main_tree = _baseline_tree(directory, MAIN_REF, "main") if MAIN_REF else None
             if main_tree is not None:
                 baselines[f"main ({MAIN_REF}, C kernel)"] = main_tree
-            start_up(directory, baselines)
+            start = start_up(directory, baselines)
             machine_ceiling(3 * REPEAT)  # what any 2-job speed-up below is bounded by
-            whole_runs(directory, baselines)
+            whole_runs(directory, baselines, start)
             split(directory)
             grid_stage(directory)
         edges_split(directory)
