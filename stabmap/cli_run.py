@@ -772,7 +772,10 @@ def keep_freed_memory() -> bool:
         return False
     import ctypes
 
-    mallopt = ctypes.CDLL(None).mallopt
+    try:
+        mallopt = ctypes.CDLL(None).mallopt
+    except (OSError, AttributeError):  # no symbol table to search: run as it is
+        return False
     mallopt.argtypes, mallopt.restype = [ctypes.c_int, ctypes.c_int], ctypes.c_int
     # mallopt returns 1 on success; the mmap threshold first (the trim
     # threshold alone would also stop the mmap threshold's growth at 128 kB)

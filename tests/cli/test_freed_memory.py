@@ -71,6 +71,19 @@ def test_elsewhere_nothing_is_changed(monkeypatch: pytest.MonkeyPatch) -> None:
     assert cli_run.keep_freed_memory() is False
 
 
+@pytest.mark.skipif(not GLIBC, reason="a glibc malloc policy")
+def test_without_the_c_library_s_symbols_the_run_goes_on(monkeypatch: pytest.MonkeyPatch
+                                                         ) -> None:
+    import ctypes
+
+    def refuse(name: object) -> None:
+        raise OSError("dlopen: no symbol table")
+
+    monkeypatch.setenv("GLIBC_TUNABLES", "")
+    monkeypatch.setattr(ctypes, "CDLL", refuse)
+    assert cli_run.keep_freed_memory() is False
+
+
 def test_the_console_sets_it_before_choosing_a_route(monkeypatch: pytest.MonkeyPatch,
                                                      capsys: pytest.CaptureFixture[str]
                                                      ) -> None:
