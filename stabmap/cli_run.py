@@ -760,10 +760,10 @@ def keep_freed_memory() -> bool:
     chunk.  glibc's thresholds follow the largest block freed (a 0.3 MB
     array: a heap top over 0.6 MB given back), so every chunk touched its
     memory afresh: 190,000 page faults and 0.7 s of system time in a
-    1,000,000-point chart, 8-10 % of its run (docs/performance.md, "Freed
+    1,000,000-point chart, 10 % of its run (docs/performance.md, "Freed
     memory kept").  Fixed at :data:`LARGEST_HEAP_BLOCK` and
-    :data:`KEPT_FREE_BYTES`, the memory is reused; the peak stays as it was
-    (1-10 % more resident memory measured).  For the console process only: the
+    :data:`KEPT_FREE_BYTES`, the memory is reused; what a heap keeps free
+    made the peak resident memory 1-10 % higher.  For the console process only: the
     Python API leaves a host program's malloc as it is.  A ``glibc.malloc``
     setting in ``GLIBC_TUNABLES`` is the user's choice and wins.  Where the C
     library is not glibc nothing is changed.
