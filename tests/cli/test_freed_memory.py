@@ -13,7 +13,10 @@ from __future__ import annotations
 import os
 import subprocess
 import sys
+from pathlib import Path
 
+import h5py
+import numpy as np
 import pytest
 
 from stabmap import cli_run
@@ -36,6 +39,20 @@ before = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
 for _ in range(29):
     round_()
 print(kept, resource.getrusage(resource.RUSAGE_SELF).ru_minflt - before)
+"""
+
+
+# a chart with edges, loci and probe rounds on both threads
+CHART = """\
+model: beam-thrust
+analysis: pulsating
+parameters: {modes: 2, control_gain: 1.0, sensor_station: 0.5, thrust_ratio: 0.1,
+             longitudinal_frequency: 100.0}
+sweep:
+  thrust: {start: 0.5, stop: 26.5, num: 12}
+  forcing_frequency: {start: 0.05, stop: 7.0, num: 80}
+solver: {method: floquet, edge_tolerance: 1.0e-8}
+output: {file: chart.h5}
 """
 
 
@@ -94,3 +111,27 @@ def test_the_console_sets_it_before_choosing_a_route(monkeypatch: pytest.MonkeyP
         cli_run.main()
     assert calls == [True]
     assert capsys.readouterr().out.strip()
+
+
+@pytest.mark.skipif(not GLIBC, reason="a glibc malloc policy")
+def test_reused_memory_gives_the_bits_of_fresh_memory(tmp_path: Path) -> None:
+    # reused blocks hold old values where fresh pages held zeros: an array
+    # read before it is written would show here
+    (tmp_path / "chart.yaml").write_text(CHART)
+    outputs = {}
+    for label, tunables in (("kept", ""), ("default", "glibc.malloc.tcache_count=7")):
+        output = tmp_path / f"{label}.h5"
+        subprocess.run([sys.executable, "-m", "stabmap", "run", "chart.yaml", "-o",
+                        str(output), "--jobs", "2", "--no-plot", "--quiet"],
+                       cwd=tmp_path, check=True, env={**os.environ, "GLIBC_TUNABLES": tunables})
+        with h5py.File(output) as handle:
+            outputs[label] = {name: handle[name][()] for name in handle
+                              if isinstance(handle[name], h5py.Dataset)}
+    assert outputs["kept"].keys() == outputs["default"].keys()
+    assert "unstable_lo" in outputs["kept"]
+    for name, values in outputs["kept"].items():
+        other = outputs["default"][name]
+        if values.dtype.kind == "f":
+            assert np.array_equal(values, other, equal_nan=True), name
+        else:
+            assert np.array_equal(values, other), name
