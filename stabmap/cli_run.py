@@ -739,10 +739,15 @@ def reopen_closed_streams() -> None:
 
 # mallopt's parameters (glibc's malloc.h)
 _M_TRIM_THRESHOLD, _M_MMAP_THRESHOLD = -1, -3
-# glibc's largest: a block up to this comes from the heap, where a free keeps it
+# a block up to this comes from the heap, where a free keeps it (glibc's
+# largest on 64-bit; a 32-bit glibc refuses it, and nothing is changed)
 LARGEST_HEAP_BLOCK = 32 << 20
-# free memory at the top of a heap kept for the next chunk, not given back
+# free memory at the top of a heap (each thread's arena has one) kept for the
+# next chunk, not given back
 KEPT_FREE_BYTES = 64 << 20
+# glibc's own variables for what keep_freed_memory sets: a user's choice
+MALLOC_VARIABLES = ("MALLOC_TRIM_THRESHOLD_", "MALLOC_MMAP_THRESHOLD_", "MALLOC_TOP_PAD_",
+                    "MALLOC_MMAP_MAX_")
 
 
 def _glibc() -> bool:
@@ -754,7 +759,7 @@ def _glibc() -> bool:
 
 
 def keep_freed_memory() -> bool:
-    """Fix glibc's malloc thresholds for this process; True where it was done.
+    """Fix glibc's malloc thresholds for this process; True where glibc took them.
 
     A chart's threads allocate and free the same few megabytes for every
     chunk.  glibc's thresholds follow the largest block freed (a 0.3 MB
@@ -762,19 +767,22 @@ def keep_freed_memory() -> bool:
     memory afresh: 190,000 page faults and 0.7 s of system time in a
     1,000,000-point chart, 10 % of its run (docs/performance.md, "Freed
     memory kept").  Fixed at :data:`LARGEST_HEAP_BLOCK` and
-    :data:`KEPT_FREE_BYTES`, the memory is reused; what a heap keeps free
-    made the peak resident memory 1-10 % higher.  For the console process only: the
-    Python API leaves a host program's malloc as it is.  A ``glibc.malloc``
-    setting in ``GLIBC_TUNABLES`` is the user's choice and wins.  Where the C
-    library is not glibc nothing is changed.
+    :data:`KEPT_FREE_BYTES`, the memory is reused; what the heaps keep free
+    made the peak resident memory 1-10 % higher (jobs 1 and 2).  For the
+    console process only: the Python API leaves a host program's malloc as
+    it is.  A ``glibc.malloc`` setting in ``GLIBC_TUNABLES`` or one of
+    :data:`MALLOC_VARIABLES` is the user's choice and wins.  Where the C
+    library is not glibc, or Python has no ctypes, nothing is changed; a
+    malloc preloaded in glibc's place (jemalloc, tcmalloc) ignores them.
     """
-    if not _glibc() or "glibc.malloc." in os.environ.get("GLIBC_TUNABLES", ""):
+    if (not _glibc() or "glibc.malloc." in os.environ.get("GLIBC_TUNABLES", "")
+            or any(name in os.environ for name in MALLOC_VARIABLES)):
         return False
-    import ctypes
-
     try:
+        import ctypes
+
         mallopt = ctypes.CDLL(None).mallopt
-    except (OSError, AttributeError):  # no symbol table to search: run as it is
+    except (ImportError, OSError, AttributeError):  # no ctypes or no symbols: as it is
         return False
     mallopt.argtypes, mallopt.restype = [ctypes.c_int, ctypes.c_int], ctypes.c_int
     # mallopt returns 1 on success; the mmap threshold first (the trim
@@ -798,9 +806,11 @@ def main() -> None:
     # starts as its plain spelling (``--jobs 1``) does.  A value in the
     # environment wins.
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
-    keep_freed_memory()  # before the imports allocate
+    completing = completion_requested()
+    if not completing:  # a shell's TAB computes nothing
+        keep_freed_memory()  # before the imports allocate
     reopen_closed_streams()
-    options = None if completion_requested() else parse_run(sys.argv[1:])
+    options = None if completing else parse_run(sys.argv[1:])
     if options is None:
         from stabmap.cli import app
 

@@ -11,6 +11,7 @@ the console process; the Python API leaves a host program's malloc alone.
 from __future__ import annotations
 
 import os
+import struct
 import subprocess
 import sys
 from pathlib import Path
@@ -21,8 +22,16 @@ import pytest
 
 from stabmap import cli_run
 
-GLIBC = hasattr(os, "confstr") and "glibc" in (
-    os.confstr("CS_GNU_LIBC_VERSION") if "CS_GNU_LIBC_VERSION" in os.confstr_names else "")
+# 32-bit glibc refuses a 32 MiB heap block: the policy is then not set
+GLIBC = cli_run._glibc() and struct.calcsize("P") == 8
+glibc_only = pytest.mark.skipif(not GLIBC, reason="a 64-bit glibc malloc policy")
+
+
+def _environment(**settings: str) -> dict[str, str]:
+    """This environment without the user's malloc settings, plus ``settings``."""
+    kept = {name: value for name, value in os.environ.items()
+            if not name.startswith("MALLOC_") and name != "GLIBC_TUNABLES"}
+    return {**kept, **settings}
 
 # per round: twelve 320 kB arrays touched, then all freed (a chunk's pattern);
 # prints the page faults of rounds 2-30, after the first round's own
@@ -56,29 +65,34 @@ output: {file: chart.h5}
 """
 
 
-def _churn(mode: str, environment: dict[str, str] | None = None) -> tuple[str, int]:
+def _churn(mode: str, **settings: str) -> tuple[str, int]:
     done = subprocess.run([sys.executable, "-c", CHURN, mode], capture_output=True,
-                          text=True, check=True,
-                          env={**os.environ, **(environment or {})})
+                          text=True, check=True, env=_environment(**settings))
     kept, faults = done.stdout.split()
     return kept, int(faults)
 
 
-@pytest.mark.skipif(not GLIBC, reason="a glibc malloc policy")
+@glibc_only
 def test_freed_chunk_memory_is_reused_not_touched_afresh() -> None:
-    environment = {"GLIBC_TUNABLES": ""}
-    _, default_faults = _churn("default", environment)
-    kept, kept_faults = _churn("kept", environment)
+    _, default_faults = _churn("default")
+    kept, kept_faults = _churn("kept")
     assert kept == "True"
     # 29 rounds x 12 arrays x 79 pages when the top of the heap is given back
     assert default_faults > 10_000, f"the default policy churned less: {default_faults}"
     assert kept_faults < default_faults / 20, (kept_faults, default_faults)
 
 
-@pytest.mark.skipif(not GLIBC, reason="a glibc malloc policy")
-def test_a_malloc_setting_in_the_environment_wins() -> None:
-    # tcache_count=7 is glibc's own default: only the choice is the user's
-    kept, faults = _churn("kept", {"GLIBC_TUNABLES": "glibc.malloc.tcache_count=7"})
+@glibc_only
+@pytest.mark.parametrize("setting", [
+    # glibc's own default values: only the choice is the user's
+    {"GLIBC_TUNABLES": "glibc.malloc.tcache_count=7"},
+    {"MALLOC_TRIM_THRESHOLD_": "131072"},
+    {"MALLOC_MMAP_THRESHOLD_": "131072"},
+    {"MALLOC_TOP_PAD_": "131072"},
+    {"MALLOC_MMAP_MAX_": "65536"},
+], ids=lambda setting: next(iter(setting)))
+def test_a_malloc_setting_in_the_environment_wins(setting: dict[str, str]) -> None:
+    kept, faults = _churn("kept", **setting)
     assert kept == "False"
     assert faults > 10_000
 
@@ -88,7 +102,12 @@ def test_elsewhere_nothing_is_changed(monkeypatch: pytest.MonkeyPatch) -> None:
     assert cli_run.keep_freed_memory() is False
 
 
-@pytest.mark.skipif(not GLIBC, reason="a glibc malloc policy")
+def _without_malloc_settings(monkeypatch: pytest.MonkeyPatch) -> None:
+    for name in (*cli_run.MALLOC_VARIABLES, "GLIBC_TUNABLES"):
+        monkeypatch.delenv(name, raising=False)
+    monkeypatch.setattr(cli_run, "_glibc", lambda: True)
+
+
 def test_without_the_c_library_s_symbols_the_run_goes_on(monkeypatch: pytest.MonkeyPatch
                                                          ) -> None:
     import ctypes
@@ -96,8 +115,14 @@ def test_without_the_c_library_s_symbols_the_run_goes_on(monkeypatch: pytest.Mon
     def refuse(name: object) -> None:
         raise OSError("dlopen: no symbol table")
 
-    monkeypatch.setenv("GLIBC_TUNABLES", "")
+    _without_malloc_settings(monkeypatch)
     monkeypatch.setattr(ctypes, "CDLL", refuse)
+    assert cli_run.keep_freed_memory() is False
+
+
+def test_a_python_without_ctypes_runs_as_it_is(monkeypatch: pytest.MonkeyPatch) -> None:
+    _without_malloc_settings(monkeypatch)
+    monkeypatch.setitem(sys.modules, "ctypes", None)  # import ctypes: ImportError
     assert cli_run.keep_freed_memory() is False
 
 
@@ -113,17 +138,33 @@ def test_the_console_sets_it_before_choosing_a_route(monkeypatch: pytest.MonkeyP
     assert capsys.readouterr().out.strip()
 
 
-@pytest.mark.skipif(not GLIBC, reason="a glibc malloc policy")
+def test_a_shell_completion_request_leaves_malloc_alone(monkeypatch: pytest.MonkeyPatch
+                                                        ) -> None:
+    calls: list[bool] = []
+    monkeypatch.setattr(cli_run, "keep_freed_memory", lambda: calls.append(True) or True)
+    monkeypatch.setenv("_STABMAP_COMPLETE", "complete_bash")
+    monkeypatch.setenv("COMP_WORDS", "stabmap ")
+    monkeypatch.setenv("COMP_CWORD", "1")
+    monkeypatch.setattr(sys, "argv", ["stabmap"])
+    with pytest.raises(SystemExit):
+        cli_run.main()
+    assert calls == []
+
+
+@glibc_only
 def test_reused_memory_gives_the_bits_of_fresh_memory(tmp_path: Path) -> None:
-    # reused blocks hold old values where fresh pages held zeros: an array
-    # read before it is written would show here
+    # reused blocks hold old values where fresh pages held zeros; with the
+    # thresholds kept, every block is also handed out filled with 0x5a
+    # (MALLOC_PERTURB_=165, a debugging setting the policy leaves on): an
+    # array read before it is written gives other bits than the default's
     (tmp_path / "chart.yaml").write_text(CHART)
     outputs = {}
-    for label, tunables in (("kept", ""), ("default", "glibc.malloc.tcache_count=7")):
+    for label, settings in (("kept", {"MALLOC_PERTURB_": "165"}),
+                            ("default", {"GLIBC_TUNABLES": "glibc.malloc.tcache_count=7"})):
         output = tmp_path / f"{label}.h5"
         subprocess.run([sys.executable, "-m", "stabmap", "run", "chart.yaml", "-o",
                         str(output), "--jobs", "2", "--no-plot", "--quiet"],
-                       cwd=tmp_path, check=True, env={**os.environ, "GLIBC_TUNABLES": tunables})
+                       cwd=tmp_path, check=True, env=_environment(**settings))
         with h5py.File(output) as handle:
             outputs[label] = {name: handle[name][()] for name in handle
                               if isinstance(handle[name], h5py.Dataset)}
