@@ -171,7 +171,8 @@ def whole_runs(directory: Path, baselines: dict[str, Path], start: float) -> Non
         # the start-up is serial: no second core can do better than halve the rest
         bound = ours[1][0] / (start + max(ours[1][0] - start, 0.0) / 2)
         print(f"  2-job speed-up (wall, noisy under load): x{ours[1][0] / ours[2][0]:.2f}; "
-              f"a perfect halving of all but the {start:.2f} s start-up: x{bound:.2f}")
+              f"upper bound, a perfect halving of all but the {start:.2f} s start-up: "
+              f"x{bound:.2f}")
 
 
 def _points(count: int, seed: int = 0) -> dict[str, np.ndarray]:
