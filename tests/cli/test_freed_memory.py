@@ -4,8 +4,9 @@ A chart's threads allocate and free the same few megabytes per chunk.  With
 glibc's dynamic thresholds each free gave the top of the heap back to the
 system and the next chunk touched it afresh: 190,000 page faults, 0.7 s of
 system time, in a 1,000,000-point chart (docs/performance.md, "Freed memory
-kept").  :func:`stabmap.cli_run.keep_freed_memory` fixes both thresholds in
-the console process; the Python API leaves a host program's malloc alone.
+kept").  :func:`stabmap.memory.keep_freed_memory` fixes both thresholds in
+the console process (:func:`stabmap.cli_run.main`); the Python API leaves a
+host program's malloc alone.
 """
 
 from __future__ import annotations
@@ -20,10 +21,10 @@ import h5py
 import numpy as np
 import pytest
 
-from stabmap import cli_run
+from stabmap import cli_run, memory
 
 # 32-bit glibc refuses a 32 MiB heap block: the policy is then not set
-GLIBC = cli_run._glibc() and struct.calcsize("P") == 8
+GLIBC = memory._glibc() and struct.calcsize("P") == 8
 glibc_only = pytest.mark.skipif(not GLIBC, reason="a 64-bit glibc malloc policy")
 
 
@@ -33,12 +34,13 @@ def _environment(**settings: str) -> dict[str, str]:
             if not name.startswith("MALLOC_") and name != "GLIBC_TUNABLES"}
     return {**kept, **settings}
 
+
 # per round: twelve 320 kB arrays touched, then all freed (a chunk's pattern);
 # prints the page faults of rounds 2-30, after the first round's own
 CHURN = """
 import resource, sys
-from stabmap import cli_run
-kept = cli_run.keep_freed_memory() if sys.argv[1] == "kept" else None
+from stabmap import memory
+kept = memory.keep_freed_memory() if sys.argv[1] == "kept" else None
 import numpy as np
 def round_():
     arrays = [np.ones(40_000) for _ in range(12)]
@@ -98,14 +100,14 @@ def test_a_malloc_setting_in_the_environment_wins(setting: dict[str, str]) -> No
 
 
 def test_elsewhere_nothing_is_changed(monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setattr(cli_run, "_glibc", lambda: False)
-    assert cli_run.keep_freed_memory() is False
+    monkeypatch.setattr(memory, "_glibc", lambda: False)
+    assert memory.keep_freed_memory() is False
 
 
 def _without_malloc_settings(monkeypatch: pytest.MonkeyPatch) -> None:
-    for name in (*cli_run.MALLOC_VARIABLES, "GLIBC_TUNABLES"):
+    for name in (*memory.MALLOC_VARIABLES, "GLIBC_TUNABLES"):
         monkeypatch.delenv(name, raising=False)
-    monkeypatch.setattr(cli_run, "_glibc", lambda: True)
+    monkeypatch.setattr(memory, "_glibc", lambda: True)
 
 
 def test_without_the_c_library_s_symbols_the_run_goes_on(monkeypatch: pytest.MonkeyPatch
@@ -117,13 +119,13 @@ def test_without_the_c_library_s_symbols_the_run_goes_on(monkeypatch: pytest.Mon
 
     _without_malloc_settings(monkeypatch)
     monkeypatch.setattr(ctypes, "CDLL", refuse)
-    assert cli_run.keep_freed_memory() is False
+    assert memory.keep_freed_memory() is False
 
 
 def test_a_python_without_ctypes_runs_as_it_is(monkeypatch: pytest.MonkeyPatch) -> None:
     _without_malloc_settings(monkeypatch)
     monkeypatch.setitem(sys.modules, "ctypes", None)  # import ctypes: ImportError
-    assert cli_run.keep_freed_memory() is False
+    assert memory.keep_freed_memory() is False
 
 
 def test_the_console_sets_it_before_choosing_a_route(monkeypatch: pytest.MonkeyPatch,
@@ -158,21 +160,13 @@ def test_reused_memory_gives_the_bits_of_fresh_memory(tmp_path: Path) -> None:
     # (MALLOC_PERTURB_=165, a debugging setting the policy leaves on): an
     # array read before it is written gives other bits than the default's
     (tmp_path / "chart.yaml").write_text(CHART)
-    outputs = {}
     for label, settings in (("kept", {"MALLOC_PERTURB_": "165"}),
                             ("default", {"GLIBC_TUNABLES": "glibc.malloc.tcache_count=7"})):
-        output = tmp_path / f"{label}.h5"
         subprocess.run([sys.executable, "-m", "stabmap", "run", "chart.yaml", "-o",
-                        str(output), "--jobs", "2", "--no-plot", "--quiet"],
+                        f"{label}.h5", "--jobs", "2", "--no-plot", "--quiet"],
                        cwd=tmp_path, check=True, env=_environment(**settings))
-        with h5py.File(output) as handle:
-            outputs[label] = {name: handle[name][()] for name in handle
-                              if isinstance(handle[name], h5py.Dataset)}
-    assert outputs["kept"].keys() == outputs["default"].keys()
-    assert "unstable_lo" in outputs["kept"]
-    for name, values in outputs["kept"].items():
-        other = outputs["default"][name]
-        if values.dtype.kind == "f":
-            assert np.array_equal(values, other, equal_nan=True), name
-        else:
-            assert np.array_equal(values, other), name
+    with h5py.File(tmp_path / "kept.h5") as kept, h5py.File(tmp_path / "default.h5") as default:
+        assert sorted(kept) == sorted(default)
+        assert "unstable_lo" in kept
+        for name in kept:  # NaN where NaN: assert_array_equal
+            np.testing.assert_array_equal(kept[name][()], default[name][()], name)
