@@ -21,6 +21,7 @@ import copy
 import math
 import os
 import shutil
+import stat
 import tempfile
 from collections.abc import Callable, Iterator, Mapping
 from pathlib import Path
@@ -30,6 +31,7 @@ import numpy as np
 import yaml
 
 from stabmap.errors import CaseError, ResultError
+from stabmap.paths import refuse_non_directory_parents
 
 if TYPE_CHECKING:
     import xarray
@@ -135,22 +137,66 @@ def _warned(case: Case, strict: bool) -> Case:
     return case
 
 
+LOCK_MARK = "stabmap: a run holds this lock while it writes the file beside it\n"
+"""What a lock file stabmap made holds: a file of another content at the lock's
+path is not stabmap's, and is never taken over or deleted."""
+
+
+def _check_lock_path(lock_path: Path) -> None:
+    """Refuse a lock path holding anything but a lock stabmap made (or an
+    empty file, as an earlier release or a run killed at once left it)."""
+    try:
+        mode = os.lstat(lock_path).st_mode
+    except FileNotFoundError:
+        return
+    ours = stat.S_ISREG(mode)
+    if ours:
+        with open(lock_path, "rb") as handle:
+            content = handle.read(len(LOCK_MARK) + 1)
+        ours = LOCK_MARK.encode().startswith(content)  # empty, or being written
+    if not ours:
+        raise CaseError(f"{lock_path}: exists and is not a lock stabmap made; expected no "
+                        "file of that name beside the output (it is never replaced)")
+
+
+def _missing_folders(path: Path) -> list[Path]:
+    """The folders on the way to ``path`` that do not exist yet, outermost first."""
+    return [parent for parent in reversed(path.parents) if not parent.exists()]
+
+
 @contextlib.contextmanager
 def exclusive(target: Path) -> Iterator[None]:
     """Hold an advisory lock on ``target`` for a whole run.
 
     A second run on the same output (another terminal, a re-submitted job)
     would otherwise discard or mix the first one's checkpoint.  The kernel
-    releases the lock when its holder dies, even by SIGKILL.
+    releases the lock when its holder dies, even by SIGKILL.  Folders made for
+    the output are removed again when the run fails and they are still empty
+    (a refused run leaves nothing behind).
     """
     try:
         import fcntl
     except ImportError:  # pragma: no cover - not POSIX: no locking
         yield
         return
+    made = _missing_folders(target)
     target.parent.mkdir(parents=True, exist_ok=True)
+    try:
+        with _locked(target, fcntl):
+            yield
+    except BaseException:
+        for folder in reversed(made):
+            with contextlib.suppress(OSError):  # not empty: kept (a checkpoint)
+                folder.rmdir()
+        raise
+
+
+@contextlib.contextmanager
+def _locked(target: Path, fcntl: Any) -> Iterator[None]:
+    """The lock of :func:`exclusive`, in ``.<name>.lock`` beside ``target``."""
     lock_path = target.with_name(f".{target.name}.lock")
     while True:
+        _check_lock_path(lock_path)
         handle = open(lock_path, "a+")  # noqa: SIM115 - held for the whole run
         try:
             fcntl.flock(handle.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
@@ -170,6 +216,9 @@ def exclusive(target: Path) -> Iterator[None]:
             break
         handle.close()
     try:
+        if opened.st_size == 0:
+            handle.write(LOCK_MARK)
+            handle.flush()
         yield
     finally:
         lock_path.unlink(missing_ok=True)  # while holding it: see the re-check above
@@ -204,7 +253,8 @@ def _refuse_foreign_output(target: Path) -> None:
 
 
 def execute(case: Case, target: Path, *, figure: Path | None = None,
-            figure_option: str = "figure", jobs: int | None = None,
+            figure_option: str = "figure", overwrite_option: str = "--overwrite",
+            jobs: int | None = None,
             backend: str | None = None, scheduler: Any = None, resume: bool = False,
             overwrite: bool = False, chunk_size: int | None = None,
             progress: Callable[[int, int], None] | None = None,
@@ -226,6 +276,8 @@ def execute(case: Case, target: Path, *, figure: Path | None = None,
         figure only with ``overwrite`` or an interrupted run's ``resume``).
     figure_option
         How messages name ``figure`` (``--output``, ``case.yaml: output.figure``).
+    overwrite_option
+        How messages name ``overwrite`` (``--overwrite``, ``overwrite=True``).
     progress, progress_stage
         ``progress(points_done, points_total)`` over the grid, then
         ``progress_stage(name, done, total)`` as each later stage starts
@@ -265,7 +317,8 @@ def execute(case: Case, target: Path, *, figure: Path | None = None,
         if figure is not None:  # never a result, a case file or notes; a figure: overwrite
             from stabmap.plots.files import check_figure_target
 
-            check_figure_target(figure, figure_option, overwrite or (resume and interrupted))
+            check_figure_target(figure, figure_option, overwrite or (resume and interrupted),
+                                overwrite_option)
         stage = on_stage or (lambda kind, folder: None)
         stage("sweeping", partial_directory(target))
         # validated before any worker starts: bad input fails fast
@@ -321,7 +374,7 @@ def run(case: str | os.PathLike[str] | Mapping[str, Any], *,
         output: str | os.PathLike[str] | None = None, jobs: int | None = None,
         scheduler: Any = None, resume: bool = False, overwrite: bool = False,
         plot: bool = False, backend: str | None = None,
-        strict: bool = False) -> xarray.Dataset:
+        strict: bool = False, chunk_size: int | None = None) -> xarray.Dataset:
     """Run a case and return its result as an :class:`xarray.Dataset`.
 
     Parameters
@@ -331,8 +384,10 @@ def run(case: str | os.PathLike[str] | Mapping[str, Any], *,
         scalars allowed as values), validated exactly as a file is.
     output
         HDF5 file to write (and keep).  None: nothing is written except
-        temporary checkpoints, removed when the run ends.  The case's own
-        ``output`` section is never used here (it is the command line's).
+        temporary checkpoints, removed when the run returns or raises (a
+        process killed by a signal leaves them in the system's temporary
+        folder).  The case's own ``output`` section is never used here (it is
+        the command line's).
     jobs
         Local worker processes (default: the usable cores).
     scheduler
@@ -350,6 +405,10 @@ def run(case: str | os.PathLike[str] | Mapping[str, Any], *,
     strict
         A value outside the range a model's data are documented for is a
         :class:`CaseError` (default: a ``UserWarning``).
+    chunk_size
+        Grid points per chunk, as ``--chunk-size`` (default: up to 2048, at
+        least 16 chunks).  Results do not depend on it; a ``resume`` must use
+        the interrupted run's.
 
     Returns
     -------
@@ -373,22 +432,26 @@ def run(case: str | os.PathLike[str] | Mapping[str, Any], *,
         directory = Path(tempfile.mkdtemp(prefix="stabmap-"))
         try:
             target = directory / f"{validated.name}.h5"
-            execute(validated, target, jobs=jobs, backend=backend, scheduler=scheduler)
+            execute(validated, target, jobs=jobs, backend=backend, scheduler=scheduler,
+                    chunk_size=chunk_size)
             return open_result(target)
         finally:
             shutil.rmtree(directory, ignore_errors=True)
-    from stabmap.case import check_derived_names
+    from stabmap.case import FIGURE_SUFFIXES, check_derived_names
 
     target = Path(output)
+    named = f"output={str(target)!r}"
     check_derived_names(target, "output=")
     if target.is_dir():
-        raise CaseError(f"output={str(target)!r}: is a directory; expected a file path")
+        raise CaseError(f"{named}: is a directory; expected a file path")
+    if target.suffix.lower() in FIGURE_SUFFIXES:  # as the command line's -o
+        raise CaseError(f"{named}: a figure's name; expected an HDF5 path such as "
+                        "results/name.h5")
+    refuse_non_directory_parents(target, named)
     figure = target.with_suffix(".png") if plot else None
-    if figure is not None and figure.resolve() == target.resolve():
-        raise CaseError(f"output={str(target)!r}: the figure would replace the result; "
-                        "expected an HDF5 path such as results/name.h5")
-    execute(validated, target, figure=figure, figure_option="plot=True:", jobs=jobs,
-            backend=backend, scheduler=scheduler, resume=resume, overwrite=overwrite,
+    execute(validated, target, figure=figure, figure_option="plot=True:",
+            overwrite_option="overwrite=True", jobs=jobs, backend=backend,
+            scheduler=scheduler, resume=resume, overwrite=overwrite, chunk_size=chunk_size,
             publish=None if figure is None else (lambda result: draw(target, figure)))
     return open_result(target)
 
@@ -475,7 +538,8 @@ def as_result(dataset: xarray.Dataset) -> Result:
 
 
 def plot(result: xarray.Dataset | str | os.PathLike[str],
-         path: str | os.PathLike[str] | None = None) -> Figure:
+         path: str | os.PathLike[str] | None = None, *,
+         overwrite: bool = False) -> Figure:
     """Draw the figure of a result (a Dataset or a result file); never recomputes.
 
     Parameters
@@ -483,7 +547,11 @@ def plot(result: xarray.Dataset | str | os.PathLike[str],
     result
         What :func:`run` or :func:`open_result` returned, or an HDF5 path.
     path
-        Also write the figure there (PNG).
+        Also write the figure there, in the format its suffix names (``.png``,
+        ``.pdf``, ``.svg``).  As ``stabmap plot -o``: never onto a file that
+        is not a figure stabmap made (a result, a case file, notes).
+    overwrite
+        Replace an existing stabmap figure at ``path``.
 
     Returns
     -------
@@ -492,6 +560,11 @@ def plot(result: xarray.Dataset | str | os.PathLike[str],
     """
     from stabmap import plots
 
+    if path is not None:  # before any work, as `stabmap plot -o`
+        from stabmap.plots.files import check_figure_target
+
+        refuse_non_directory_parents(Path(path), f"path {path}")
+        check_figure_target(Path(path), "path", overwrite, "overwrite=True")
     if isinstance(result, (str, os.PathLike)):
         from stabmap.store import read_result
 

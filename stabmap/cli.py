@@ -155,7 +155,7 @@ def run(
         "cluster of --jobs workers, or the cluster of --scheduler).")] = None,
     scheduler: Annotated[str | None, typer.Option(
         "--scheduler", help="tcp://HOST:PORT of a dask.distributed scheduler (implies "
-        "--backend dask; needs pip install 'stabmap[dask]').")] = None,
+        "--backend dask; needs pip install 'stabmap\\[dask]').")] = None,
 ) -> None:
     """Run a case: sweep, write HDF5, draw the figure."""
 
@@ -219,7 +219,7 @@ def plot(
         if target.resolve() == result_file.resolve():
             raise CaseError(f"--output {target}: the figure would replace the result; "
                             "expected a .png, .pdf or .svg path")
-        refuse_non_directory_parents(target, "--output")
+        refuse_non_directory_parents(target, f"--output {target}")
         check_figure_target(target, "--output", overwrite)
         draw_figure(result_file, target)
         echo(str(target))

@@ -32,6 +32,7 @@ from typing import Any
 
 from stabmap.errors import CaseError, ResultError, StabmapError
 from stabmap.memory import keep_freed_memory
+from stabmap.paths import refuse_non_directory_parents
 
 EXIT_OK, EXIT_INTERNAL, EXIT_INPUT, EXIT_FAILED_POINTS = 0, 1, 2, 3
 EXIT_FIGURE = 4  # the result is complete and published; only its figure failed
@@ -223,14 +224,6 @@ def guard(action: Callable[[], int], stage: Stage | None = None) -> int:
         return EXIT_INTERNAL
 
 
-def refuse_non_directory_parents(path: Path, option: str) -> None:
-    """A folder on the way to ``path`` that exists as a file: one line."""
-    for parent in reversed(path.parents):
-        if parent.exists() and not parent.is_dir():
-            raise CaseError(f"{option} {path}: {parent} exists and is not a directory; "
-                            "expected a folder there")
-
-
 def _duration(seconds: float) -> str:
     """``42 s``, ``3 min 5 s``, ``2 h 4 min``: an ETA a reader takes in at a glance."""
     seconds = max(0.0, seconds)
@@ -356,6 +349,7 @@ def run_case(case_file: Path, output: Path | None = None, jobs: int | None = Non
         from stabmap.case import check_derived_names
 
         check_derived_names(target, "--output")
+    from stabmap.case import FIGURE_SUFFIXES
     if target.is_dir():
         raise CaseError(f"--output {target}: is a directory; expected a file path")
     figure = case.figure_file if output is None else target.with_suffix(".png")
@@ -365,11 +359,14 @@ def run_case(case_file: Path, output: Path | None = None, jobs: int | None = Non
     if output is not None and target.resolve() == figure.resolve():
         raise CaseError(f"--output {target}: the figure would replace the result; "
                         "expected an HDF5 path such as results/name.h5")
+    if output is not None and target.suffix.lower() in FIGURE_SUFFIXES:
+        raise CaseError(f"--output {target}: a figure's name; expected an HDF5 path such "
+                        "as results/name.h5")
     figure_option = "--output" if output is not None else f"{case_file}: output.figure"
-    refuse_non_directory_parents(target, "--output" if output is not None
-                                  else f"{case_file}: output.file")
+    refuse_non_directory_parents(target, ("--output" if output is not None
+                                          else f"{case_file}: output.file") + f" {target}")
     if not no_plot:
-        refuse_non_directory_parents(figure, figure_option)
+        refuse_non_directory_parents(figure, f"{figure_option} {figure}")
 
     import stabmap.store  # noqa: F401 - h5py, imported here to be frozen with the rest
     from stabmap.api import execute, quiet_distributed_logs, usable_cores

@@ -19,7 +19,7 @@ from typing import Any
 
 from stabmap.case import FIGURE_SUFFIXES
 from stabmap.errors import CaseError
-from stabmap.sweep.checkpoint import fsync_directory, remove_stale_temporaries
+from stabmap.sweep.checkpoint import fsync_directory, naming, remove_stale_temporaries
 
 __all__ = ["FIGURE_SUFFIXES", "check_figure_target", "is_stabmap_figure", "write_figure"]
 # First bytes of each format, as Matplotlib writes it.
@@ -54,7 +54,8 @@ def is_stabmap_figure(path: Path) -> bool:
     return head.startswith(magic) and b"matplotlib" in (head + tail).lower()
 
 
-def check_figure_target(path: Path, option: str, overwrite: bool) -> None:
+def check_figure_target(path: Path, option: str, overwrite: bool,
+                        overwrite_option: str = "--overwrite") -> None:
     """Refuse, before any work, a figure path that would destroy a file.
 
     Raises :class:`CaseError` when the suffix names no figure format, the
@@ -79,7 +80,7 @@ def check_figure_target(path: Path, option: str, overwrite: bool) -> None:
         raise CaseError(f"{option} {path}: exists and is not a figure stabmap made; "
                         "expected a new path (it is never replaced)")
     if not overwrite:
-        raise CaseError(f"{option} {path}: exists; expected --overwrite to replace it")
+        raise CaseError(f"{option} {path}: exists; expected {overwrite_option} to replace it")
 
 
 def temporary_figure(path: Path) -> Path:
@@ -98,7 +99,8 @@ def write_figure(draw: Callable[[Any, Path], None], result: Any, path: Path) -> 
     remove_stale_temporaries(path.parent, f".{path.stem}.", f".tmp{path.suffix}")
     temporary = temporary_figure(path)
     try:
-        draw(result, temporary)
+        with naming(path):  # a full disk's message names the figure
+            draw(result, temporary)
         os.replace(temporary, path)
         fsync_directory(path.parent)
     finally:
