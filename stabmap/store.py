@@ -24,7 +24,7 @@ import numpy as np
 from stabmap import __version__
 from stabmap.errors import ResultError
 from stabmap.result import Result
-from stabmap.sweep.checkpoint import fsync_directory, remove_stale_temporaries
+from stabmap.sweep.checkpoint import fsync_directory, naming, remove_stale_temporaries
 from stabmap.sweep.engine import SweepResult
 
 _STRING = h5py.string_dtype("utf-8")
@@ -114,15 +114,10 @@ def write_result(result: SweepResult, path: Path) -> None:
             _fill(handle, result)
             handle.flush()
             image = handle.id.get_file_image()
-        try:
-            with open(temporary, "wb") as raw:
-                raw.write(image)
-                raw.flush()
-                os.fsync(raw.fileno())
-        except OSError as error:
-            if error.filename is None:  # the one-line message names the file
-                error.filename = str(path)
-            raise
+        with naming(path), open(temporary, "wb") as raw:  # the message names the file
+            raw.write(image)
+            raw.flush()
+            os.fsync(raw.fileno())
         del image
         os.replace(temporary, path)
         fsync_directory(path.parent)

@@ -12,6 +12,7 @@ import json
 import os
 import re
 import stat
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -38,9 +39,23 @@ def fsync_directory(directory: Path) -> None:
         os.close(descriptor)
 
 
+@contextlib.contextmanager
+def naming(path: Path) -> Iterator[None]:
+    """Give an ``OSError`` raised inside without a file name (a buffered
+    write's ``ENOSPC``) the name of ``path``: the command line's one line
+    then says which file could not be written."""
+    try:
+        yield
+    except OSError as error:
+        if error.filename is None:
+            error.filename = str(path)
+        raise
+
+
 def remove_stale_temporaries(directory: Path, prefix: str, suffix: str) -> None:
     """Delete ``<prefix><pid><suffix>`` files in ``directory`` whose writer
-    process is gone (killed while writing); live writers' files are kept."""
+    process is gone (killed while writing); live writers' files are kept, and
+    so is anything but a regular file (a folder of that name is not ours)."""
     try:
         names = os.listdir(directory)
     except OSError:
@@ -55,7 +70,8 @@ def remove_stale_temporaries(directory: Path, prefix: str, suffix: str) -> None:
             os.kill(int(pid_text), 0)
         except ProcessLookupError:  # its writer is gone
             with contextlib.suppress(FileNotFoundError):
-                os.unlink(directory / name)
+                if stat.S_ISREG(os.lstat(directory / name).st_mode):
+                    os.unlink(directory / name)
         except (PermissionError, OverflowError):  # alive, someone else's / not a pid
             continue
 
@@ -64,7 +80,7 @@ def write_atomic_bytes(path: Path, data: bytes) -> None:
     """Write bytes to ``path`` via a temporary file, fsync and rename."""
     temporary = path.with_name(f".{path.name}.{os.getpid()}.tmp")
     try:
-        with open(temporary, "wb") as handle:
+        with naming(path), open(temporary, "wb") as handle:
             handle.write(data)
             handle.flush()
             os.fsync(handle.fileno())
@@ -212,8 +228,13 @@ class Checkpoint:
             return self._load_chunks()
         _delete_ours(self.directory)
         self.directory.mkdir(parents=True)
-        write_atomic_bytes(manifest_path, json.dumps(self.manifest, sort_keys=True,
-                                                     indent=1).encode())
+        try:
+            write_atomic_bytes(manifest_path, json.dumps(self.manifest, sort_keys=True,
+                                                         indent=1).encode())
+        except BaseException:  # a folder without a manifest holds nothing to resume
+            with contextlib.suppress(OSError):
+                self.directory.rmdir()
+            raise
         return {}
 
     def _load_chunks(self) -> dict[int, dict[str, np.ndarray]]:
@@ -244,7 +265,7 @@ class Checkpoint:
         # recomputed.  fsync per chunk cost ~20 % of a fast map's wall time.
         pieces = npz_pieces(values)  # one buffered write: see stabmap.sweep.archive
         try:
-            with open(temporary, "wb") as handle:
+            with naming(final), open(temporary, "wb") as handle:
                 if pieces is None:
                     np.savez(handle, **values)  # type: ignore[arg-type]
                 else:
