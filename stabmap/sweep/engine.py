@@ -130,8 +130,13 @@ def _broadcast(analysis: Analysis, fixed: Mapping[str, Any],
     return full
 
 
+def _output_dtype(description: Variable) -> np.dtype:
+    """The dtype of a declared output in a chunk (strings as ``U64``)."""
+    return np.dtype("U64" if description.dtype == "str" else description.dtype)
+
+
 def _empty(description: Variable, count: int, extra_shape: tuple[int, ...]) -> np.ndarray:
-    dtype = np.dtype(description.dtype) if description.dtype != "str" else np.dtype("U64")
+    dtype = _output_dtype(description)
     fill = description.fill if description.dtype != "str" else ""
     if dtype.kind in "iub" and isinstance(fill, float) and np.isnan(fill):
         fill = 0
@@ -146,8 +151,7 @@ def _check_outputs(values: dict[str, np.ndarray], descriptions: list[Variable],
     for description in descriptions:
         array = values[description.name]
         target = (count, *shapes[description.name])
-        dtype = "U64" if description.dtype == "str" else description.dtype
-        array = np.asarray(array).astype(dtype, copy=False).reshape(target)
+        array = np.asarray(array).astype(_output_dtype(description), copy=False).reshape(target)
         if not description.allow_nonfinite and array.dtype.kind == "f":
             bad = ~np.isfinite(array.reshape(count, -1)).all(axis=1)
             status = np.where((status == STATUS_OK) & bad, STATUS_NONFINITE, status)
@@ -521,16 +525,21 @@ class Engine:
 
     def _usable(self, loaded: dict[int, dict[str, np.ndarray]]
                 ) -> dict[int, dict[str, np.ndarray]]:
-        """Checkpointed chunks that fit this grid exactly; the rest are recomputed."""
+        """Checkpointed chunks that fit this grid exactly, in the shapes and
+        dtypes a chunk is written with; the rest are recomputed (a chunk
+        rewritten with a float ``status`` was published as it was)."""
         names = {d.name for d in self.grid_descriptions} | {"status"}
+        expected = {d.name: (_output_dtype(d), self.shapes[d.name])
+                    for d in self.grid_descriptions}
+        expected["status"] = (np.dtype(np.int8), ())
         usable = {}
         for index, values in loaded.items():
             start = index * self.chunk
             length = min(self.chunk, self.case.size - start)
             if length <= 0 or set(values) - set(EXCEPTION_KEYS) != names:
                 continue
-            if all(values[d.name].shape == (length, *self.shapes[d.name])
-                   for d in self.grid_descriptions) and values["status"].shape == (length,):
+            if all(values[name].dtype == dtype and values[name].shape == (length, *shape)
+                   for name, (dtype, shape) in expected.items()):
                 usable[index] = values
         return usable
 
