@@ -15,6 +15,9 @@ The rules, as documented in docs/files.md:
 5. Labels are string coordinates, not ``;``-joined root attributes; a
    dimension is never named like a data variable of another model
    (``frequency`` is spinning-rocket's data variable).
+6. A variable restated in SI units (``N``, ``Hz`` with a ``structure``) says
+   so in its ``long_name`` too: no nondimensional ratio (``Omega/omega_1``,
+   ``T0 l^2/EI``) is left in it.
 """
 
 from __future__ import annotations
@@ -37,6 +40,8 @@ CATEGORICAL = {"status", "stable", "mechanism", "onset_mechanism", "end_mechanis
                "event_kind", "region_type", "instability_type", "instability_mechanism",
                "branch_stable", "bifurcation_kind"}
 CODE_TABLE = re.compile(r"\b0\s*[:=]?\s*(none|stable|ok)\b.*\b1\b", re.IGNORECASE)
+# the nondimensional quantities of the uniform models, wrong beside SI units
+NONDIMENSIONAL = re.compile(r"omega_1|omega_\(i\)/omega|l\^2/EI")
 
 
 def _text(value: object) -> str:
@@ -76,6 +81,10 @@ def test_cf_rules(results: dict[str, Path], name: str) -> None:
                 if not _units_ok(units):
                     problems.append(f"{variable_name}: units {units!r} not UDUNITS syntax "
                                     f"from {sorted(UNIT_WORDS)}")
+                long_name = _text(variable_attrs.get("long_name", ""))
+                if units != "1" and NONDIMENSIONAL.search(long_name):
+                    problems.append(f"{variable_name}: units {units!r} but the long_name "
+                                    f"{long_name!r} names a nondimensional quantity")
             if variable_name in CATEGORICAL:
                 if "flag_values" not in variable_attrs or "flag_meanings" not in variable_attrs:
                     problems.append(f"{variable_name}: categorical without flag_values/"
@@ -102,3 +111,20 @@ def test_cf_rules(results: dict[str, Path], name: str) -> None:
             if variable_name == "frequency" and dataset.is_scale:
                 problems.append("frequency is a dimension (spinning-rocket's data variable)")
     assert not problems, "\n".join(problems)
+
+
+@pytest.mark.parametrize("name", [name for name in CASE_NAMES
+                                  if name.startswith("beam_thrust_pulsating")])
+def test_pulsating_chart_frequencies_say_their_units(results: dict[str, Path],
+                                                    name: str) -> None:
+    # the chart's frequency-valued products: Omega/omega_1 without a
+    # structure, Hz (f, the forcing_frequency axis) with one
+    hertz = name.endswith("_structure")
+    with h5py.File(results[name], "r") as handle:
+        for variable_name in ("unstable_lo", "unstable_hi", "locus_frequency", "locus_width",
+                              "constant_frequency"):
+            attrs = handle[variable_name].attrs
+            long_name = _text(attrs["long_name"])
+            assert _text(attrs["units"]) == ("Hz" if hertz else "1"), variable_name
+            assert bool(NONDIMENSIONAL.search(long_name)) is not hertz, (variable_name,
+                                                                          long_name)

@@ -282,29 +282,36 @@ def _chart_outputs(slow_name: str, table: _IntervalTable, loci: Loci, frequencie
                    attributes: dict[str, Any], units: str = "1") -> Finalized:
     """The grid=False variables of the chart: intervals, loci, constant-thrust frequencies.
 
-    ``units`` of the frequency-valued outputs: "1" (Ω/ω1), "Hz" with a structure.
+    ``units`` of the frequency-valued outputs: "1" (Ω/ω1), "Hz" with a structure
+    (f = Ω/2π as on the forcing_frequency axis, ω(i)/2π for the roots); their
+    long_names say which.
     """
     count = table.lower.shape[1]
     interval_dims = (slow_name, "interval")
     locus_dims = (slow_name, "locus")
+    # the long_names name the quantity in the variable's units
+    if units == "1":
+        forcing, width, root = "Omega/omega_1", "Omega/omega_1", "omega_(i)/omega_1"
+    else:  # Hz, as the forcing_frequency axis
+        forcing, width, root = "f = Omega/(2 pi)", "f", "f_(i) = omega_(i)/(2 pi)"
     descriptions = [
-        Variable("unstable_lo", units, "lower edge Omega/omega_1 of each unstable interval",
+        Variable("unstable_lo", units, f"lower edge {forcing} of each unstable interval",
                  dims=interval_dims, grid=False, allow_nonfinite=True),
-        Variable("unstable_hi", units, "upper edge Omega/omega_1 of each unstable interval",
+        Variable("unstable_hi", units, f"upper edge {forcing} of each unstable interval",
                  dims=interval_dims, grid=False, allow_nonfinite=True),
         Variable("interval_locus", "1",
                  "position along locus of the locus each interval belongs to, -1 none",
                  dims=interval_dims, dtype="int16", grid=False, fill=-1),
-        Variable("locus_frequency", units, "Omega/omega_1 of each Mettler/resonance locus",
+        Variable("locus_frequency", units, f"{forcing} of each Mettler/resonance locus",
                  dims=locus_dims, grid=False, allow_nonfinite=True),
         Variable("locus_width", units,
-                 "total width in Omega/omega_1 of the unstable intervals of each locus "
-                 "(0: no instability found, the paper's dashed lines)",
+                 f"total width in {width} of the unstable intervals of "
+                 "each locus (0: no instability found, the paper's dashed lines)",
                  dims=locus_dims, grid=False, allow_nonfinite=True),
         Variable("locus_kind", "1", "kind of each locus (which Mettler type it bounds)",
                  dims=("locus",), dtype="int8", grid=False, fill=0, flags=LOCUS_FLAGS),
         Variable("constant_frequency", units,
-                 "constant-thrust frequencies omega_(i)/omega_1, ascending (B, 1, ..., N)",
+                 f"constant-thrust frequencies {root}, ascending (B, 1, ..., N)",
                  dims=(slow_name, "constant_root"), grid=False, allow_nonfinite=True),
     ]
     coordinates = [
