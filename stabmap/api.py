@@ -407,7 +407,8 @@ def open_result(path: str | os.PathLike[str], part: str | None = None) -> xarray
     ``part``: None, the whole file; ``"grid"``, the variables whose dimensions
     are exactly the sweep axes (``to_dataframe()`` gives one row per grid
     point); ``"products"``, every other variable (per-mode or per-sample
-    arrays, located edges, loci, overlays, branches).  See docs/files.md.
+    arrays, located edges, loci, overlays, branches) and every coordinate no
+    grid variable uses: the two parts are the whole file.  See docs/files.md.
     """
     import xarray
 

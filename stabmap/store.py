@@ -371,8 +371,10 @@ def open_dataset(path: str | Path, part: str | None = None) -> Any:
         point.  ``"products"``: every other variable, with the coordinates it
         uses: per-point arrays with a further dimension (``mode``, ``time``,
         ``interval``) and the products of the whole grid (located edges,
-        loci, overlays, branches).  Their dimensions differ, so take them
-        apart by variable (``ds["unstable_lo"].to_dataframe()``).
+        loci, overlays, branches), and every coordinate no grid variable
+        uses (labels such as wing-rock's ``branch``), so the two parts are
+        the whole file.  Their dimensions differ, so take them apart by
+        variable (``ds["unstable_lo"].to_dataframe()``).
 
     Raises
     ------
@@ -401,6 +403,19 @@ def select_part(dataset: Any, part: str | None, path: str | Path = "<dataset>") 
     if part not in PARTS:
         raise ResultError(f"part={part!r}: expected one of {', '.join(PARTS)} or None")
     axes = _axes_of(dataset, path)
+    grid = _variables_of_part(dataset, "grid", axes)
+    if part == "grid":
+        return grid
+    products = _variables_of_part(dataset, "products", axes)
+    # a coordinate no grid variable uses is a product too (the labels `branch`
+    # that wing-rock's branch_id counts along): the two parts are the whole file
+    left = {name: dataset.variables[name] for name in dataset.coords
+            if name not in grid.coords and name not in products.coords}
+    return products.assign_coords(left)
+
+
+def _variables_of_part(dataset: Any, part: str, axes: tuple[str, ...]) -> Any:
+    """The data variables of ``part`` with the coordinates they use."""
     names = [name for name, variable in dataset.data_vars.items()
              if part_of(tuple(str(dim) for dim in variable.dims), axes) == part]
     selected = dataset[names]

@@ -9,6 +9,7 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
+import numpy as np
 import pytest
 import xarray
 
@@ -60,6 +61,37 @@ def test_parts_split_the_file(results: dict[str, Path], name: str) -> None:
     for variable in products.data_vars.values():  # each product converts on its own
         if variable.ndim:  # a scalar product (a value per case) is no table
             assert len(variable.to_dataframe()) == variable.size
+
+
+@pytest.mark.parametrize("opener", OPENERS)
+@pytest.mark.parametrize("name", CASE_NAMES)
+def test_parts_together_are_the_whole_file(results: dict[str, Path], name: str,
+                                           opener: str) -> None:
+    # every variable and coordinate of the file is in one part or the other,
+    # with its values and attributes: a coordinate no grid variable uses (the
+    # labels `branch` of wing-rock's branch_id) belongs to the products
+    whole = xarray.open_dataset(results[name], engine="h5netcdf")
+    grid = OPENERS[opener](results[name], part="grid")
+    products = OPENERS[opener](results[name], part="products")
+    assert set(grid.variables) | set(products.variables) == set(whole.variables)
+    assert set(grid.coords) | set(products.coords) == set(whole.coords)
+    for part in (grid, products):
+        for variable_name, variable in part.variables.items():
+            xarray.testing.assert_identical(variable, whole.variables[variable_name])
+        assert part.attrs.keys() == whole.attrs.keys()
+        for key, value in whole.attrs.items():  # NaN attributes (a flutter speed not found)
+            expected = np.asarray(value)
+            equal_nan = expected.dtype.kind in "fc"
+            assert np.array_equal(np.asarray(part.attrs[key]), expected,
+                                  equal_nan=equal_nan), key
+
+
+def test_branch_labels_are_in_the_products(results: dict[str, Path]) -> None:
+    # branch_id (products) is a position along the string coordinate `branch`
+    products = open_dataset(results["wing_rock_amplitude"], part="products")
+    assert products["branch"].attrs["long_name"] == "how each continued branch was started"
+    assert "branch_id" in products
+    assert int(products["branch_id"].max()) < products.sizes["branch"]
 
 
 @pytest.mark.parametrize("opener", OPENERS)
