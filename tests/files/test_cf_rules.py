@@ -18,10 +18,14 @@ The rules, as documented in docs/files.md:
 6. A variable restated in SI units (``N``, ``Hz`` with a ``structure``) says
    so in its ``long_name`` too: no nondimensional ratio (``Omega/omega_1``,
    ``T0 l^2/EI``) is left in it.
+7. The one root attribute holding a code table is ``status_codes``: a JSON
+   copy of ``status``'s ``flag_values``/``flag_meanings`` (the same codes,
+   each meaning's ``flag_meaning`` word the flag's), named in docs/files.md.
 """
 
 from __future__ import annotations
 
+import json
 import re
 from pathlib import Path
 
@@ -29,6 +33,7 @@ import h5py
 import numpy as np
 import pytest
 
+from stabmap.store import flag_meaning
 from tests.files.conftest import CASE_NAMES
 
 # UDUNITS names used by stabmap (a unit string is these, with integer powers).
@@ -42,6 +47,9 @@ CATEGORICAL = {"status", "stable", "mechanism", "onset_mechanism", "end_mechanis
 CODE_TABLE = re.compile(r"\b0\s*[:=]?\s*(none|stable|ok)\b.*\b1\b", re.IGNORECASE)
 # the nondimensional quantities of the uniform models, wrong beside SI units
 NONDIMENSIONAL = re.compile(r"omega_1|omega_\(i\)/omega|l\^2/EI")
+# the root attributes that may hold a code table (each one a copy of flags)
+ROOT_CODE_TABLES = {"status_codes": "status"}
+DOCS = Path(__file__).parents[2] / "docs"
 
 
 def _text(value: object) -> str:
@@ -111,6 +119,43 @@ def test_cf_rules(results: dict[str, Path], name: str) -> None:
             if variable_name == "frequency" and dataset.is_scale:
                 problems.append("frequency is a dimension (spinning-rocket's data variable)")
     assert not problems, "\n".join(problems)
+
+
+def _code_table(value: object) -> dict[str, str] | None:
+    """``value`` as a code table (a JSON object from integer codes to meanings), or None."""
+    try:
+        table = json.loads(_text(value))
+    except ValueError:
+        return None
+    if not isinstance(table, dict) or not table:
+        return None
+    if not all(re.fullmatch(r"-?[0-9]+", str(key)) for key in table):
+        return None
+    return {str(key): str(meaning) for key, meaning in table.items()}
+
+
+@pytest.mark.parametrize("name", CASE_NAMES)
+def test_root_code_tables_duplicate_the_flags(results: dict[str, Path], name: str) -> None:
+    with h5py.File(results[name], "r") as handle:
+        tables = {key: table for key in handle.attrs
+                  if (table := _code_table(handle.attrs[key])) is not None}
+        assert set(tables) == set(ROOT_CODE_TABLES), "root attributes holding a code table"
+        for key, variable_name in ROOT_CODE_TABLES.items():
+            flags = handle[variable_name].attrs
+            codes = [int(code) for code in tables[key]]
+            assert codes == np.atleast_1d(flags["flag_values"]).tolist(), key
+            assert [flag_meaning(text) for text in tables[key].values()] == _text(
+                flags["flag_meanings"]).split(" "), key
+
+
+def test_files_doc_names_the_root_code_tables() -> None:
+    # docs/files.md's rules must say what the file does (rule 7 once said no
+    # root attribute held a code table while every file had status_codes)
+    text = (DOCS / "files.md").read_text()
+    rule = re.search(r"^7\. .*?(?=\n\S|\n\n|\Z)", text, re.MULTILINE | re.DOTALL)
+    assert rule is not None and "root attribute" in rule[0], "docs/files.md rule 7"
+    for key, variable_name in ROOT_CODE_TABLES.items():
+        assert f"`{key}`" in rule[0] and f"`{variable_name}`" in rule[0], rule[0]
 
 
 @pytest.mark.parametrize("name", [name for name in CASE_NAMES
