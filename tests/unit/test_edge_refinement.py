@@ -344,3 +344,35 @@ def test_grid_intervals_are_row_intervals_flattened(seed: int) -> None:
     assert rows.tolist() == [r for r, row in enumerate(expected_starts) for _ in row]
     assert starts.tobytes() == np.concatenate(expected_starts).tobytes()
     assert ends.tobytes() == np.concatenate(expected_ends).tobytes()
+
+
+# Regions inside one locus window (of +-1 grid step, 9 samples a quarter step apart),
+# in grid steps from the locus c = x[k] + 0.3 step, so that no grid sample is unstable
+# in the window: the one at the locus, a second one a stable window sample away that
+# crosses the window's end, and (third case) one that reaches the next grid sample.
+_WINDOW_CASES = {
+    "two regions in the window": [(-0.05, 0.05), (0.4, 0.6)],
+    "the window end unstable, the grid sample beyond stable": [(-0.05, 0.05), (0.8, 1.5)],
+    "the window end unstable, the grid sample beyond unstable": [(-0.05, 0.05), (0.8, 2.5)],
+    "the window start unstable": [(-1.6, -0.9), (-0.05, 0.05)],
+}
+
+
+@pytest.mark.parametrize("regions", list(_WINDOW_CASES.values()), ids=list(_WINDOW_CASES))
+def test_stable_window_samples_split_the_seeded_intervals(regions) -> None:  # noqa: ANN001
+    # before: the seed ran to an unstable window end over the stable samples between
+    # (and only the first unstable sample of a window seeded), so the two regions came
+    # out as one interval, or the second one was cut at the window end
+    x = np.linspace(0.5, 5.0, 60)
+    step = x[1] - x[0]
+    centre = x[30] + 0.3 * step
+    expected = [(centre + a * step, centre + b * step) for a, b in regions]
+    chart = _Regions([expected])
+    unstable, values = _chart(chart, x)
+    window = (x >= centre - step) & (x <= centre + step)
+    assert not unstable[0, window].any()  # the search runs in this window
+    loci = np.array([[centre]])
+    options = PulsatingOptions(edge_tolerance=1e-10)
+    lower, upper = locate_intervals(x, unstable, values, chart.probe, loci, options)
+    np.testing.assert_allclose(lower[0], [a for a, _ in expected], atol=1e-10)
+    np.testing.assert_allclose(upper[0], [b for _, b in expected], atol=1e-10)

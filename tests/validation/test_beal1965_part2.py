@@ -335,3 +335,63 @@ def test_located_edges_confirmed_by_hill(fig7):
     # 1e-6 from an edge the margin is >= ~1e-7 in Z for these tongues, far
     # above Hill's ~1e-13 error
     np.testing.assert_array_equal(by_hill["stable"], expected)
+
+
+def _hill_at(thrust: float, frequency: np.ndarray) -> dict[str, np.ndarray]:
+    """Hill's method (the second route) at the points of one thrust row."""
+    n = frequency.size
+    points = {name: np.full(n, value) for name, value in FIXED.items()}
+    points.update(thrust=np.full(n, thrust), forcing_frequency=frequency,
+                  longitudinal_frequency=np.full(n, 100.0))
+    return point_stability.evaluate_points(points, PulsatingOptions(method="hill"))
+
+
+def _covered(frequency: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
+    """Which frequencies lie strictly inside one of the intervals."""
+    return ((frequency[:, None] > lower[None, :]) & (frequency[:, None] < upper[None, :])
+            ).any(axis=1)
+
+
+# The hostile tester's reproducers (Fig. 7 parameters, ω̄L = 100): coarse grids and
+# loci_order > 1, where a locus window holds an unstable stretch, a stable one and
+# an unstable window end; each with the stretch of Ω̄ where the defect showed.
+_SPLIT_CASES = {
+    # one interval [1.947, 2.415] across the stable grid point 2.0525 (margin +1.15e-4)
+    "T26.5-60": (26.5, 60, 1, (1.90, 2.45)),
+    # [2.262, 2.356]: across the stable stretch 2.305-2.339, and 2.356-2.454 missing
+    "T26-50": (26.0, 50, 1, (2.20, 2.50)),
+    # [0.950, 1.232] across the stable grid points 0.992 and 1.110 (margin 0.026)
+    "T22.5-60-order4": (22.5, 60, 4, (0.93, 1.25)),
+}
+
+
+@pytest.mark.parametrize("case", list(_SPLIT_CASES), ids=list(_SPLIT_CASES))
+def test_located_intervals_split_at_stable_points_hill_confirms(case):
+    """Every stable sample of a locus window splits the interval there, and an unstable
+    window end is followed to its edge: no stable grid point with a margin well above
+    the Z error lies inside a located interval, and Hill's method on a grid 10x finer
+    than the chart's over the stretch agrees with the intervals away from the edges."""
+    thrust, samples, order, (start, stop) = _SPLIT_CASES[case]
+    frequency = np.linspace(0.05, 7.0, samples)
+    grid, final, _ = _chart(np.array([thrust]), frequency,
+                            solver=PulsatingOptions(loci_order=order),
+                            longitudinal_frequency=100.0)
+    lower, upper = final.variables["unstable_lo"][0], final.variables["unstable_hi"][0]
+    lower, upper = lower[np.isfinite(lower)], upper[np.isfinite(upper)]
+    # a stable point inside a located interval has a negative indicator (the edges
+    # are its zeros), so a margin of 1e-6 (5x the Z error bound) is a wrong interval
+    clear = (grid["status"][0] == STATUS_OK) & (grid["stable"][0] == 1) & (
+        grid["stability_margin"][0] > 1e-6)
+    wrongly_inside = frequency[clear & _covered(frequency, lower, upper)]
+    assert wrongly_inside.size == 0, f"stable grid points inside intervals: {wrongly_inside}"
+    # the second route: Hill, away from the edges (|margin| > 1e-5 in Z)
+    fine = np.linspace(start, stop, 31)
+    hill = _hill_at(thrust, fine)
+    assert np.all(hill["status"] == STATUS_OK)
+    inside = _covered(fine, lower, upper)
+    clearly_stable = (hill["stable"] == 1) & (hill["stability_margin"] > 1e-5)
+    clearly_unstable = (hill["stable"] == 0) & (hill["stability_margin"] < -1e-5)
+    assert not np.any(clearly_stable & inside), \
+        f"Hill-stable inside an interval: {fine[clearly_stable & inside]}"
+    assert not np.any(clearly_unstable & ~inside), \
+        f"Hill-unstable outside the intervals: {fine[clearly_unstable & ~inside]}"
