@@ -71,8 +71,10 @@ def locate_intervals(
        none is unstable, :class:`_NarrowSearch` minimises the edge indicator
        (which dips to zero or below where a region emanates) between the
        neighbours of the best sample, down to ``search_resolution``.  Each
-       unstable point found seeds two brackets, to the nearest points on
-       either side with a positive indicator, refined like the grid's.
+       run of unstable points found (between stable points of the window)
+       seeds two brackets, to the nearest points on either side with a
+       non-negative indicator, refined like the grid's; a run reaching the
+       window's end is followed to the next grid sample beyond it.
     3. Intervals are merged per row.
     Steps 1 and 2 run side by side: every round is one probe call holding
     the points of all brackets and all windows of the chart, and a seed's
@@ -86,7 +88,7 @@ def locate_intervals(
     third, edge_third = _grid_neighbour(x, edge_values, grid.row, column)
     grid_index = refiner.add(grid.row, grid.lower, grid.upper, edge_values[grid.row, column],
                              edge_values[grid.row, column + 1], grid.rising, third, edge_third)
-    search = _NarrowSearch(x, unstable, loci, solver)
+    search = _NarrowSearch(x, unstable, edge_values, loci, solver)
     # regions inside a bracket, met by its look-backs: (row, left and right bracket)
     spawned: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
     while True:
@@ -250,17 +252,26 @@ class _NarrowSearch:
     0.65785, a region [0.654099, 0.654952] found at the golden search's third
     point).  The first unstable point of either seeds the window.
 
-    Each unstable point found seeds a rising and a falling bracket, from the
-    nearest evaluated points of its window with a non-negative indicator
-    (the window's ends where there is none) to the point; a window end that
-    is unstable itself (a wide region reaching it, located from the grid)
-    seeds no bracket on its side.
+    The first unstable point found seeds the window: every run of its evaluated
+    points that holds an unstable one, between points that are stable with a
+    non-negative indicator, becomes an interval with a rising and a falling
+    bracket to those stable points, so every stable point in the window splits
+    the intervals there.  A run that reaches an end of the window continues to
+    the nearest grid sample beyond it: bracketed to it when it is stable, the
+    interval running to it when it is unstable (it lies in a grid interval).
+    Before, only the first unstable point seeded, and its interval ran to an
+    unstable window end over any stable points between: two tongues joined
+    across a stable stretch (T̄0 = 26.5, ω̄L = 100, a 60-point grid: one
+    interval [1.947, 2.415] over the grid point 2.0525, stable with margin
+    1.2e-4), and a region beyond the window end was cut at it.
     """
 
-    def __init__(self, x: np.ndarray, unstable: np.ndarray, loci: np.ndarray,
-                 solver: PulsatingOptions) -> None:
+    def __init__(self, x: np.ndarray, unstable: np.ndarray, edge_values: np.ndarray,
+                 loci: np.ndarray, solver: PulsatingOptions) -> None:
         rows, samples = unstable.shape
         self.solver = solver
+        # the grid, for the runs that reach a window's end (see _seed)
+        self.grid, self.grid_unstable, self.grid_edge = x, unstable, edge_values
         step = _median(np.diff(x)) if samples > 1 else 1.0
         row_index, _ = np.nonzero(np.isfinite(loci) & (loci > x[0]) & (loci < x[-1]))
         centre = loci[np.isfinite(loci) & (loci > x[0]) & (loci < x[-1])]
@@ -297,10 +308,13 @@ class _NarrowSearch:
         self.golden_abcd = np.zeros((0, 4))
         self.golden_margin = np.zeros((0, 2))
         self.golden_x = np.zeros((0, 2))
-        # the seeds: window, refiner indices of its left and right brackets (-1: none)
-        self.seed_window: list[np.ndarray] = []
+        # the seeded intervals: row, refiner indices of the lower and upper brackets
+        # (-1: none) and the interval's end where there is none
+        self.seed_row: list[np.ndarray] = []
         self.seed_left: list[np.ndarray] = []
         self.seed_right: list[np.ndarray] = []
+        self.seed_lower: list[np.ndarray] = []
+        self.seed_upper: list[np.ndarray] = []
 
     def request(self) -> tuple[np.ndarray, np.ndarray]:
         """The (row, x) of this round's search points."""
@@ -504,49 +518,92 @@ class _NarrowSearch:
 
     def _seed(self, window: np.ndarray, x: np.ndarray, values: np.ndarray, flags: np.ndarray,
               refiner: EdgeRefiner) -> None:
-        """Brackets around the first unstable point of each window's ascending points."""
+        """Brackets around every unstable run of each window's ascending points.
+
+        A run is a maximal sequence of points that are not stable with a
+        non-negative indicator (the stable ends a bracket needs) and that holds
+        an unstable point; every stable point between two runs splits them, so
+        each run is an interval of its own with a rising bracket from the stable
+        point before it and a falling one to the stable point after it.  A run
+        that reaches an end of the window (no stable point beyond it there)
+        continues to the nearest grid sample beyond that end: bracketed to it
+        when it is stable, the interval running to it when it is unstable (the
+        grid's own interval holds it), to the axis end when the window ends
+        there.
+        """
         if not window.size:
             return
         count, columns = x.shape
-        inside = np.argmax(flags, axis=1)
-        position = np.arange(columns)[None, :]
-        stable = (values >= 0.0) & ~flags
-        # nearest non-negative point on each side (else the window's end)
-        left = np.where(stable & (position < inside[:, None]), position, -1).max(axis=1)
-        right = np.where(stable & (position > inside[:, None]), position, columns).min(axis=1)
-        left_end = np.argmin(x, axis=1)
-        right_end = np.argmax(x, axis=1)
-        left = np.where(left >= 0, left, left_end)
-        right = np.where(right < columns, right, right_end)
-        left_ok = ~self.samples_unstable[window, 0]
-        right_ok = ~self.samples_unstable[window, -1]
-        seed_row = self.row[window]
-        left_index = np.full(count, -1)
-        right_index = np.full(count, -1)
-        if left_ok.any():
-            i = np.nonzero(left_ok)[0]
-            left_index[i] = refiner.add(seed_row[i], x[i, left[i]], x[i, inside[i]],
-                                        values[i, left[i]], values[i, inside[i]],
-                                        np.ones(i.size, bool))
-        if right_ok.any():
-            i = np.nonzero(right_ok)[0]
-            right_index[i] = refiner.add(seed_row[i], x[i, inside[i]], x[i, right[i]],
-                                         values[i, inside[i]], values[i, right[i]],
-                                         np.zeros(i.size, bool))
-        self.seed_window.append(window)
-        self.seed_left.append(left_index)
-        self.seed_right.append(right_index)
+        valid = np.isfinite(x)  # the NaN middle of an end bracket sorts last
+        member = valid & ~(~flags & (values >= 0.0))
+        none = np.zeros((count, 1), bool)
+        starts = member & ~np.concatenate([none, member[:, :-1]], axis=1)
+        ends = member & ~np.concatenate([member[:, 1:], none], axis=1)
+        # the runs in order (row-major: the k-th start pairs with the k-th end)
+        run, first = np.nonzero(starts)
+        _, last = np.nonzero(ends)
+        unstable_count = np.concatenate([np.zeros((count, 1), int),
+                                         np.cumsum(flags & valid, axis=1)], axis=1)
+        keep = unstable_count[run, last + 1] - unstable_count[run, first] > 0
+        run, first, last = run[keep], first[keep], last[keep]
+        row = self.row[window[run]]
+        lower_index, lower_fixed = self._side(
+            refiner, row, x[run, first], values[run, first], first > 0,
+            x[run, np.maximum(first - 1, 0)], values[run, np.maximum(first - 1, 0)], rising=True)
+        end = valid.sum(axis=1)[run] - 1
+        upper_index, upper_fixed = self._side(
+            refiner, row, x[run, last], values[run, last], last < end,
+            x[run, np.minimum(last + 1, columns - 1)],
+            values[run, np.minimum(last + 1, columns - 1)], rising=False)
+        self.seed_row.append(row)
+        self.seed_left.append(lower_index)
+        self.seed_right.append(upper_index)
+        self.seed_lower.append(lower_fixed)
+        self.seed_upper.append(upper_fixed)
+
+    def _side(self, refiner: EdgeRefiner, row: np.ndarray, inner: np.ndarray,
+              inner_value: np.ndarray, inside: np.ndarray, stable: np.ndarray,
+              stable_value: np.ndarray, rising: bool) -> tuple[np.ndarray, np.ndarray]:
+        """One side of each run: the refiner index of its bracket (-1: none) and the
+        interval's end where it has none (NaN where it has one).
+
+        ``inner`` is the run's last point on this side; ``stable`` (where
+        ``inside``) the window's stable point beyond it.  Elsewhere the run
+        reaches the window's end ``inner`` and continues to the nearest grid
+        sample beyond it (see :meth:`_seed`).
+        """
+        grid = self.grid
+        beyond = (np.searchsorted(grid, inner, side="left") - 1 if rising
+                  else np.searchsorted(grid, inner, side="right"))
+        at_axis_end = ~inside & ((beyond < 0) | (beyond >= grid.size))
+        beyond = np.clip(beyond, 0, grid.size - 1)
+        grid_unstable = self.grid_unstable[row, beyond]
+        outer = np.where(inside, stable, grid[beyond])
+        outer_value = np.where(inside, stable_value, self.grid_edge[row, beyond])
+        fixed = np.where(at_axis_end, grid[-1] if not rising else grid[0],
+                         np.where(~inside & grid_unstable, grid[beyond], np.nan))
+        bracketed = np.isnan(fixed)
+        index = np.full(row.size, -1)
+        if bracketed.any():
+            i = np.nonzero(bracketed)[0]
+            ends = (outer[i], inner[i]) if rising else (inner[i], outer[i])
+            values = (outer_value[i], inner_value[i]) if rising else (inner_value[i],
+                                                                      outer_value[i])
+            index[i] = refiner.add(row[i], ends[0], ends[1], values[0], values[1],
+                                   np.full(i.size, rising))
+        return index, fixed
 
     def intervals(self, located: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(row, lower, upper) of every seeded interval: the located edges, or the window's
-        end on a side whose end was unstable."""
-        if not self.seed_window:
+        """(row, lower, upper) of every seeded interval: the located edges, or the grid
+        sample or axis end a run reaching its window's end continues to."""
+        if not self.seed_row:
             return np.zeros(0, int), np.zeros(0), np.zeros(0)
-        window = np.concatenate(self.seed_window)
         left, right = np.concatenate(self.seed_left), np.concatenate(self.seed_right)
-        lower = np.where(left >= 0, located[np.maximum(left, 0)], self.window[window, 0])
-        upper = np.where(right >= 0, located[np.maximum(right, 0)], self.window[window, -1])
-        return self.row[window], lower, upper
+        lower = np.where(left >= 0, located[np.maximum(left, 0)],
+                         np.concatenate(self.seed_lower))
+        upper = np.where(right >= 0, located[np.maximum(right, 0)],
+                         np.concatenate(self.seed_upper))
+        return np.concatenate(self.seed_row), lower, upper
 
 
 def _merge_rows(rows: int, row_parts: list[np.ndarray], lo_parts: list[np.ndarray],
