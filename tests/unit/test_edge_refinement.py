@@ -346,14 +346,26 @@ def test_grid_intervals_are_row_intervals_flattened(seed: int) -> None:
     assert ends.tobytes() == np.concatenate(expected_ends).tobytes()
 
 
+class _Wavy(_Regions):
+    """:class:`_Regions` times a positive wave: no parabola through three of its points
+    is exact, so no probe lands on an edge exactly (as none does on a real chart)."""
+
+    def __call__(self, row: np.ndarray, x: np.ndarray) -> np.ndarray:
+        return super().__call__(row, x) * (1.0 + 0.3 * np.sin(40.0 * x))
+
+
 # Regions inside one locus window (of +-1 grid step, 9 samples a quarter step apart),
 # in grid steps from the locus c = x[k] + 0.3 step, so that no grid sample is unstable
-# in the window: the one at the locus, a second one a stable window sample away that
-# crosses the window's end, and (third case) one that reaches the next grid sample.
+# in the window: the one at the locus, a second one a stable window sample away, or one
+# that crosses the window's end (reaching the next grid sample or not).
 _WINDOW_CASES = {
     "two regions in the window": [(-0.05, 0.05), (0.4, 0.6)],
     "the window end unstable, the grid sample beyond stable": [(-0.05, 0.05), (0.8, 1.5)],
     "the window end unstable, the grid sample beyond unstable": [(-0.05, 0.05), (0.8, 2.5)],
+    # Fig. 7 row 100 (T0 = 22.35): a narrow region at the window end, a stable gap, and
+    # the grid's region: once joined over the gap, or cut at the window end
+    "the window end in a region of its own, the grid sample beyond in another": [
+        (-0.05, 0.05), (0.9, 1.1), (1.6, 2.5)],
     "the window start unstable": [(-1.6, -0.9), (-0.05, 0.05)],
 }
 
@@ -367,7 +379,7 @@ def test_stable_window_samples_split_the_seeded_intervals(regions) -> None:  # n
     step = x[1] - x[0]
     centre = x[30] + 0.3 * step
     expected = [(centre + a * step, centre + b * step) for a, b in regions]
-    chart = _Regions([expected])
+    chart = _Wavy([expected])
     unstable, values = _chart(chart, x)
     window = (x >= centre - step) & (x <= centre + step)
     assert not unstable[0, window].any()  # the search runs in this window

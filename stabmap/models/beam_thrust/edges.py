@@ -74,7 +74,8 @@ def locate_intervals(
        run of unstable points found (between stable points of the window)
        seeds two brackets, to the nearest points on either side with a
        non-negative indicator, refined like the grid's; a run reaching the
-       window's end is followed to the next grid sample beyond it.
+       window's end is followed beyond it (to the next grid sample, or to the
+       stable end of that sample's grid bracket).
     3. Intervals are merged per row.
     Steps 1 and 2 run side by side: every round is one probe call holding
     the points of all brackets and all windows of the chart, and a seed's
@@ -89,18 +90,24 @@ def locate_intervals(
     grid_index = refiner.add(grid.row, grid.lower, grid.upper, edge_values[grid.row, column],
                              edge_values[grid.row, column + 1], grid.rising, third, edge_third)
     search = _NarrowSearch(x, unstable, edge_values, loci, solver)
+    # the refiner index of the grid bracket starting at each sample (-1: none)
+    search.grid_bracket[grid.row, column] = grid_index
     # regions inside a bracket, met by its look-backs: (row, left and right bracket)
     spawned: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
     while True:
         refine_rows, refine_x = refiner.request()
         search_rows, search_x = search.request()
         if refine_x.size + search_x.size == 0:
+            # the last grid brackets closed in this request: the runs waiting for them
+            if search.follow(refiner):
+                continue
             break
         outputs = probe(np.concatenate([refine_rows, search_rows]),
                         np.concatenate([refine_x, search_x]))
         count = refine_x.size
         refiner.receive((outputs[0][:count], outputs[1][:count], outputs[2][:count]))
         search.receive((outputs[0][count:], outputs[1][count:], outputs[2][count:]), refiner)
+        search.follow(refiner)
         spawned_rows, spawned_x, spawned_f = refiner.spawned()
         if spawned_rows.size:
             # each side's bracket has the other side's stable point as its third
@@ -257,10 +264,11 @@ class _NarrowSearch:
     non-negative indicator, becomes an interval with a rising and a falling
     bracket to those stable points, so every stable point in the window splits
     the intervals there.  A run that reaches an end of the window continues to
-    the nearest grid sample beyond it: bracketed to it when it is stable, the
-    interval running to it when it is unstable (it lies in a grid interval).
-    Before, only the first unstable point seeded, and its interval ran to an
-    unstable window end over any stable points between: two tongues joined
+    the nearest grid sample beyond it: bracketed to it when it is stable; when
+    it is unstable, to the stable end of that sample's grid bracket once it is
+    closed, where that lies beyond the window end (:meth:`follow`).  Before,
+    only the first unstable point seeded, and its interval ran to an unstable
+    window end over any stable points between: two tongues joined
     across a stable stretch (T̄0 = 26.5, ω̄L = 100, a 60-point grid: one
     interval [1.947, 2.415] over the grid point 2.0525, stable with margin
     1.2e-4), and a region beyond the window end was cut at it.
@@ -270,8 +278,14 @@ class _NarrowSearch:
                  loci: np.ndarray, solver: PulsatingOptions) -> None:
         rows, samples = unstable.shape
         self.solver = solver
-        # the grid, for the runs that reach a window's end (see _seed)
+        # the grid, for the runs that reach a window's end (see _seed), and its brackets
         self.grid, self.grid_unstable, self.grid_edge = x, unstable, edge_values
+        self.grid_bracket = np.full(unstable.shape, -1)
+        # runs that reached a window end next to an unstable grid sample, waiting for
+        # that sample's grid bracket (see follow): row, window end, its indicator,
+        # grid bracket, whether the run lies above the window end (a rising edge)
+        self.pending: list[np.ndarray] = [np.zeros(0, int), np.zeros(0), np.zeros(0),
+                                          np.zeros(0, int), np.zeros(0, bool)]
         step = _median(np.diff(x)) if samples > 1 else 1.0
         row_index, _ = np.nonzero(np.isfinite(loci) & (loci > x[0]) & (loci < x[-1]))
         centre = loci[np.isfinite(loci) & (loci > x[0]) & (loci < x[-1])]
@@ -527,9 +541,9 @@ class _NarrowSearch:
         point before it and a falling one to the stable point after it.  A run
         that reaches an end of the window (no stable point beyond it there)
         continues to the nearest grid sample beyond that end: bracketed to it
-        when it is stable, the interval running to it when it is unstable (the
-        grid's own interval holds it), to the axis end when the window ends
-        there.
+        when it is stable; when it is unstable, the interval ends at the window
+        end until that sample's grid bracket is closed (:meth:`follow`); at the
+        axis end when the window ends there.
         """
         if not window.size:
             return
@@ -580,8 +594,18 @@ class _NarrowSearch:
         grid_unstable = self.grid_unstable[row, beyond]
         outer = np.where(inside, stable, grid[beyond])
         outer_value = np.where(inside, stable_value, self.grid_edge[row, beyond])
+        # next to an unstable grid sample: the window end for now (see follow)
+        follow = ~inside & ~at_axis_end & grid_unstable
         fixed = np.where(at_axis_end, grid[-1] if not rising else grid[0],
-                         np.where(~inside & grid_unstable, grid[beyond], np.nan))
+                         np.where(follow, inner, np.nan))
+        if follow.any():
+            i = np.nonzero(follow)[0]
+            # the grid bracket between the sample and its neighbour towards the window
+            # (grid_bracket[r, c] lies between samples c and c + 1)
+            bracket = self.grid_bracket[row[i], beyond[i] if rising else beyond[i] - 1]
+            added = [row[i], inner[i], inner_value[i], bracket, np.full(i.size, rising)]
+            self.pending = [np.concatenate([known, part]) for known, part in
+                            zip(self.pending, added, strict=True)]
         bracketed = np.isnan(fixed)
         index = np.full(row.size, -1)
         if bracketed.any():
@@ -592,6 +616,49 @@ class _NarrowSearch:
             index[i] = refiner.add(row[i], ends[0], ends[1], values[0], values[1],
                                    np.full(i.size, rising))
         return index, fixed
+
+    def follow(self, refiner: EdgeRefiner) -> bool:
+        """Bracket the runs that reached a window end next to an unstable grid sample;
+        whether a bracket was added.
+
+        The grid bracket between that sample and its stable neighbour in the
+        window holds the window end; its refinement keeps the edge nearest the
+        unstable sample, so once it is closed its stable end, where it lies
+        beyond the window end, is a stable point past the run: the run's own
+        edge is bracketed between the window end and it (and refined like the
+        rest) instead of the run being joined to the grid's region over the
+        ground between, or cut at the window end.  A grid edge at or before
+        the window end leaves the interval at the window end, where it
+        overlaps the grid's.
+        """
+        row, inner, inner_value, bracket, above = self.pending
+        if not row.size:
+            return False
+        ready = (bracket < 0) | refiner.closed(np.maximum(bracket, 0))
+        if not ready.any():
+            return False
+        stable, stable_value = refiner.stable_point(np.maximum(bracket[ready], 0))
+        row_r, inner_r, value_r, above_r = row[ready], inner[ready], inner_value[ready], \
+            above[ready]
+        beyond = (bracket[ready] >= 0) & np.isfinite(stable) & np.where(
+            above_r, stable < inner_r, stable > inner_r)
+        self.pending = [part[~ready] for part in self.pending]
+        if not beyond.any():
+            return False
+        i = np.nonzero(beyond)[0]
+        lower = np.where(above_r[i], stable[i], inner_r[i])
+        upper = np.where(above_r[i], inner_r[i], stable[i])
+        f_lower = np.where(above_r[i], stable_value[i], value_r[i])
+        f_upper = np.where(above_r[i], value_r[i], stable_value[i])
+        index = refiner.add(row_r[i], lower, upper, f_lower, f_upper, above_r[i])
+        # an interval of its own from the window end, merged with the run's
+        none = np.full(i.size, -1)
+        self.seed_row.append(row_r[i])
+        self.seed_left.append(np.where(above_r[i], index, none))
+        self.seed_right.append(np.where(above_r[i], none, index))
+        self.seed_lower.append(np.where(above_r[i], np.nan, inner_r[i]))
+        self.seed_upper.append(np.where(above_r[i], inner_r[i], np.nan))
+        return True
 
     def intervals(self, located: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(row, lower, upper) of every seeded interval: the located edges, or the grid

@@ -329,6 +329,20 @@ class EdgeRefiner:
         """Located edge of every bracket (in the order added)."""
         return self.result.copy()
 
+    def closed(self, index: np.ndarray) -> np.ndarray:
+        """Whether each of the brackets ``index`` is closed (its edge located or lost)."""
+        return self.mode[index] == _DONE
+
+    def stable_point(self, index: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The end of each bracket ``index`` with a positive indicator and that value, NaN
+        where neither end has one (an edge on the stability flag, or a probe that hit
+        the zero itself: a point on the edge is no stable point beyond it)."""
+        stable_lo = self.f_lo[index] > 0.0
+        stable_hi = ~stable_lo & (self.f_hi[index] > 0.0)
+        x = np.where(stable_lo, self.lo[index], np.where(stable_hi, self.hi[index], np.nan))
+        f = np.where(stable_lo, self.f_lo[index], np.where(stable_hi, self.f_hi[index], np.nan))
+        return x, f
+
     # -- the steps -----------------------------------------------------------------
 
     def _close(self, index: np.ndarray) -> None:
