@@ -367,6 +367,10 @@ _WINDOW_CASES = {
     "the window end in a region of its own, the grid sample beyond in another": [
         (-0.05, 0.05), (0.9, 1.1), (1.6, 2.5)],
     "the window start unstable": [(-1.6, -0.9), (-0.05, 0.05)],
+    # the window's unstable samples are other regions' (at both ends): the narrow
+    # region beside the locus, between two samples, is searched for all the same
+    "the window seeded at its ends, a narrow region at the locus": [
+        (-1.1, -0.9), (0.1, 0.1004), (0.9, 1.1)],
 }
 
 

@@ -395,3 +395,27 @@ def test_located_intervals_split_at_stable_points_hill_confirms(case):
         f"Hill-stable inside an interval: {fine[clearly_stable & inside]}"
     assert not np.any(clearly_unstable & ~inside), \
         f"Hill-unstable outside the intervals: {fine[clearly_unstable & ~inside]}"
+
+
+def test_locus_region_beside_other_regions_samples_is_found_hill_confirms():
+    """A locus window whose samples are unstable only in other regions still searches
+    between the stable samples around the locus (T̄0 = 22.5, loci_order 4: the window
+    of (ω(2) - ω(B))/2 holds samples of the 2ω(1)/2 region and of the wide region
+    above; it was seeded by them and never searched).  Hill's method on a scan of
+    +-0.005 around the locus agrees with the located intervals away from the edges."""
+    frequency = np.linspace(0.05, 7.0, 60)
+    _, final, labels = _chart(np.array([22.5]), frequency,
+                              solver=PulsatingOptions(loci_order=4),
+                              longitudinal_frequency=100.0)
+    locus = float(final.variables["locus_frequency"][0, labels.index("(omega(2)-omega(B))/2")])
+    lower, upper = final.variables["unstable_lo"][0], final.variables["unstable_hi"][0]
+    lower, upper = lower[np.isfinite(lower)], upper[np.isfinite(upper)]
+    fine = np.linspace(locus - 0.005, locus + 0.005, 41)
+    hill = _hill_at(22.5, fine)
+    assert np.all(hill["status"] == STATUS_OK)
+    inside = _covered(fine, lower, upper)
+    clearly_stable = (hill["stable"] == 1) & (hill["stability_margin"] > 1e-5)
+    clearly_unstable = (hill["stable"] == 0) & (hill["stability_margin"] < -1e-5)
+    assert clearly_unstable.any()  # the scan meets the region
+    assert not np.any(clearly_stable & inside), fine[clearly_stable & inside]
+    assert not np.any(clearly_unstable & ~inside), fine[clearly_unstable & ~inside]
