@@ -239,7 +239,15 @@ class _NarrowSearch:
 
     Round 0 probes a window of ``search_samples`` points across
     ``+- search_window`` grid steps around each locus whose window holds no
-    unstable grid sample.  In every window where none is unstable, each
+    unstable grid sample.  A window where some are unstable is seeded from
+    them (see below); where its middle sample (the locus) is stable, the
+    search goes on between the stable samples around it, at least three, as
+    in a window with none (:meth:`_locus_stretch`): its unstable samples may
+    belong to other regions, beside a narrower one at the locus (T̄0 = 22.5,
+    ω̄L = 100, ``loci_order`` 4: the (ω(2) - ω(B))/2 region [1.07485,
+    1.07567] in a window seeded by the 2ω(1)/2 region and the wide one above;
+    its seeds had joined them all across the stable samples).  In every
+    window searched, each
     further round probes the vertex ``v`` of the parabola through the lowest
     indicator value and its two neighbours, and ``v +- d`` (``d`` the vertex's
     last move, at least ``search_resolution / 4``): near its minimum the
@@ -316,6 +324,7 @@ class _NarrowSearch:
         self.repeated_of = np.zeros((0, 3), int)
         self.samples_edge = np.zeros((0, samples))
         self.samples_unstable = np.zeros((0, samples), bool)
+        self.samples_valid = np.zeros((0, samples), bool)
         # the golden-section lane (see _golden_request): windows, bracket [a, b], points
         # c < d and their margins, the points asked for this round
         self.golden = np.zeros(0, int)
@@ -361,14 +370,18 @@ class _NarrowSearch:
             self.samples_edge, self.samples_unstable = values, flags
             found = np.nonzero(flags.any(axis=1))[0]
             self._seed(found, self.window[found], values[found], flags[found], refiner)
-            search = np.nonzero(~flags.any(axis=1))[0]
+            # a seeded window whose locus sample is stable searches on between the stable
+            # samples around it: the unstable samples may be other regions' (see Notes)
+            self.samples_valid = self._locus_stretch(flags, values, found)
+            search = np.nonzero(self.samples_valid.any(axis=1))[0]
             if self.solver.search_iterations == 0 or not search.size:
                 return
             margins, smooth = _search_values(margin.reshape(shape)[search],
                                              edge.reshape(shape)[search])
+            margins = np.where(self.samples_valid[search], margins, np.inf)
             self.search = search
             self.points, self.values, self.smooth, self.indicator = _around_lowest(
-                self.window[search], margins, smooth, values[search])
+                self._valid_samples(search), margins, smooth, values[search])
             self.vertex = self.window[search, np.argmin(margins, axis=1)]
             self._golden_start(search, margins)
             return
@@ -385,7 +398,8 @@ class _NarrowSearch:
         values = signed(edge.reshape(shape))
         window = self.search
         # every point of the window known so far, for the seeds' brackets
-        known_x = np.concatenate([self.window[window], self.points, self.probed], axis=1)
+        known_x = np.concatenate([self._valid_samples(window), self.points, self.probed],
+                                 axis=1)
         known_f = np.concatenate([self.samples_edge[window], self.indicator, values], axis=1)
         known_u = np.concatenate([self.samples_unstable[window],
                                   np.zeros(self.points.shape, bool), flags], axis=1)
@@ -412,6 +426,35 @@ class _NarrowSearch:
         self.vertex = self.vertex[keep]
         self._golden_receive(golden, window[found], refiner)
 
+    def _locus_stretch(self, flags: np.ndarray, values: np.ndarray, found: np.ndarray
+                       ) -> np.ndarray:
+        """Which samples of each window the search may use, shape (windows, samples).
+
+        Every sample of a window with no unstable sample; in a seeded window
+        whose middle sample (the locus) is stable with a non-negative indicator,
+        the contiguous such samples around it, where they are at least three;
+        none elsewhere (the window is not searched).
+        """
+        columns = flags.shape[1]
+        seeded = np.asarray(flags.any(axis=1), bool)
+        valid = np.repeat(~seeded[:, None], columns, axis=1)
+        if not found.size or columns < 3:
+            return valid
+        middle = columns // 2
+        stable = ~flags[found] & (values[found] >= 0.0)
+        position = np.arange(columns)[None, :]
+        # the nearest samples that are not stable on either side of the middle
+        before = np.where(~stable & (position < middle), position, -1).max(axis=1)
+        after = np.where(~stable & (position > middle), position, columns).min(axis=1)
+        stretch = (position > before[:, None]) & (position < after[:, None])
+        usable = stable[:, middle] & (after - before - 1 >= 3)
+        valid[found] = stretch & usable[:, None]
+        return valid
+
+    def _valid_samples(self, windows: np.ndarray) -> np.ndarray:
+        """The samples of ``windows``, NaN where the search may not use them."""
+        return np.where(self.samples_valid[windows], self.window[windows], np.nan)
+
     def _with_repeated(self, unstable: np.ndarray, margin: np.ndarray, edge: np.ndarray
                        ) -> Outputs:
         """The outputs of every parabolic point of this round, shape (windows, 3): the
@@ -437,8 +480,15 @@ class _NarrowSearch:
         lowest sample, its first two points asked for next round."""
         columns = margins.shape[1]
         best = np.argmin(margins, axis=1)
-        a = self.window[search, np.maximum(best - 1, 0)]
-        b = self.window[search, np.minimum(best + 1, columns - 1)]
+        # the neighbours among the samples the search may use (see _locus_stretch)
+        valid = self.samples_valid[search]
+        rows = np.arange(search.size)
+        left = np.maximum(best - 1, 0)
+        right = np.minimum(best + 1, columns - 1)
+        left = np.where(valid[rows, left], left, best)
+        right = np.where(valid[rows, right], right, best)
+        a = self.window[search, left]
+        b = self.window[search, right]
         c, d = b - _GOLDEN * (b - a), a + _GOLDEN * (b - a)
         self.golden = search
         self.golden_abcd = np.stack([a, b, c, d], axis=1)
@@ -475,7 +525,7 @@ class _NarrowSearch:
         if found.size:
             # the window's samples and the unstable point, ascending
             column = np.argmax(flags[found], axis=1)
-            x = np.concatenate([self.window[window[found]],
+            x = np.concatenate([self._valid_samples(window[found]),
                                 self.golden_x[found, column][:, None]], axis=1)
             f = np.concatenate([self.samples_edge[window[found]],
                                 indicator[found, column][:, None]], axis=1)
