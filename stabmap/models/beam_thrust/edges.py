@@ -71,8 +71,11 @@ def locate_intervals(
        none is unstable, :class:`_NarrowSearch` minimises the edge indicator
        (which dips to zero or below where a region emanates) between the
        neighbours of the best sample, down to ``search_resolution``.  Each
-       unstable point found seeds two brackets, to the nearest points on
-       either side with a positive indicator, refined like the grid's.
+       run of unstable points found (between stable points of the window)
+       seeds two brackets, to the nearest points on either side with a
+       non-negative indicator, refined like the grid's; a run reaching the
+       window's end is followed beyond it (to the next grid sample, or to the
+       stable end of that sample's grid bracket).
     3. Intervals are merged per row.
     Steps 1 and 2 run side by side: every round is one probe call holding
     the points of all brackets and all windows of the chart, and a seed's
@@ -86,19 +89,25 @@ def locate_intervals(
     third, edge_third = _grid_neighbour(x, edge_values, grid.row, column)
     grid_index = refiner.add(grid.row, grid.lower, grid.upper, edge_values[grid.row, column],
                              edge_values[grid.row, column + 1], grid.rising, third, edge_third)
-    search = _NarrowSearch(x, unstable, loci, solver)
+    search = _NarrowSearch(x, unstable, edge_values, loci, solver)
+    # the refiner index of the grid bracket starting at each sample (-1: none)
+    search.grid_bracket[grid.row, column] = grid_index
     # regions inside a bracket, met by its look-backs: (row, left and right bracket)
     spawned: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
     while True:
         refine_rows, refine_x = refiner.request()
         search_rows, search_x = search.request()
         if refine_x.size + search_x.size == 0:
+            # the last grid brackets closed in this request: the runs waiting for them
+            if search.follow(refiner):
+                continue
             break
         outputs = probe(np.concatenate([refine_rows, search_rows]),
                         np.concatenate([refine_x, search_x]))
         count = refine_x.size
         refiner.receive((outputs[0][:count], outputs[1][:count], outputs[2][:count]))
         search.receive((outputs[0][count:], outputs[1][count:], outputs[2][count:]), refiner)
+        search.follow(refiner)
         spawned_rows, spawned_x, spawned_f = refiner.spawned()
         if spawned_rows.size:
             # each side's bracket has the other side's stable point as its third
@@ -230,7 +239,15 @@ class _NarrowSearch:
 
     Round 0 probes a window of ``search_samples`` points across
     ``+- search_window`` grid steps around each locus whose window holds no
-    unstable grid sample.  In every window where none is unstable, each
+    unstable grid sample.  A window where some are unstable is seeded from
+    them (see below); where its middle sample (the locus) is stable, the
+    search goes on between the stable samples around it, at least three, as
+    in a window with none (:meth:`_locus_stretch`): its unstable samples may
+    belong to other regions, beside a narrower one at the locus (T̄0 = 22.5,
+    ω̄L = 100, ``loci_order`` 4: the (ω(2) - ω(B))/2 region [1.07485,
+    1.07567] in a window seeded by the 2ω(1)/2 region and the wide one above;
+    its seeds had joined them all across the stable samples).  In every
+    window searched, each
     further round probes the vertex ``v`` of the parabola through the lowest
     indicator value and its two neighbours, and ``v +- d`` (``d`` the vertex's
     last move, at least ``search_resolution / 4``): near its minimum the
@@ -250,17 +267,33 @@ class _NarrowSearch:
     0.65785, a region [0.654099, 0.654952] found at the golden search's third
     point).  The first unstable point of either seeds the window.
 
-    Each unstable point found seeds a rising and a falling bracket, from the
-    nearest evaluated points of its window with a non-negative indicator
-    (the window's ends where there is none) to the point; a window end that
-    is unstable itself (a wide region reaching it, located from the grid)
-    seeds no bracket on its side.
+    The first unstable point found seeds the window: every run of its evaluated
+    points that holds an unstable one, between points that are stable with a
+    non-negative indicator, becomes an interval with a rising and a falling
+    bracket to those stable points, so every stable point in the window splits
+    the intervals there.  A run that reaches an end of the window continues to
+    the nearest grid sample beyond it: bracketed to it when it is stable; when
+    it is unstable, to the stable end of that sample's grid bracket once it is
+    closed, where that lies beyond the window end (:meth:`follow`).  Before,
+    only the first unstable point seeded, and its interval ran to an unstable
+    window end over any stable points between: two tongues joined
+    across a stable stretch (T̄0 = 26.5, ω̄L = 100, a 60-point grid: one
+    interval [1.947, 2.415] over the grid point 2.0525, stable with margin
+    1.2e-4), and a region beyond the window end was cut at it.
     """
 
-    def __init__(self, x: np.ndarray, unstable: np.ndarray, loci: np.ndarray,
-                 solver: PulsatingOptions) -> None:
+    def __init__(self, x: np.ndarray, unstable: np.ndarray, edge_values: np.ndarray,
+                 loci: np.ndarray, solver: PulsatingOptions) -> None:
         rows, samples = unstable.shape
         self.solver = solver
+        # the grid, for the runs that reach a window's end (see _seed), and its brackets
+        self.grid, self.grid_unstable, self.grid_edge = x, unstable, edge_values
+        self.grid_bracket = np.full(unstable.shape, -1)
+        # runs that reached a window end next to an unstable grid sample, waiting for
+        # that sample's grid bracket (see follow): row, window end, its indicator,
+        # grid bracket, whether the run lies above the window end (a rising edge)
+        self.pending: list[np.ndarray] = [np.zeros(0, int), np.zeros(0), np.zeros(0),
+                                          np.zeros(0, int), np.zeros(0, bool)]
         step = _median(np.diff(x)) if samples > 1 else 1.0
         row_index, _ = np.nonzero(np.isfinite(loci) & (loci > x[0]) & (loci < x[-1]))
         centre = loci[np.isfinite(loci) & (loci > x[0]) & (loci < x[-1])]
@@ -291,16 +324,20 @@ class _NarrowSearch:
         self.repeated_of = np.zeros((0, 3), int)
         self.samples_edge = np.zeros((0, samples))
         self.samples_unstable = np.zeros((0, samples), bool)
+        self.samples_valid = np.zeros((0, samples), bool)
         # the golden-section lane (see _golden_request): windows, bracket [a, b], points
         # c < d and their margins, the points asked for this round
         self.golden = np.zeros(0, int)
         self.golden_abcd = np.zeros((0, 4))
         self.golden_margin = np.zeros((0, 2))
         self.golden_x = np.zeros((0, 2))
-        # the seeds: window, refiner indices of its left and right brackets (-1: none)
-        self.seed_window: list[np.ndarray] = []
+        # the seeded intervals: row, refiner indices of the lower and upper brackets
+        # (-1: none) and the interval's end where there is none
+        self.seed_row: list[np.ndarray] = []
         self.seed_left: list[np.ndarray] = []
         self.seed_right: list[np.ndarray] = []
+        self.seed_lower: list[np.ndarray] = []
+        self.seed_upper: list[np.ndarray] = []
 
     def request(self) -> tuple[np.ndarray, np.ndarray]:
         """The (row, x) of this round's search points."""
@@ -333,14 +370,18 @@ class _NarrowSearch:
             self.samples_edge, self.samples_unstable = values, flags
             found = np.nonzero(flags.any(axis=1))[0]
             self._seed(found, self.window[found], values[found], flags[found], refiner)
-            search = np.nonzero(~flags.any(axis=1))[0]
+            # a seeded window whose locus sample is stable searches on between the stable
+            # samples around it: the unstable samples may be other regions' (see Notes)
+            self.samples_valid = self._locus_stretch(flags, values, found)
+            search = np.nonzero(self.samples_valid.any(axis=1))[0]
             if self.solver.search_iterations == 0 or not search.size:
                 return
             margins, smooth = _search_values(margin.reshape(shape)[search],
                                              edge.reshape(shape)[search])
+            margins = np.where(self.samples_valid[search], margins, np.inf)
             self.search = search
             self.points, self.values, self.smooth, self.indicator = _around_lowest(
-                self.window[search], margins, smooth, values[search])
+                self._valid_samples(search), margins, smooth, values[search])
             self.vertex = self.window[search, np.argmin(margins, axis=1)]
             self._golden_start(search, margins)
             return
@@ -357,7 +398,8 @@ class _NarrowSearch:
         values = signed(edge.reshape(shape))
         window = self.search
         # every point of the window known so far, for the seeds' brackets
-        known_x = np.concatenate([self.window[window], self.points, self.probed], axis=1)
+        known_x = np.concatenate([self._valid_samples(window), self.points, self.probed],
+                                 axis=1)
         known_f = np.concatenate([self.samples_edge[window], self.indicator, values], axis=1)
         known_u = np.concatenate([self.samples_unstable[window],
                                   np.zeros(self.points.shape, bool), flags], axis=1)
@@ -384,6 +426,35 @@ class _NarrowSearch:
         self.vertex = self.vertex[keep]
         self._golden_receive(golden, window[found], refiner)
 
+    def _locus_stretch(self, flags: np.ndarray, values: np.ndarray, found: np.ndarray
+                       ) -> np.ndarray:
+        """Which samples of each window the search may use, shape (windows, samples).
+
+        Every sample of a window with no unstable sample; in a seeded window
+        whose middle sample (the locus) is stable with a non-negative indicator,
+        the contiguous such samples around it, where they are at least three;
+        none elsewhere (the window is not searched).
+        """
+        columns = flags.shape[1]
+        seeded = np.asarray(flags.any(axis=1), bool)
+        valid = np.repeat(~seeded[:, None], columns, axis=1)
+        if not found.size or columns < 3:
+            return valid
+        middle = columns // 2
+        stable = ~flags[found] & (values[found] >= 0.0)
+        position = np.arange(columns)[None, :]
+        # the nearest samples that are not stable on either side of the middle
+        before = np.where(~stable & (position < middle), position, -1).max(axis=1)
+        after = np.where(~stable & (position > middle), position, columns).min(axis=1)
+        stretch = (position > before[:, None]) & (position < after[:, None])
+        usable = stable[:, middle] & (after - before - 1 >= 3)
+        valid[found] = stretch & usable[:, None]
+        return valid
+
+    def _valid_samples(self, windows: np.ndarray) -> np.ndarray:
+        """The samples of ``windows``, NaN where the search may not use them."""
+        return np.where(self.samples_valid[windows], self.window[windows], np.nan)
+
     def _with_repeated(self, unstable: np.ndarray, margin: np.ndarray, edge: np.ndarray
                        ) -> Outputs:
         """The outputs of every parabolic point of this round, shape (windows, 3): the
@@ -409,8 +480,15 @@ class _NarrowSearch:
         lowest sample, its first two points asked for next round."""
         columns = margins.shape[1]
         best = np.argmin(margins, axis=1)
-        a = self.window[search, np.maximum(best - 1, 0)]
-        b = self.window[search, np.minimum(best + 1, columns - 1)]
+        # the neighbours among the samples the search may use (see _locus_stretch)
+        valid = self.samples_valid[search]
+        rows = np.arange(search.size)
+        left = np.maximum(best - 1, 0)
+        right = np.minimum(best + 1, columns - 1)
+        left = np.where(valid[rows, left], left, best)
+        right = np.where(valid[rows, right], right, best)
+        a = self.window[search, left]
+        b = self.window[search, right]
         c, d = b - _GOLDEN * (b - a), a + _GOLDEN * (b - a)
         self.golden = search
         self.golden_abcd = np.stack([a, b, c, d], axis=1)
@@ -447,7 +525,7 @@ class _NarrowSearch:
         if found.size:
             # the window's samples and the unstable point, ascending
             column = np.argmax(flags[found], axis=1)
-            x = np.concatenate([self.window[window[found]],
+            x = np.concatenate([self._valid_samples(window[found]),
                                 self.golden_x[found, column][:, None]], axis=1)
             f = np.concatenate([self.samples_edge[window[found]],
                                 indicator[found, column][:, None]], axis=1)
@@ -504,49 +582,145 @@ class _NarrowSearch:
 
     def _seed(self, window: np.ndarray, x: np.ndarray, values: np.ndarray, flags: np.ndarray,
               refiner: EdgeRefiner) -> None:
-        """Brackets around the first unstable point of each window's ascending points."""
+        """Brackets around every unstable run of each window's ascending points.
+
+        A run is a maximal sequence of points that are not stable with a
+        non-negative indicator (the stable ends a bracket needs) and that holds
+        an unstable point; every stable point between two runs splits them, so
+        each run is an interval of its own with a rising bracket from the stable
+        point before it and a falling one to the stable point after it.  A run
+        that reaches an end of the window (no stable point beyond it there)
+        continues to the nearest grid sample beyond that end: bracketed to it
+        when it is stable; when it is unstable, the interval ends at the window
+        end until that sample's grid bracket is closed (:meth:`follow`); at the
+        axis end when the window ends there.
+        """
         if not window.size:
             return
         count, columns = x.shape
-        inside = np.argmax(flags, axis=1)
-        position = np.arange(columns)[None, :]
-        stable = (values >= 0.0) & ~flags
-        # nearest non-negative point on each side (else the window's end)
-        left = np.where(stable & (position < inside[:, None]), position, -1).max(axis=1)
-        right = np.where(stable & (position > inside[:, None]), position, columns).min(axis=1)
-        left_end = np.argmin(x, axis=1)
-        right_end = np.argmax(x, axis=1)
-        left = np.where(left >= 0, left, left_end)
-        right = np.where(right < columns, right, right_end)
-        left_ok = ~self.samples_unstable[window, 0]
-        right_ok = ~self.samples_unstable[window, -1]
-        seed_row = self.row[window]
-        left_index = np.full(count, -1)
-        right_index = np.full(count, -1)
-        if left_ok.any():
-            i = np.nonzero(left_ok)[0]
-            left_index[i] = refiner.add(seed_row[i], x[i, left[i]], x[i, inside[i]],
-                                        values[i, left[i]], values[i, inside[i]],
-                                        np.ones(i.size, bool))
-        if right_ok.any():
-            i = np.nonzero(right_ok)[0]
-            right_index[i] = refiner.add(seed_row[i], x[i, inside[i]], x[i, right[i]],
-                                         values[i, inside[i]], values[i, right[i]],
-                                         np.zeros(i.size, bool))
-        self.seed_window.append(window)
-        self.seed_left.append(left_index)
-        self.seed_right.append(right_index)
+        valid = np.isfinite(x)  # the NaN middle of an end bracket sorts last
+        member = valid & ~(~flags & (values >= 0.0))
+        none = np.zeros((count, 1), bool)
+        starts = member & ~np.concatenate([none, member[:, :-1]], axis=1)
+        ends = member & ~np.concatenate([member[:, 1:], none], axis=1)
+        # the runs in order (row-major: the k-th start pairs with the k-th end)
+        run, first = np.nonzero(starts)
+        _, last = np.nonzero(ends)
+        unstable_count = np.concatenate([np.zeros((count, 1), int),
+                                         np.cumsum(flags & valid, axis=1)], axis=1)
+        keep = unstable_count[run, last + 1] - unstable_count[run, first] > 0
+        run, first, last = run[keep], first[keep], last[keep]
+        row = self.row[window[run]]
+        lower_index, lower_fixed = self._side(
+            refiner, row, x[run, first], values[run, first], first > 0,
+            x[run, np.maximum(first - 1, 0)], values[run, np.maximum(first - 1, 0)], rising=True)
+        end = valid.sum(axis=1)[run] - 1
+        upper_index, upper_fixed = self._side(
+            refiner, row, x[run, last], values[run, last], last < end,
+            x[run, np.minimum(last + 1, columns - 1)],
+            values[run, np.minimum(last + 1, columns - 1)], rising=False)
+        self.seed_row.append(row)
+        self.seed_left.append(lower_index)
+        self.seed_right.append(upper_index)
+        self.seed_lower.append(lower_fixed)
+        self.seed_upper.append(upper_fixed)
+
+    def _side(self, refiner: EdgeRefiner, row: np.ndarray, inner: np.ndarray,
+              inner_value: np.ndarray, inside: np.ndarray, stable: np.ndarray,
+              stable_value: np.ndarray, rising: bool) -> tuple[np.ndarray, np.ndarray]:
+        """One side of each run: the refiner index of its bracket (-1: none) and the
+        interval's end where it has none (NaN where it has one).
+
+        ``inner`` is the run's last point on this side; ``stable`` (where
+        ``inside``) the window's stable point beyond it.  Elsewhere the run
+        reaches the window's end ``inner`` and continues to the nearest grid
+        sample beyond it (see :meth:`_seed`).
+        """
+        grid = self.grid
+        beyond = (np.searchsorted(grid, inner, side="left") - 1 if rising
+                  else np.searchsorted(grid, inner, side="right"))
+        at_axis_end = ~inside & ((beyond < 0) | (beyond >= grid.size))
+        beyond = np.clip(beyond, 0, grid.size - 1)
+        grid_unstable = self.grid_unstable[row, beyond]
+        outer = np.where(inside, stable, grid[beyond])
+        outer_value = np.where(inside, stable_value, self.grid_edge[row, beyond])
+        # next to an unstable grid sample: the window end for now (see follow)
+        follow = ~inside & ~at_axis_end & grid_unstable
+        fixed = np.where(at_axis_end, grid[-1] if not rising else grid[0],
+                         np.where(follow, inner, np.nan))
+        if follow.any():
+            i = np.nonzero(follow)[0]
+            # the grid bracket between the sample and its neighbour towards the window
+            # (grid_bracket[r, c] lies between samples c and c + 1)
+            bracket = self.grid_bracket[row[i], beyond[i] if rising else beyond[i] - 1]
+            added = [row[i], inner[i], inner_value[i], bracket, np.full(i.size, rising)]
+            self.pending = [np.concatenate([known, part]) for known, part in
+                            zip(self.pending, added, strict=True)]
+        bracketed = np.isnan(fixed)
+        index = np.full(row.size, -1)
+        if bracketed.any():
+            i = np.nonzero(bracketed)[0]
+            ends = (outer[i], inner[i]) if rising else (inner[i], outer[i])
+            values = (outer_value[i], inner_value[i]) if rising else (inner_value[i],
+                                                                      outer_value[i])
+            index[i] = refiner.add(row[i], ends[0], ends[1], values[0], values[1],
+                                   np.full(i.size, rising))
+        return index, fixed
+
+    def follow(self, refiner: EdgeRefiner) -> bool:
+        """Bracket the runs that reached a window end next to an unstable grid sample;
+        whether a bracket was added.
+
+        The grid bracket between that sample and its stable neighbour in the
+        window holds the window end; its refinement keeps the edge nearest the
+        unstable sample, so once it is closed its stable end, where it lies
+        beyond the window end, is a stable point past the run: the run's own
+        edge is bracketed between the window end and it (and refined like the
+        rest) instead of the run being joined to the grid's region over the
+        ground between, or cut at the window end.  A grid edge at or before
+        the window end leaves the interval at the window end, where it
+        overlaps the grid's.
+        """
+        row, inner, inner_value, bracket, above = self.pending
+        if not row.size:
+            return False
+        ready = (bracket < 0) | refiner.closed(np.maximum(bracket, 0))
+        if not ready.any():
+            return False
+        stable, stable_value = refiner.stable_point(np.maximum(bracket[ready], 0))
+        row_r, inner_r, value_r, above_r = row[ready], inner[ready], inner_value[ready], \
+            above[ready]
+        beyond = (bracket[ready] >= 0) & np.isfinite(stable) & np.where(
+            above_r, stable < inner_r, stable > inner_r)
+        self.pending = [part[~ready] for part in self.pending]
+        if not beyond.any():
+            return False
+        i = np.nonzero(beyond)[0]
+        lower = np.where(above_r[i], stable[i], inner_r[i])
+        upper = np.where(above_r[i], inner_r[i], stable[i])
+        f_lower = np.where(above_r[i], stable_value[i], value_r[i])
+        f_upper = np.where(above_r[i], value_r[i], stable_value[i])
+        index = refiner.add(row_r[i], lower, upper, f_lower, f_upper, above_r[i])
+        # an interval of its own from the window end, merged with the run's
+        none = np.full(i.size, -1)
+        self.seed_row.append(row_r[i])
+        self.seed_left.append(np.where(above_r[i], index, none))
+        self.seed_right.append(np.where(above_r[i], none, index))
+        self.seed_lower.append(np.where(above_r[i], np.nan, inner_r[i]))
+        self.seed_upper.append(np.where(above_r[i], inner_r[i], np.nan))
+        return True
 
     def intervals(self, located: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(row, lower, upper) of every seeded interval: the located edges, or the window's
-        end on a side whose end was unstable."""
-        if not self.seed_window:
+        """(row, lower, upper) of every seeded interval: the located edges, or the grid
+        sample or axis end a run reaching its window's end continues to."""
+        if not self.seed_row:
             return np.zeros(0, int), np.zeros(0), np.zeros(0)
-        window = np.concatenate(self.seed_window)
         left, right = np.concatenate(self.seed_left), np.concatenate(self.seed_right)
-        lower = np.where(left >= 0, located[np.maximum(left, 0)], self.window[window, 0])
-        upper = np.where(right >= 0, located[np.maximum(right, 0)], self.window[window, -1])
-        return self.row[window], lower, upper
+        lower = np.where(left >= 0, located[np.maximum(left, 0)],
+                         np.concatenate(self.seed_lower))
+        upper = np.where(right >= 0, located[np.maximum(right, 0)],
+                         np.concatenate(self.seed_upper))
+        return np.concatenate(self.seed_row), lower, upper
 
 
 def _merge_rows(rows: int, row_parts: list[np.ndarray], lo_parts: list[np.ndarray],
