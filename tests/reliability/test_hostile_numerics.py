@@ -374,3 +374,64 @@ def test_spinning_rocket_overflow_is_silent(tmp_path: Path) -> None:
         warnings.simplefilter("error", RuntimeWarning)
         result = run_case(tmp_path, rocket({"mu": 1.0e160}))
     assert (result.variables["status"] == STATUS_OK).all()
+
+
+# --------------------------------------------------------------------------
+# Intervals and loci never pass off points that were not computed
+# --------------------------------------------------------------------------
+
+
+def _intervals(result: SweepResult) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    variables = result.variables
+    return variables["unstable_lo"], variables["unstable_hi"], variables["interval_failed"]
+
+
+def _by_thrust(result: SweepResult, name: str) -> np.ndarray:
+    """A grid variable as (thrust, forcing_frequency) rows (the case file's keys
+    are sorted: forcing_frequency is the first axis)."""
+    values = result.variables[name]
+    return values.T if list(result.case.axes)[0] == "forcing_frequency" else values
+
+
+def test_an_interval_over_failed_points_says_so(tmp_path: Path) -> None:
+    """Points over the step budget (status 3) count as unstable, so an
+    interval ends where the computation stopped: it is flagged, not passed
+    off as a located stability edge (hostile trial: [0.05, 0.80496] at
+    T0 = 2.5 with max_steps 16, stable there by an independent check)."""
+    forcing = np.linspace(0.05, 7.0, 60).tolist()
+    result = run_case(tmp_path, pulsating([2.5], forcing, max_steps=16))
+    status = _by_thrust(result, "status")
+    failed_frequencies = np.asarray(forcing)[status[0] != STATUS_OK]
+    assert failed_frequencies.size, "the case no longer fails: choose another budget"
+    lower, upper, failed = _intervals(result)
+    holding = [bool(((lo <= failed_frequencies) & (failed_frequencies <= hi)).any())
+               for lo, hi in zip(lower[0], upper[0], strict=True)]
+    assert any(holding)
+    for index, holds in enumerate(holding):
+        if np.isfinite(lower[0, index]):
+            assert failed[0, index] == int(holds), (index, lower[0, index], upper[0, index])
+        else:
+            assert failed[0, index] == 0
+
+
+def test_intervals_of_a_computed_chart_are_not_flagged(tmp_path: Path) -> None:
+    forcing = np.linspace(0.05, 7.0, 60).tolist()
+    result = run_case(tmp_path, pulsating([10.0, 20.0], forcing))
+    assert (result.variables["status"] == STATUS_OK).all()
+    lower, _, failed = _intervals(result)
+    assert np.isfinite(lower).any()
+    assert (failed == 0).all()
+
+
+def test_locus_widths_of_a_row_without_stable_operation_are_not_zero(tmp_path: Path) -> None:
+    """Above the critical thrust (26.577) every point of a row is unstable:
+    a locus width of 0 ("no instability found") would be false; it is NaN."""
+    forcing = np.linspace(0.05, 7.0, 40).tolist()
+    result = run_case(tmp_path, pulsating([20.0, 27.0, 40.0], forcing))
+    stable = _by_thrust(result, "stable")
+    assert stable[0].any() and not stable[1].any() and not stable[2].any()
+    width = result.variables["locus_width"]
+    frequency = result.variables["locus_frequency"]
+    assert np.isnan(width[1:]).all()
+    on_chart = np.isfinite(frequency[0])
+    assert np.isfinite(width[0][on_chart]).all()

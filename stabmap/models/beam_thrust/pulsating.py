@@ -26,7 +26,7 @@ See ``docs/models/beam_thrust_pulsating.md``.
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -74,6 +74,7 @@ class _Chart:
     frequency: np.ndarray  # (columns,) forcing_frequency, ascending
     unstable: np.ndarray  # (rows, columns) bool; failed points (resonance) count as unstable
     edge_values: np.ndarray  # (rows, columns) edge indicator, NaN at failed points
+    failed: np.ndarray  # (rows, columns) bool: status > 0, not computed
 
 
 @dataclass(frozen=True)
@@ -85,6 +86,7 @@ class _IntervalTable:
     locus: np.ndarray  # (rows, max_intervals) int16, -1 none
     locus_width: np.ndarray  # (rows, loci) total unstable width on each locus
     truncated: int  # largest number of intervals of a row beyond max_intervals
+    failed: np.ndarray | None = None  # (rows, max_intervals) int8: 1 holds failed points
 
 
 def _boundaries_drawn(names: list[str]) -> bool:
@@ -134,7 +136,7 @@ def _finalize(axes: Mapping[str, np.ndarray], fixed: Mapping[str, Any],
     # counts as unstable, so the edges of the region around it get located
     lower, upper = locate_intervals(chart.frequency, chart.unstable, chart.edge_values, probe,
                                     loci.frequency, solver)
-    table = _interval_table(lower, upper, loci, solver.max_intervals)
+    table = _marked(_interval_table(lower, upper, loci, solver.max_intervals), chart)
     attributes.update({
         "edge_tolerance": solver.edge_tolerance,
         "intervals_truncated": int(table.truncated),
@@ -197,7 +199,8 @@ def _chart_rows(axes: Mapping[str, np.ndarray], grid: Mapping[str, np.ndarray]) 
     edge_values = np.where(status == STATUS_OK, edge_values[:, order], np.nan)
     # failed points (resonance) count as unstable: no stable operation there
     unstable = (stable == 0) | (status != STATUS_OK)
-    return _Chart(slow_name, np.asarray(axes[slow_name], dtype=float), x, unstable, edge_values)
+    return _Chart(slow_name, np.asarray(axes[slow_name], dtype=float), x, unstable, edge_values,
+                  status != STATUS_OK)
 
 
 def _row_probe(chart: _Chart, fixed: Mapping[str, Any], solver: PulsatingOptions,
@@ -278,6 +281,29 @@ def _interval_table(lower: list[np.ndarray], upper: list[np.ndarray], loci: Loci
     return _IntervalTable(lo, hi, locus_of, width, truncated)
 
 
+def _marked(table: _IntervalTable, chart: _Chart) -> _IntervalTable:
+    """The table with what the grid did not compute said, not passed off as found.
+
+    A failed point counts as unstable (no stable operation there), so an
+    interval holding one may end where the computation stopped, not at a
+    stability edge: ``failed`` is 1 for it.  A row without a stable point
+    (every point unstable or failed, e.g. above the critical thrust) has no
+    regions to measure along the loci: its locus widths are NaN, not the
+    0 that means "no instability found".
+    """
+    rows = chart.failed.shape[0]
+    held = np.concatenate([np.zeros((rows, 1), dtype=np.int64),
+                           np.cumsum(chart.failed, axis=1)], axis=1)
+    row = np.arange(rows)[:, None]
+    # grid points in [lower, upper]; a NaN (no interval) sorts past every point
+    first = np.searchsorted(chart.frequency, table.lower, side="left")
+    last = np.searchsorted(chart.frequency, table.upper, side="right")
+    failed = ((held[row, last] > held[row, first]) & np.isfinite(table.lower)).astype(np.int8)
+    without_stable = np.asarray(chart.unstable.all(axis=1))
+    width = np.where(without_stable[:, None], np.nan, table.locus_width)
+    return replace(table, locus_width=width, failed=failed)
+
+
 def _chart_outputs(slow_name: str, table: _IntervalTable, loci: Loci, frequencies: np.ndarray,
                    attributes: dict[str, Any], units: str = "1") -> Finalized:
     """The grid=False variables of the chart: intervals, loci, constant-thrust frequencies.
@@ -299,6 +325,11 @@ def _chart_outputs(slow_name: str, table: _IntervalTable, loci: Loci, frequencie
                  dims=interval_dims, grid=False, allow_nonfinite=True),
         Variable("unstable_hi", units, f"upper edge {forcing} of each unstable interval",
                  dims=interval_dims, grid=False, allow_nonfinite=True),
+        Variable("interval_failed", "1",
+                 "1 where the interval holds grid points that were not computed (status "
+                 "> 0, counted unstable): its edges there are where the computation "
+                 "stopped, not located stability edges", dims=interval_dims, dtype="int8",
+                 grid=False, fill=0, flags=INTERVAL_FLAGS),
         Variable("interval_locus", "1",
                  "position along locus of the locus each interval belongs to, -1 none",
                  dims=interval_dims, dtype="int16", grid=False, fill=-1),
@@ -306,7 +337,8 @@ def _chart_outputs(slow_name: str, table: _IntervalTable, loci: Loci, frequencie
                  dims=locus_dims, grid=False, allow_nonfinite=True),
         Variable("locus_width", units,
                  f"total width in {width} of the unstable intervals of "
-                 "each locus (0: no instability found, the paper's dashed lines)",
+                 "each locus (0: no instability found, the paper's dashed lines; NaN: "
+                 "no stable point on the row, e.g. above the critical thrust)",
                  dims=locus_dims, grid=False, allow_nonfinite=True),
         Variable("locus_kind", "1", "kind of each locus (which Mettler type it bounds)",
                  dims=("locus",), dtype="int8", grid=False, fill=0, flags=LOCUS_FLAGS),
@@ -325,6 +357,8 @@ def _chart_outputs(slow_name: str, table: _IntervalTable, loci: Loci, frequencie
     return Finalized(
         variables={"unstable_lo": table.lower, "unstable_hi": table.upper,
                    "interval_locus": table.locus, "locus_frequency": loci.frequency,
+                   "interval_failed": (table.failed if table.failed is not None
+                                       else np.zeros(table.lower.shape, dtype=np.int8)),
                    "locus_width": table.locus_width, "constant_frequency": frequencies,
                    "locus_kind": np.asarray(loci.kind, dtype=np.int8)},
         descriptions=descriptions,
@@ -332,6 +366,9 @@ def _chart_outputs(slow_name: str, table: _IntervalTable, loci: Loci, frequencie
         attributes=attributes,
     )
 
+
+# whether an interval holds points the grid did not compute, as CF flag meanings
+INTERVAL_FLAGS: dict[int, str] = {0: "computed", 1: "holds_failed_points"}
 
 # the kinds of loci (loci.Loci.kind) as CF flag meanings
 LOCUS_FLAGS: dict[int, str] = {
