@@ -47,18 +47,19 @@ _GROWTH_LABEL = r"growth rate $\max\,\ln|\rho|/T$ per unit $\tau$"
 _CMAP = "YlOrRd"
 
 
-def locus_mathtext(label: str) -> str:
+def locus_mathtext(label: str, symbol: str = r"\omega") -> str:
     """Mettler locus as mathtext: ``2*omega(1)`` -> ``$2\\omega_{(1)}$``.
 
     ``(2*omega(1))/2`` simplifies to ``$\\omega_{(1)}$``; ``2*omega_L`` ->
-    ``$2\\omega_L$``.
+    ``$2\\omega_L$``.  ``symbol`` is the frequencies' letter: ``f`` on a
+    chart in Hz (a structure), where the loci are the same sums of ``f_(i)``.
     """
     text = label.replace(" ", "")
     text = re.sub(r"^\(2\*(omega\(\w+\))\)/2$", r"\1", text)
     text = re.sub(r"^\(2\*(omega_L)\)/2$", r"\1", text)
     text = text.replace("*", "")
-    text = re.sub(r"omega\((\w+)\)", r"\\omega_{(\1)}", text)
-    text = text.replace("omega_L", r"\omega_L")
+    text = re.sub(r"omega\((\w+)\)", lambda match: f"{symbol}_{{({match.group(1)})}}", text)
+    text = text.replace("omega_L", symbol + "_L")
     return f"${text}$"
 
 
@@ -230,13 +231,16 @@ def _locus_key(figure: Figure, result: Result, columns: int, unsampled: bool) ->
     x = np.asarray(result.data["forcing_frequency"], dtype=float)
     loci = np.asarray(result.data["locus_frequency"], dtype=float)
     locus_axis = result.dims["locus_frequency"].index("locus")
+    # a structure's chart is in Hz: the key in the axis's f, not Ω̄ = Ω/ω1
+    forcing, symbol = ((r"$f$", "f") if "reference_thrust" in result.attrs
+                       else (r"$\bar\Omega$", r"\omega"))
     handles: list[Any] = []
     for index, label in enumerate(labels):
         curve = np.take(loci, index, axis=locus_axis)
         if not (np.isfinite(curve) & (curve >= x.min()) & (curve <= x.max())).any():
             continue
         handles.append(Line2D([], [], ls="none",
-                              label=f"{index + 1}: $\\bar\\Omega$ = {locus_mathtext(label)}"))
+                              label=f"{index + 1}: {forcing} = {locus_mathtext(label, symbol)}"))
     resonance = any(k == 0 for k in kinds)
     handles += [Line2D([], [], color="#0072B2", ls="--", lw=0.6, label="Mettler locus")]
     if resonance:

@@ -354,3 +354,8 @@ def test_dimensional_axes_carry_si_prefixes_not_a_power_of_ten(
     (12.0, "m s-1", "12 m s-1"), (0.0, "N", "0 N")])
 def test_si_value_text(value: float, units: str, expected: str) -> None:
     assert si_value_text(value, units) == expected
+
+
+def test_locus_labels_in_hertz_use_f() -> None:
+    assert locus_mathtext("2*omega(1)", "f") == r"$2f_{(1)}$"
+    assert locus_mathtext("(omega(2)-omega(B))/2", "f") == r"$(f_{(2)}-f_{(B)})/2$"

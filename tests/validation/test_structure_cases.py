@@ -135,3 +135,35 @@ def test_structure_refuses_the_uniform_longitudinal_frequency(tmp_path: Path) ->
     with pytest.raises(Exception, match="parameters.longitudinal_frequency: not used with a "
                                         "structure"):
         load_case_text(text, "case.yaml", working=tmp_path)
+
+
+def _locus_key_texts(work: Path, text: str) -> list[str]:
+    from stabmap.plots.beam_thrust_pulsating import draw_pulsating, figure_options
+    from stabmap.store import read_result
+
+    case = load_case_text(text, "case.yaml", working=work)
+    path = work / case.output_file
+    engine = Engine(case, jobs=1)
+    write_result(engine.run(path), path)
+    result = read_result(path)
+    figure = draw_pulsating(result, figure_options(result))
+    return [entry.get_text() for legend in figure.legends for entry in legend.get_texts()]
+
+
+@pytest.mark.parametrize("structure, forcing, symbol", [
+    (True, "$f$ = ", "f_{(1)}"), (False, r"$\bar\Omega$ = ", r"\omega_{(1)}")])
+def test_locus_key_speaks_the_axis_symbol(tmp_path: Path, structure: bool, forcing: str,
+                                          symbol: str) -> None:
+    """A structure's chart is in Hz (f): its key says f = 2f_(1), not Ω̄ = 2ω(1)."""
+    parameters = (f"  structure:\n{PHYSICAL}" if structure
+                  else "  longitudinal_frequency: 100.0\n")
+    frequencies = "{start: 1.0, stop: 40.0, num: 6}" if structure else \
+        "{start: 0.5, stop: 5.0, num: 6}"
+    thrusts = "{values: [1.0e5, 2.0e5]}" if structure else "{values: [5.0, 10.0]}"
+    text = ("name: key\nmodel: beam-thrust\nanalysis: pulsating\nparameters:\n"
+            f"{parameters}  modes: 2\n  thrust_ratio: 0.1\n"
+            f"sweep:\n  thrust: {thrusts}\n  forcing_frequency: {frequencies}\n")
+    loci = [entry for entry in _locus_key_texts(tmp_path, text) if " = $" in entry]
+    assert loci, "no locus in the key"
+    assert all(forcing in entry for entry in loci), loci
+    assert any(symbol in entry for entry in loci), loci
