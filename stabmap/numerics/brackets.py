@@ -67,6 +67,7 @@ def bisect_flag(
     xtol: float,
     max_iterations: int = 2100,
     levels: int = 1,
+    rtol: float = 0.0,
 ) -> Brackets:
     """Shrink every bracket by bisection on a boolean predicate, all at once.
 
@@ -78,7 +79,8 @@ def bisect_flag(
     brackets
         Brackets from :func:`find_brackets`.
     xtol
-        Absolute width at which a bracket is considered located.
+        Absolute width at which a bracket is considered located; with
+        ``rtol`` it is only the floor, for an edge at (or very near) 0.
     max_iterations
         Upper bound on bisection steps (each halves every open bracket).
         The default 2100 closes any finite float64 bracket (1e308 down to
@@ -89,13 +91,18 @@ def bisect_flag(
         ``2**levels - 1`` midpoints those steps could visit, so few brackets
         cost ``levels`` times fewer calls.  The steps and the result are
         those of ``levels=1``, bit for bit.
+    rtol
+        Relative width at which a bracket is considered located: it is
+        located once ``upper - lower <= max(xtol, rtol * min(|lower|, |upper|))``,
+        so an edge is found to ``rtol / 2`` relative whatever the width of the
+        bracket it started in (0 = the absolute ``xtol`` alone).
 
     Returns
     -------
     Brackets
         The refined brackets; the edge is at ``(lower + upper) / 2`` to
-        within ``xtol / 2``, or to the floating-point resolution there when
-        ``xtol`` is finer.  A bracket still open after ``max_iterations``
+        within ``max(xtol, rtol * |edge|) / 2``, or to the floating-point
+        resolution there when that is finer.  A bracket still open after ``max_iterations``
         has NaN ends: an edge that was not located is never a number.
 
     Notes
@@ -109,30 +116,33 @@ def bisect_flag(
     upper = brackets.upper.astype(float).copy()
     steps_left = max_iterations
     while steps_left > 0:
-        open_ = _still_open(lower, upper, xtol)
+        open_ = _still_open(lower, upper, xtol, rtol)
         if not open_.any():
             break
         index = np.nonzero(open_)[0]
         depth = min(levels, steps_left)
         lower[index], upper[index] = _bisection_steps(
             predicate, brackets.row[index], brackets.rising[index], lower[index],
-            upper[index], xtol, depth)
+            upper[index], xtol, depth, rtol)
         steps_left -= depth
-    open_ = _still_open(lower, upper, xtol)
+    open_ = _still_open(lower, upper, xtol, rtol)
     lower[open_], upper[open_] = np.nan, np.nan
     return Brackets(brackets.row, lower, upper, brackets.rising)
 
 
-def _still_open(lower: np.ndarray, upper: np.ndarray, xtol: float) -> np.ndarray:
-    """Brackets wider than ``xtol`` whose middle is a float strictly inside."""
+def _still_open(lower: np.ndarray, upper: np.ndarray, xtol: float,
+                rtol: float = 0.0) -> np.ndarray:
+    """Brackets wider than ``max(xtol, rtol * min(|lower|, |upper|))`` whose middle
+    is a float strictly inside."""
     middle = 0.5 * lower + 0.5 * upper  # halves first: no overflow near 1e308
+    width = np.maximum(xtol, rtol * np.minimum(np.abs(lower), np.abs(upper)))
     # adjacent floats: located as far as float64 can tell
-    return ((upper - lower) > xtol) & (middle > lower) & (middle < upper)
+    return ((upper - lower) > width) & (middle > lower) & (middle < upper)
 
 
 def _bisection_steps(predicate: Callable[[np.ndarray, np.ndarray], np.ndarray],
                      row: np.ndarray, rising: np.ndarray, lower: np.ndarray,
-                     upper: np.ndarray, xtol: float, depth: int
+                     upper: np.ndarray, xtol: float, depth: int, rtol: float = 0.0
                      ) -> tuple[np.ndarray, np.ndarray]:
     """``depth`` bisection steps of open brackets from one predicate call.
 
@@ -158,7 +168,7 @@ def _bisection_steps(predicate: Callable[[np.ndarray, np.ndarray], np.ndarray],
     column = np.arange(lower.size)
     active = np.ones(lower.size, bool)
     for _ in range(depth):
-        active &= _still_open(lower, upper, xtol)
+        active &= _still_open(lower, upper, xtol, rtol)
         middle = node_middle[node, column]
         same_as_upper = flags[node, column] == rising
         upper = np.where(active & same_as_upper, middle, upper)

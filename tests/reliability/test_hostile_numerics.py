@@ -374,3 +374,52 @@ def test_spinning_rocket_overflow_is_silent(tmp_path: Path) -> None:
         warnings.simplefilter("error", RuntimeWarning)
         result = run_case(tmp_path, rocket({"mu": 1.0e160}))
     assert (result.variables["status"] == STATUS_OK).all()
+
+
+# --------------------------------------------------------------------------
+# 6. a located thrust is accurate relative to itself, whatever the grid
+# --------------------------------------------------------------------------
+
+def beam_constant(thrust: list[float]) -> dict[str, Any]:
+    return {"model": "beam-thrust", "analysis": "constant",
+            "parameters": {"modes": 2, "control_gain": 1.0, "sensor_station": 0.5},
+            "sweep": {"thrust": {"values": thrust}}}
+
+
+# The bisection's width was rtol times the smallest non-zero sample, so one
+# grid step from 0 gave 2.9e297 (to 1e308), 291.04 (1e13), NaN with mechanism
+# "none" though the grid flips stable -> unstable (1e12), 25.068 below the
+# onset (1e11), 26.576995 (1e5), all with status 0.  The ordinary grid's
+# value in the same test is the reference; 1e-9 relative: finalize locates to
+# 1e-10, the midpoint is within half of it, and both runs do.
+@pytest.mark.parametrize("upper", [1.0e5, 1.0e11, 1.0e12, 1.0e13, 1.0e308])
+def test_beam_thrust_constant_critical_thrust_across_one_huge_step(tmp_path: Path,
+                                                                   upper: float) -> None:
+    ordinary = run_case(tmp_path, beam_constant([0.0, 20.0, 40.0]), "ordinary")
+    huge = run_case(tmp_path, beam_constant([0.0, upper]), "huge")
+    assert (huge.variables["status"] == STATUS_OK).all()
+    assert int(np.ravel(huge.variables["mechanism"])[0]) == 2
+    reference = float(np.ravel(ordinary.variables["critical_thrust"])[0])
+    assert 26.57 < reference < 26.58
+    assert float(np.ravel(huge.variables["critical_thrust"])[0]) == pytest.approx(reference,
+                                                                                rel=1e-9)
+
+
+# max_thrust 1e12 with thrust_step 1e11 gave 372.53 "divergence" at Kθ = 0 and
+# Kθ = 1; the first instabilities are the coalescence at 116.097 (a region
+# closing at 623.5, inside the first step) and the zero crossing at 26.577.
+def test_beam_thrust_critical_huge_thrust_step(tmp_path: Path) -> None:
+    case = {"model": "beam-thrust", "analysis": "critical",
+            "parameters": {"modes": 2, "sensor_station": 0.5},
+            "sweep": {"control_gain": {"values": [0.0, 1.0]}}}
+    ordinary = run_case(tmp_path, {**case, "solver": {"max_thrust": 700.0}}, "ordinary")
+    huge = run_case(tmp_path, {**case, "solver": {"max_thrust": 1.0e12, "thrust_step": 1.0e11}},
+                    "huge")
+    assert (huge.variables["status"] == STATUS_OK).all()
+    np.testing.assert_array_equal(huge.variables["mechanism"], [1, 2])
+    np.testing.assert_array_equal(ordinary.variables["mechanism"], [1, 2])
+    # rtol 1e-8 (the analysis's default) at both: 2e-8 apart at most
+    np.testing.assert_allclose(huge.variables["critical_thrust"],
+                               ordinary.variables["critical_thrust"], rtol=2e-8)
+    np.testing.assert_allclose(ordinary.variables["critical_thrust"], [116.0969, 26.5770],
+                               atol=1e-4)

@@ -794,3 +794,32 @@ def test_interval_table_is_bitwise_the_row_by_row_table(count):
                 width[r, index] += w
     assert table.locus_width.tobytes() == width.tobytes()
     assert table.truncated == max(0, max(lo.size for lo in lower) - count)
+
+
+@pytest.mark.parametrize("upper", [1.0e5, 1.0e11, 1.0e12, 1.0e13, 1.0e308])
+@pytest.mark.parametrize("lowest", [0.0, 10.0])
+def test_located_thrust_is_relative_to_itself_not_to_the_samples(upper, lowest):
+    # N = 2, Kθ = 1, ξG = 0.5: zero crossing at 26.577.  The bisection's width
+    # was rtol times the smallest non-zero sample: one step 0 .. 1e12 gave
+    # NaN, 0 .. 1e11 25.068, 0 .. 1e308 2.9e297 (all with status 0).
+    reference = stability_intervals(2, np.array([1.0]), np.array([0.5]),
+                                    np.linspace(0.0, 40.0, 161), rtol=1e-13)
+    found = stability_intervals(2, np.array([1.0]), np.array([0.5]),
+                                np.array([lowest, upper]), rtol=1e-10)
+    assert found["mechanism"][0] == 2
+    # 1e-10 requested: the bisection's midpoint is within rtol/2 of the edge
+    assert found["critical_thrust"][0] == pytest.approx(reference["critical_thrust"][0],
+                                                        rel=1e-10)
+
+
+def test_critical_scan_with_a_huge_step_finds_the_first_instability():
+    # max_thrust 1e12, thrust_step 1e11: both points gave 372.53 "divergence";
+    # Kθ = 0 is first unstable by coalescence at 116.097 (a region that closes
+    # at 623.5, inside the first step), Kθ = 1 by divergence at 26.577
+    points = _points([2, 2], 0.0, [0.0, 1.0], [0.5, 0.5])
+    reference = CRITICAL.evaluate(points, CriticalOptions(max_thrust=700.0, rtol=1e-12))
+    coarse = CRITICAL.evaluate(points, CriticalOptions(max_thrust=1.0e12, thrust_step=1.0e11))
+    assert reference["mechanism"].tolist() == [1, 2]
+    assert coarse["mechanism"].tolist() == [1, 2]
+    np.testing.assert_allclose(coarse["critical_thrust"], reference["critical_thrust"],
+                               rtol=1e-8)

@@ -89,3 +89,17 @@ def test_bisect_flag_levels_take_the_plain_steps_in_fewer_calls(levels: int) -> 
         np.testing.assert_array_equal(stepped.lower, plain.lower)
         np.testing.assert_array_equal(stepped.upper, plain.upper)
         assert calls["levels"] <= -(-calls["plain"] // levels) + 1
+
+
+@pytest.mark.parametrize("upper", [40.0, 1.0e11, 1.0e308])
+def test_bisect_flag_rtol_is_relative_to_the_edge_not_to_the_bracket(upper: float) -> None:
+    # the edge at 26.577 is found to rtol/2 of itself whatever bracket it started
+    # in; xtol is only the floor, for an edge at 0
+    brackets = Brackets(np.array([0, 1]), np.array([0.0, 0.0]), np.array([upper, 1.0]),
+                        np.array([True, True]))
+    edges = np.array([26.577, 0.0])
+    refined = bisect_flag(lambda row, x: x > edges[row], brackets, xtol=1e-12, rtol=1e-10)
+    middle = 0.5 * (refined.lower + refined.upper)
+    assert abs(middle[0] - 26.577) <= 0.5e-10 * 26.577
+    assert refined.upper[0] - refined.lower[0] <= 1e-10 * refined.lower[0]
+    assert 0.0 < middle[1] <= 1e-12

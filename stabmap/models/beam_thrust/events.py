@@ -129,7 +129,7 @@ def _may_hide_change(near_a: np.ndarray, slope_a: np.ndarray, near_b: np.ndarray
 
     Ends without a usable slope (NaN: next to a located event) predict nothing.
     """
-    with np.errstate(invalid="ignore"):
+    with np.errstate(invalid="ignore", over="ignore"):  # an overflow to ±inf keeps its sign
         from_a = near_a + slope_a * width[:, None]
         from_b = near_b - slope_b * width[:, None]
         # a strict sign change (an exact zero, the rigid root, predicts nothing)
@@ -144,12 +144,29 @@ _MAX_SEARCH_INTERVALS_PER_START = 64
 # only be resolved at the cost of ~30 more batched levels per near-miss.
 HIDDEN_RESOLUTION = 1e-9
 
+# The thrust scale T̄0 = T0 l²/EI = 1 (the Euler load is π²): the floor under
+# the relative widths of the searches, for intervals that reach down to 0.
+# It was the scan's smallest sample spacing, which made every width depend on
+# the grid: with one step 0 .. 1e308 no hidden region below 1e299 was hunted.
+THRUST_SCALE = 1.0
+
+# Absolute floor of a located thrust's bracket, for a change at T̄0 = 0 only:
+# below ~1e-12 the rotation root 6 T̄0 Kθ/λ1⁴ drowns in rounding, so no search
+# probes closer to zero than that; every change above it is located to rtol
+# relative to itself.
+THRUST_FLOOR = 1e-12
+
+
+def _tolerance(a: np.ndarray, b: np.ndarray, rtol: float) -> np.ndarray:
+    """Width to which a change in [a, b] is located: rtol relative to the thrust there,
+    with the absolute floor :data:`THRUST_FLOOR` (``bisect_flag``'s own rule)."""
+    return np.maximum(THRUST_FLOOR, rtol * np.minimum(np.abs(a), np.abs(b)))
+
 
 def _hidden_changes(modes: int, control_gain: np.ndarray, sensor_station: np.ndarray,
                     row: np.ndarray, a: np.ndarray, b: np.ndarray, base: np.ndarray,
                     near_a: np.ndarray, slope_a: np.ndarray, near_b: np.ndarray,
-                    slope_b: np.ndarray, rtol: float, spacing: float,
-                    basis: Basis = BASIS_FREE_FREE
+                    slope_b: np.ndarray, rtol: float, basis: Basis = BASIS_FREE_FREE
                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Points inside regions that open and close within an interval.
 
@@ -188,8 +205,8 @@ def _hidden_changes(modes: int, control_gain: np.ndarray, sensor_station: np.nda
             found_signature.append(np.stack([p[differs], q[differs]]))
             done = np.isin(origin, origin[differs])  # one point per interval suffices
         # regions narrower than HIDDEN_RESOLUTION (relative) are not hunted
-        keep = ~done & ((b - a) > 2.0 * max(rtol, HIDDEN_RESOLUTION) * np.maximum(np.abs(b),
-                                                                                 spacing))
+        keep = ~done & ((b - a) > 2.0 * max(rtol, HIDDEN_RESOLUTION)
+                        * np.maximum(np.abs(b), THRUST_SCALE))
         half = 0.5 * (b - a)
         left = keep & _may_hide_change(near_a, slope_a, n, d, half)
         right = keep & _may_hide_change(n, d, near_b, slope_b, half)
@@ -273,10 +290,6 @@ def locate_events(
         np.stack([pairs[row, column], negative[row, column]]),
         np.stack([pairs[row, column + 1], negative[row, column + 1]]),
         near[row, column], slope[row, column], near[row, column + 1], slope[row, column + 1])
-    spacing = float(np.min(np.diff(samples))) if s > 1 else 1.0
-    nonzero = np.abs(samples[samples != 0])
-    # one absolute width for every bracket: rtol relative at the smallest thrust
-    xtol = rtol * float(np.min(nonzero, initial=float(np.max(np.abs(samples), initial=1.0))))
     model = (modes, control_gain, sensor_station)
     events: list[tuple[np.ndarray, ...]] = []
     for _ in range(16):  # each pass separates one more change per interval
@@ -284,12 +297,13 @@ def locate_events(
             break
         changed = (work.sig_a != work.sig_b).any(axis=0)
         # equal ends: look for hidden regions, split where one is found
-        clean = np.nonzero(~changed & (work.b - work.a > 2 * xtol))[0]
-        pieces = _split_at_hidden(model, work, clean, rtol, spacing, basis)
+        wide = work.b - work.a > 2 * _tolerance(work.a, work.b, rtol)
+        clean = np.nonzero(~changed & wide)[0]
+        pieces = _split_at_hidden(model, work, clean, rtol, basis)
         # different ends: locate the change to the upper signature
         ch = np.nonzero(changed)[0]
         if ch.size:
-            event, rest = _locate_changes(model, work, ch, xtol, basis)
+            event, rest = _locate_changes(model, work, ch, rtol, basis)
             events.append(event)
             pieces += rest
         if not pieces:
@@ -329,7 +343,7 @@ class _Intervals:
 
 
 def _split_at_hidden(model: tuple[int, np.ndarray, np.ndarray], work: _Intervals,
-                     clean: np.ndarray, rtol: float, spacing: float, basis: Basis
+                     clean: np.ndarray, rtol: float, basis: Basis
                      ) -> list[tuple[np.ndarray, ...]]:
     """Intervals with equal end signatures split at a hidden change, if one is found."""
     modes, control_gain, sensor_station = model
@@ -337,7 +351,7 @@ def _split_at_hidden(model: tuple[int, np.ndarray, np.ndarray], work: _Intervals
     index, inside, inside_sig = _hidden_changes(
         modes, control_gain, sensor_station, w.row[clean], w.a[clean], w.b[clean],
         w.sig_a[:, clean], w.near_a[clean], w.slope_a[clean], w.near_b[clean], w.slope_b[clean],
-        rtol, spacing, basis=basis)
+        rtol, basis=basis)
     if not index.size:
         return []
     hidden = clean[index]
@@ -350,21 +364,21 @@ def _split_at_hidden(model: tuple[int, np.ndarray, np.ndarray], work: _Intervals
 
 
 def _locate_changes(model: tuple[int, np.ndarray, np.ndarray], work: _Intervals,
-                    ch: np.ndarray, xtol: float, basis: Basis
+                    ch: np.ndarray, rtol: float, basis: Basis
                     ) -> tuple[tuple[np.ndarray, ...], list[tuple[np.ndarray, ...]]]:
     """Bisect the intervals whose ends differ; the event, and what is left on either side."""
     modes, control_gain, sensor_station = model
     w = work
     refined = _bisect_to_target(modes, control_gain, sensor_station, w.row[ch], w.a[ch],
-                                w.b[ch], w.sig_b[:, ch], xtol, basis=basis)
+                                w.b[ch], w.sig_b[:, ch], rtol, basis=basis)
     p_lo, q_lo, n_lo, d_lo = _probe(modes, w.row[ch], refined.lower, control_gain,
                                     sensor_station, basis=basis)
     _, _, n_hi, d_hi = _probe(modes, w.row[ch], refined.upper, control_gain,
                               sensor_station, basis=basis)
     at_lower = np.stack([p_lo, q_lo])
     event = (w.row[ch], refined.lower, refined.upper, at_lower, w.sig_b[:, ch])
-    below = refined.lower - w.a[ch] > 2 * xtol
-    above = w.b[ch] - refined.upper > 2 * xtol
+    below = refined.lower - w.a[ch] > 2 * _tolerance(w.a[ch], refined.lower, rtol)
+    above = w.b[ch] - refined.upper > 2 * _tolerance(refined.upper, w.b[ch], rtol)
     rest: list[tuple[np.ndarray, ...]] = [
         (w.row[ch][below], w.a[ch][below], refined.lower[below],
          w.sig_a[:, ch][:, below], at_lower[:, below], w.near_a[ch][below],
@@ -392,8 +406,10 @@ def _sorted_events(events: list[tuple[np.ndarray, ...]]
 
 def _bisect_to_target(modes: int, control_gain: np.ndarray, sensor_station: np.ndarray,
                       row: np.ndarray, lower: np.ndarray, upper: np.ndarray,
-                      target: np.ndarray, xtol: float, basis: Basis = BASIS_FREE_FREE) -> Brackets:
-    """Shrink each [lower, upper] onto the change to the ``target`` signature."""
+                      target: np.ndarray, rtol: float, basis: Basis = BASIS_FREE_FREE
+                      ) -> Brackets:
+    """Shrink each [lower, upper] onto the change to the ``target`` signature, to
+    ``rtol`` relative to the thrust there (:func:`_tolerance`)."""
     # bisect_flag hands its predicate the bracket's ``row``: give it the bracket
     # number so the predicate knows each bracket's point and target signature
     numbered = Brackets(row=np.arange(row.shape[0]), lower=lower, upper=upper,
@@ -403,7 +419,7 @@ def _bisect_to_target(modes: int, control_gain: np.ndarray, sensor_station: np.n
         p, q, _ = _signature(modes, row[bracket], x, control_gain, sensor_station, basis=basis)
         return (p == target[0, bracket]) & (q == target[1, bracket])
 
-    return bisect_flag(same_as_target, numbered, xtol=xtol)
+    return bisect_flag(same_as_target, numbered, xtol=THRUST_FLOOR, rtol=rtol)
 
 
 def _event_kind(delta_complex: np.ndarray, delta_negative: np.ndarray) -> np.ndarray:
