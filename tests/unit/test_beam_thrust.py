@@ -823,3 +823,38 @@ def test_critical_scan_with_a_huge_step_finds_the_first_instability():
     assert coarse["mechanism"].tolist() == [1, 2]
     np.testing.assert_allclose(coarse["critical_thrust"], reference["critical_thrust"],
                                rtol=1e-8)
+
+
+def test_divergence_closing_just_below_a_coalescence_is_found():
+    # N = 5, Kθ = 0.1, ξG = 0.875: divergence 25.757 .. 97.523, coalescence at
+    # 97.963.  Grid step 100: the bisection lands on the coalescence and the
+    # end just below it had no slope (its forward step crosses the event), so
+    # nothing predicted the dip: 97.96 "coalescence" was the critical thrust.
+    reference = stability_intervals(5, np.array([0.1]), np.array([0.875]),
+                                    np.linspace(0.0, 200.0, 801), rtol=1e-12)
+    assert reference["mechanism"][0] == 2
+    for samples in ([0.0, 100.0, 200.0], [0.0, 200.0]):
+        coarse = stability_intervals(5, np.array([0.1]), np.array([0.875]),
+                                     np.array(samples), rtol=1e-12)
+        assert coarse["mechanism"][0] == 2
+        np.testing.assert_allclose(coarse["unstable_lo"][0, :2],
+                                   reference["unstable_lo"][0, :2], rtol=1e-10)
+        np.testing.assert_allclose(coarse["unstable_hi"][0, :1],
+                                   reference["unstable_hi"][0, :1], rtol=1e-10)
+
+
+def test_one_step_holding_more_than_sixteen_changes():
+    # N = 10, Kθ = 1, ξG = 0.875 holds 20+ changes below 2000; one grid step
+    # separated only 16 of them, top down, and dropped the rest: the critical
+    # thrust 25.658 came out NaN with status 0.
+    kwargs = {"rtol": 1e-10, "max_events": 64, "max_intervals": 32}
+    reference = stability_intervals(10, np.array([1.0]), np.array([0.875]),
+                                    np.linspace(0.0, 2000.0, 4001), **kwargs)
+    coarse = stability_intervals(10, np.array([1.0]), np.array([0.875]),
+                                 np.array([0.0, 2000.0]), **kwargs)
+    assert np.isfinite(reference["event_thrust"][0]).sum() > 16
+    assert coarse["status"][0] == 0
+    np.testing.assert_array_equal(coarse["event_kind"], reference["event_kind"])
+    # located to 1e-10 relative in both runs
+    np.testing.assert_allclose(coarse["event_thrust"], reference["event_thrust"], rtol=1e-9)
+    assert coarse["critical_thrust"][0] == pytest.approx(25.658, abs=1e-3)

@@ -82,7 +82,8 @@ def _nearness(spectrum: Spectrum) -> np.ndarray:
 def _probe(modes: int, rows: np.ndarray, thrust: np.ndarray, control_gain: np.ndarray,
            sensor_station: np.ndarray, basis: Basis = BASIS_FREE_FREE
            ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Signature, nearness and its thrust derivative (forward difference)."""
+    """Signature, nearness and its thrust derivative (forward difference; backward
+    where the forward step crosses a change of type)."""
     here = constant_thrust_spectrum(modes, thrust, control_gain[rows], sensor_station[rows],
                                     basis=basis)
     step = 1e-7 * np.maximum(1.0, np.abs(thrust))
@@ -91,11 +92,27 @@ def _probe(modes: int, rows: np.ndarray, thrust: np.ndarray, control_gain: np.nd
     near = _nearness(here)
     with np.errstate(invalid="ignore"):
         slope = (_nearness(ahead) - near) / step[:, None]
-    # a change of type within the difference step (next to a located event):
-    # no usable slope, and nothing hidden can fit in 1e-7 T̄0 anyway
-    jumped = ((ahead.complex_pairs != here.complex_pairs)
-              | (ahead.negative != here.negative))
+    # a change of type within the forward step (just below a located event):
+    # the slope comes from the other side, as that end's prediction into the
+    # interval below needs it (without it a dip below zero that closes just
+    # under a coalescence went unseen: N = 5, Kθ = 0.1, ξG = 0.875, grid step
+    # 100 reported 97.96 for the divergence at 25.76)
+    jumped = np.nonzero((ahead.complex_pairs != here.complex_pairs)
+                        | (ahead.negative != here.negative))[0]
     slope[jumped] = np.nan
+    back = jumped[thrust[jumped] - step[jumped] >= 0.0]
+    if back.size:
+        behind = constant_thrust_spectrum(modes, thrust[back] - step[back],
+                                          control_gain[rows[back]],
+                                          sensor_station[rows[back]], basis=basis)
+        with np.errstate(invalid="ignore"):
+            backward = (near[back] - _nearness(behind)) / step[back, None]
+        # a change within both steps: no usable slope, and nothing hidden can
+        # fit in 1e-7 T̄0 anyway
+        crossed = ((behind.complex_pairs != here.complex_pairs[back])
+                   | (behind.negative != here.negative[back]))
+        backward[crossed] = np.nan
+        slope[back] = backward
     return here.complex_pairs, here.negative, near, slope
 
 
@@ -229,6 +246,14 @@ def _hidden_changes(modes: int, control_gain: np.ndarray, sensor_station: np.nda
                                                                   axis=1)[:, first]
 
 
+# Passes of locate_events.  Each pass peels one change off the top of every
+# interval whose ends differ, so one interval needs as many passes as it holds
+# changes: 16 dropped the lowest ones silently (N = 10 over one step 0 .. 2000
+# holds 23, and the critical thrust 25.66 came out NaN).  The bound only stops
+# a runaway; rows still open there are reported (``unresolved``).
+_MAX_PASSES = 10_000
+
+
 def locate_events(
     modes: int,
     control_gain: np.ndarray,
@@ -236,7 +261,7 @@ def locate_events(
     samples: np.ndarray,
     rtol: float,
     basis: Basis = BASIS_FREE_FREE,
-) -> tuple[Brackets, np.ndarray, np.ndarray]:
+) -> tuple[Brackets, np.ndarray, np.ndarray, np.ndarray]:
     """Every change of the spectrum's type along thrust, located to ``rtol``.
 
     Parameters
@@ -262,6 +287,9 @@ def locate_events(
         Number of complex pairs (row 0) and of negative ω̄² (row 1) among
         the vibratory modes just below and just above each event, shape
         (2, events).
+    unresolved
+        Points whose changes were not all separated within ``_MAX_PASSES``
+        passes, shape (k,) bool: their lists may lack the lowest changes.
 
     Notes
     -----
@@ -292,7 +320,8 @@ def locate_events(
         near[row, column], slope[row, column], near[row, column + 1], slope[row, column + 1])
     model = (modes, control_gain, sensor_station)
     events: list[tuple[np.ndarray, ...]] = []
-    for _ in range(16):  # each pass separates one more change per interval
+    unresolved = np.zeros(k, dtype=bool)
+    for _ in range(_MAX_PASSES):  # each pass separates one more change per interval
         if work.row.size == 0:
             break
         changed = (work.sig_a != work.sig_b).any(axis=0)
@@ -309,7 +338,11 @@ def locate_events(
         if not pieces:
             break
         work = _Intervals.concatenate(pieces)
-    return _sorted_events(events)
+    else:
+        # changes left unseparated: never a shorter list that looks complete
+        unresolved[work.row] = True
+    return (*_sorted_events(events), unresolved)
+
 
 
 @dataclass(frozen=True)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from stabmap.models.base import (
+    STATUS_NOT_CONVERGED,
     STATUS_OK,
 )
 from stabmap.models.beam_thrust.basis import BASIS_FREE_FREE, Basis
@@ -65,7 +66,8 @@ def stability_intervals(
         (the coalescence value, 0 for a divergence); ``unstable_lo``,
         ``unstable_hi``, ``onset_mechanism``, ``end_mechanism``
         (k, max_intervals); ``event_thrust``, ``event_kind`` (k, max_events);
-        ``status`` (k,) int8 (STATUS_TRUNCATED where a list overflowed).
+        ``status`` (k,) int8 (STATUS_TRUNCATED where a list overflowed,
+        STATUS_NOT_CONVERGED where the changes could not all be separated).
 
     Notes
     -----
@@ -89,8 +91,8 @@ def stability_intervals(
         "event_kind": np.zeros((k, max_events), dtype=np.int8),
         "status": np.zeros(k, dtype=np.int8),
     }
-    located, before, after = locate_events(modes, control_gain, sensor_station, samples, rtol,
-                                           basis=basis)
+    located, before, after, unresolved = locate_events(modes, control_gain, sensor_station,
+                                                       samples, rtol, basis=basis)
     delta_complex, delta_negative = after - before
     where = 0.5 * (located.lower + located.upper)
     kind = _event_kind(delta_complex, delta_negative)
@@ -117,7 +119,8 @@ def stability_intervals(
         out["critical_omega_sq"][points] = _critical_omega_sq(
             modes, points, located.upper[flip][onset], f_mechanism[onset], control_gain,
             sensor_station, basis)
-    out["status"] = np.where(truncated, STATUS_TRUNCATED, STATUS_OK).astype(np.int8)
+    out["status"] = np.select([unresolved, truncated], [STATUS_NOT_CONVERGED, STATUS_TRUNCATED],
+                              STATUS_OK).astype(np.int8)
     return out
 
 
