@@ -80,6 +80,14 @@ HOSTILE: dict[str, tuple[int | None, str | None, str]] = {
     "huge_num": (4, "sweep.a.num", "expected at most 5000000 points; got an integer of "
                  "300 digits"),
     "nan_in_values": (4, "sweep.a.values[1]", "expected a number; got NaN"),
+    # a model's solver option used as given: reversed, NaN, infinite or huge
+    # ends scanned nothing and the file said "no onset" (exit 0, status 0)
+    # although roll_damping changes sign between 25 and 30 deg
+    **{f"onset_search_{kind}": (8, "solver.onset_search_deg",
+                                "expected two finite ascending angles [lower, upper] in degree "
+                                f"with 0 < lower < upper < 90 (the range of alpha0_deg); got {got}")
+       for kind, got in (("reversed", "[40.0, 20.0]"), ("nan", "[nan, 40.0]"),
+                         ("infinite", "[20.0, inf]"), ("huge", "[-1e+308, 1e+308]"))},
     # names and paths that no file system holds (issue 10)
     "name_too_long": (1, "name", "expected at most 239"),
     "output_path_too_long": (6, "output.file", "expected at most 4032"),

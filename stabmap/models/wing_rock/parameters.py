@@ -6,6 +6,7 @@ from typing import Any
 
 import numpy as np
 import pydantic
+from pydantic_core import PydanticCustomError
 
 from stabmap.models.base import (
     STATUS_SINGULAR,
@@ -144,7 +145,25 @@ class AmplitudeOptions(pydantic.BaseModel):
     )
     simulation: SimulationOptions = SimulationOptions()
     continuation: ContinuationOptions = ContinuationOptions()
-    onset_search_deg: tuple[float, float] = (20.0, 40.0)
+    onset_search_deg: tuple[float, float] = pydantic.Field(
+        default=(20.0, 40.0),
+        description="α0 range [deg] scanned for the Hopf onset: two finite ascending angles "
+                    "inside alpha0_deg's (0, 90)",
+    )
+
+    @pydantic.field_validator("onset_search_deg")
+    @classmethod
+    def _ascending_angles(cls, value: tuple[float, float]) -> tuple[float, float]:
+        # reversed, NaN or infinite ends scanned nothing (or NaN angles) and
+        # the file said "no onset" with status 0; 0 and 90 deg are the ends of
+        # alpha0_deg's own range, where the model's equilibrium is not defined
+        lower, upper = value
+        if not (np.isfinite(lower) and np.isfinite(upper) and 0.0 < lower < upper < 90.0):
+            # the case loader's message reads "expected <this>; got <the value>"
+            raise PydanticCustomError(
+                "onset_search", "two finite ascending angles [lower, upper] in degree with "
+                "0 < lower < upper < 90 (the range of alpha0_deg)")
+        return value
 
 
 class ResponseOptions(pydantic.BaseModel):
