@@ -858,3 +858,25 @@ def test_one_step_holding_more_than_sixteen_changes():
     # located to 1e-10 relative in both runs
     np.testing.assert_allclose(coarse["event_thrust"], reference["event_thrust"], rtol=1e-9)
     assert coarse["critical_thrust"][0] == pytest.approx(25.658, abs=1e-3)
+
+
+@pytest.mark.parametrize(("units", "symbol", "foreign"), [
+    ("1", "Omega/omega_1", "Omega/(2 pi)"), ("Hz", "Omega/(2 pi)", "omega_1")])
+def test_pulsating_chart_long_names_agree_with_their_units(units, symbol, foreign):
+    # with a structure the chart's edges, loci and frequencies are in Hz; their
+    # long_name said "lower edge Omega/omega_1 ..." beside units "Hz"
+    from stabmap.models.beam_thrust.loci import Loci
+    from stabmap.models.beam_thrust.pulsating import _chart_outputs, _IntervalTable
+
+    table = _IntervalTable(np.full((1, 2), np.nan), np.full((1, 2), np.nan),
+                           np.full((1, 2), -1, dtype=np.int16), np.zeros((1, 1)), 0)
+    loci = Loci(["2*omega(1)"], np.ones((1, 1)), np.ones(1, dtype=np.int8))
+    finalized = _chart_outputs("thrust", table, loci, np.ones((1, 3)), {}, units)
+    frequency_valued = [d for d in finalized.descriptions if d.units == units
+                        and d.name != "interval_locus" and d.name != "locus_kind"]
+    assert {d.name for d in frequency_valued} == {
+        "unstable_lo", "unstable_hi", "locus_frequency", "locus_width", "constant_frequency"}
+    for description in frequency_valued:
+        assert foreign not in description.long_name, (description.name, description.long_name)
+        assert symbol in description.long_name or "omega_(i)" in description.long_name, (
+            description.name, description.long_name)

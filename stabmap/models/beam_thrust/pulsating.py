@@ -287,24 +287,28 @@ def _chart_outputs(slow_name: str, table: _IntervalTable, loci: Loci, frequencie
     count = table.lower.shape[1]
     interval_dims = (slow_name, "interval")
     locus_dims = (slow_name, "locus")
+    # the long names say the quantity the units measure: in Hz (a structure)
+    # the forcing axis's own f = Omega/(2 pi), as axis_coordinates names it
+    forcing, root = (("f = Omega/(2 pi)", "f_(i) = omega_(i)/(2 pi)") if units == "Hz"
+                     else ("Omega/omega_1", "omega_(i)/omega_1"))
     descriptions = [
-        Variable("unstable_lo", units, "lower edge Omega/omega_1 of each unstable interval",
+        Variable("unstable_lo", units, f"lower edge {forcing} of each unstable interval",
                  dims=interval_dims, grid=False, allow_nonfinite=True),
-        Variable("unstable_hi", units, "upper edge Omega/omega_1 of each unstable interval",
+        Variable("unstable_hi", units, f"upper edge {forcing} of each unstable interval",
                  dims=interval_dims, grid=False, allow_nonfinite=True),
         Variable("interval_locus", "1",
                  "position along locus of the locus each interval belongs to, -1 none",
                  dims=interval_dims, dtype="int16", grid=False, fill=-1),
-        Variable("locus_frequency", units, "Omega/omega_1 of each Mettler/resonance locus",
+        Variable("locus_frequency", units, f"{forcing} of each Mettler/resonance locus",
                  dims=locus_dims, grid=False, allow_nonfinite=True),
         Variable("locus_width", units,
-                 "total width in Omega/omega_1 of the unstable intervals of each locus "
+                 f"total width in {forcing} of the unstable intervals of each locus "
                  "(0: no instability found, the paper's dashed lines)",
                  dims=locus_dims, grid=False, allow_nonfinite=True),
         Variable("locus_kind", "1", "kind of each locus (which Mettler type it bounds)",
                  dims=("locus",), dtype="int8", grid=False, fill=0, flags=LOCUS_FLAGS),
         Variable("constant_frequency", units,
-                 "constant-thrust frequencies omega_(i)/omega_1, ascending (B, 1, ..., N)",
+                 f"constant-thrust frequencies {root}, ascending (B, 1, ..., N)",
                  dims=(slow_name, "constant_root"), grid=False, allow_nonfinite=True),
     ]
     coordinates = [
