@@ -48,9 +48,12 @@ class CriticalOptions(pydantic.BaseModel):
         neighbouring samples is a bracket; regions that open and close within
         one step are hunted from the slopes of the root gaps
         (:func:`locate_events`) where an end's slope points at them; keep the
-        step below the thrust scale on which the roots curve.
+        step below the thrust scale on which the roots curve.  Measured
+        (docs/models/beam_thrust.md): steps up to a single one 0-2000 find
+        the critical thrust and every unstable interval of N = 2..24.
     rtol
-        Relative width to which each located thrust is refined.
+        Relative width to which each located thrust is refined (relative to
+        that thrust itself, not to the step).
     max_intervals, max_events
         Sizes of the ``interval`` and ``event`` dimensions.
     """
