@@ -794,3 +794,89 @@ def test_interval_table_is_bitwise_the_row_by_row_table(count):
                 width[r, index] += w
     assert table.locus_width.tobytes() == width.tobytes()
     assert table.truncated == max(0, max(lo.size for lo in lower) - count)
+
+
+@pytest.mark.parametrize("upper", [1.0e5, 1.0e11, 1.0e12, 1.0e13, 1.0e308])
+@pytest.mark.parametrize("lowest", [0.0, 10.0])
+def test_located_thrust_is_relative_to_itself_not_to_the_samples(upper, lowest):
+    # N = 2, Kθ = 1, ξG = 0.5: zero crossing at 26.577.  The bisection's width
+    # was rtol times the smallest non-zero sample: one step 0 .. 1e12 gave
+    # NaN, 0 .. 1e11 25.068, 0 .. 1e308 2.9e297 (all with status 0).
+    reference = stability_intervals(2, np.array([1.0]), np.array([0.5]),
+                                    np.linspace(0.0, 40.0, 161), rtol=1e-13)
+    found = stability_intervals(2, np.array([1.0]), np.array([0.5]),
+                                np.array([lowest, upper]), rtol=1e-10)
+    assert found["mechanism"][0] == 2
+    # 1e-10 requested: the bisection's midpoint is within rtol/2 of the edge
+    assert found["critical_thrust"][0] == pytest.approx(reference["critical_thrust"][0],
+                                                        rel=1e-10)
+
+
+def test_critical_scan_with_a_huge_step_finds_the_first_instability():
+    # max_thrust 1e12, thrust_step 1e11: both points gave 372.53 "divergence";
+    # Kθ = 0 is first unstable by coalescence at 116.097 (a region that closes
+    # at 623.5, inside the first step), Kθ = 1 by divergence at 26.577
+    points = _points([2, 2], 0.0, [0.0, 1.0], [0.5, 0.5])
+    reference = CRITICAL.evaluate(points, CriticalOptions(max_thrust=700.0, rtol=1e-12))
+    coarse = CRITICAL.evaluate(points, CriticalOptions(max_thrust=1.0e12, thrust_step=1.0e11))
+    assert reference["mechanism"].tolist() == [1, 2]
+    assert coarse["mechanism"].tolist() == [1, 2]
+    np.testing.assert_allclose(coarse["critical_thrust"], reference["critical_thrust"],
+                               rtol=1e-8)
+
+
+def test_divergence_closing_just_below_a_coalescence_is_found():
+    # N = 5, Kθ = 0.1, ξG = 0.875: divergence 25.757 .. 97.523, coalescence at
+    # 97.963.  Grid step 100: the bisection lands on the coalescence and the
+    # end just below it had no slope (its forward step crosses the event), so
+    # nothing predicted the dip: 97.96 "coalescence" was the critical thrust.
+    reference = stability_intervals(5, np.array([0.1]), np.array([0.875]),
+                                    np.linspace(0.0, 200.0, 801), rtol=1e-12)
+    assert reference["mechanism"][0] == 2
+    for samples in ([0.0, 100.0, 200.0], [0.0, 200.0]):
+        coarse = stability_intervals(5, np.array([0.1]), np.array([0.875]),
+                                     np.array(samples), rtol=1e-12)
+        assert coarse["mechanism"][0] == 2
+        np.testing.assert_allclose(coarse["unstable_lo"][0, :2],
+                                   reference["unstable_lo"][0, :2], rtol=1e-10)
+        np.testing.assert_allclose(coarse["unstable_hi"][0, :1],
+                                   reference["unstable_hi"][0, :1], rtol=1e-10)
+
+
+def test_one_step_holding_more_than_sixteen_changes():
+    # N = 10, Kθ = 1, ξG = 0.875 holds 20+ changes below 2000; one grid step
+    # separated only 16 of them, top down, and dropped the rest: the critical
+    # thrust 25.658 came out NaN with status 0.
+    kwargs = {"rtol": 1e-10, "max_events": 64, "max_intervals": 32}
+    reference = stability_intervals(10, np.array([1.0]), np.array([0.875]),
+                                    np.linspace(0.0, 2000.0, 4001), **kwargs)
+    coarse = stability_intervals(10, np.array([1.0]), np.array([0.875]),
+                                 np.array([0.0, 2000.0]), **kwargs)
+    assert np.isfinite(reference["event_thrust"][0]).sum() > 16
+    assert coarse["status"][0] == 0
+    np.testing.assert_array_equal(coarse["event_kind"], reference["event_kind"])
+    # located to 1e-10 relative in both runs
+    np.testing.assert_allclose(coarse["event_thrust"], reference["event_thrust"], rtol=1e-9)
+    assert coarse["critical_thrust"][0] == pytest.approx(25.658, abs=1e-3)
+
+
+@pytest.mark.parametrize(("units", "symbol", "foreign"), [
+    ("1", "Omega/omega_1", "Omega/(2 pi)"), ("Hz", "Omega/(2 pi)", "omega_1")])
+def test_pulsating_chart_long_names_agree_with_their_units(units, symbol, foreign):
+    # with a structure the chart's edges, loci and frequencies are in Hz; their
+    # long_name said "lower edge Omega/omega_1 ..." beside units "Hz"
+    from stabmap.models.beam_thrust.loci import Loci
+    from stabmap.models.beam_thrust.pulsating import _chart_outputs, _IntervalTable
+
+    table = _IntervalTable(np.full((1, 2), np.nan), np.full((1, 2), np.nan),
+                           np.full((1, 2), -1, dtype=np.int16), np.zeros((1, 1)), 0)
+    loci = Loci(["2*omega(1)"], np.ones((1, 1)), np.ones(1, dtype=np.int8))
+    finalized = _chart_outputs("thrust", table, loci, np.ones((1, 3)), {}, units)
+    frequency_valued = [d for d in finalized.descriptions if d.units == units
+                        and d.name != "interval_locus" and d.name != "locus_kind"]
+    assert {d.name for d in frequency_valued} == {
+        "unstable_lo", "unstable_hi", "locus_frequency", "locus_width", "constant_frequency"}
+    for description in frequency_valued:
+        assert foreign not in description.long_name, (description.name, description.long_name)
+        assert symbol in description.long_name or "omega_(i)" in description.long_name, (
+            description.name, description.long_name)
