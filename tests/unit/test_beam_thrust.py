@@ -873,7 +873,7 @@ def test_pulsating_chart_long_names_agree_with_their_units(units, symbol, foreig
     loci = Loci(["2*omega(1)"], np.ones((1, 1)), np.ones(1, dtype=np.int8))
     finalized = _chart_outputs("thrust", table, loci, np.ones((1, 3)), {}, units)
     frequency_valued = [d for d in finalized.descriptions if d.units == units
-                        and d.name != "interval_locus" and d.name != "locus_kind"]
+                        and d.name not in ("interval_locus", "locus_kind", "interval_failed")]
     assert {d.name for d in frequency_valued} == {
         "unstable_lo", "unstable_hi", "locus_frequency", "locus_width", "constant_frequency"}
     for description in frequency_valued:

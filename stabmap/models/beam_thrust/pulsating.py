@@ -317,9 +317,9 @@ def _chart_outputs(slow_name: str, table: _IntervalTable, loci: Loci, frequencie
     locus_dims = (slow_name, "locus")
     # the long_names name the quantity in the variable's units
     if units == "1":
-        forcing, width, root = "Omega/omega_1", "Omega/omega_1", "omega_(i)/omega_1"
+        forcing, root = "Omega/omega_1", "omega_(i)/omega_1"
     else:  # Hz, as the forcing_frequency axis
-        forcing, width, root = "f = Omega/(2 pi)", "f", "f_(i) = omega_(i)/(2 pi)"
+        forcing, root = "f = Omega/(2 pi)", "f_(i) = omega_(i)/(2 pi)"
     descriptions = [
         Variable("unstable_lo", units, f"lower edge {forcing} of each unstable interval",
                  dims=interval_dims, grid=False, allow_nonfinite=True),
@@ -336,7 +336,7 @@ def _chart_outputs(slow_name: str, table: _IntervalTable, loci: Loci, frequencie
         Variable("locus_frequency", units, f"{forcing} of each Mettler/resonance locus",
                  dims=locus_dims, grid=False, allow_nonfinite=True),
         Variable("locus_width", units,
-                 f"total width in {width} of the unstable intervals of "
+                 f"total width in {forcing} of the unstable intervals of "
                  "each locus (0: no instability found, the paper's dashed lines; NaN: "
                  "no stable point on the row, e.g. above the critical thrust)",
                  dims=locus_dims, grid=False, allow_nonfinite=True),
