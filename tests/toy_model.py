@@ -75,7 +75,9 @@ class _RegistersInWorker(pydantic.BaseModel):
     """A solver settings class whose unpickling (in a joblib worker, where the
     engine looks the analysis up by name) registers the toy analyses."""
 
-    model_config = pydantic.ConfigDict(extra="forbid", frozen=True)
+    # strict and finite, as every analysis's solver options (a test holds them)
+    model_config = pydantic.ConfigDict(extra="forbid", frozen=True, strict=True,
+                                       allow_inf_nan=False)
 
     def __setstate__(self, state: Any) -> None:
         super().__setstate__(state)

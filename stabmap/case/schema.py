@@ -10,12 +10,12 @@ from __future__ import annotations
 
 import types
 import typing
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Annotated, Any, Literal, NoReturn
 
 import pydantic
 
-from stabmap.case.source import _fail, _Source
+from stabmap.case.source import _fail, _shown, _Source
 from stabmap.case.validated import Case, _jsonable
 
 __all__ = ["AxisSpec", "Case", "CaseSpec", "OutputSpec", "_jsonable", "_raise_pydantic"]
@@ -81,10 +81,7 @@ def _pydantic_message(error: dict[str, Any]) -> str:
         return "required field missing; expected a value here"
     if text.startswith("input should be "):
         text = text[len("input should be "):]
-    shown = repr(got)
-    if len(shown) > 60:
-        shown = shown[:57] + "..."
-    return f"expected {text}; got {shown}"
+    return f"expected {text}; got {_shown(got, 60)}"
 
 
 def _allowed_keys(schema: type[pydantic.BaseModel], location: Sequence[Any]
@@ -112,13 +109,42 @@ def _allowed_keys(schema: type[pydantic.BaseModel], location: Sequence[Any]
     return None
 
 
+_NO_DATA = object()
+
+
+def _data_location(data: Any, location: Sequence[Any]) -> tuple[Any, ...]:
+    """pydantic's location as a path into ``data``: without the parts that
+    name a branch of a union (``model`` of a tagged one, ``list[Station]``),
+    no key of the data where the next part is one.  A missing key stays."""
+
+    def child(current: Any, part: Any) -> tuple[bool, Any]:
+        if isinstance(current, Mapping) and part in current:
+            return True, current[part]
+        if isinstance(current, (list, tuple)) and isinstance(part, int) and \
+                0 <= part < len(current):
+            return True, current[part]
+        return False, None
+
+    path: list[Any] = []
+    current = data
+    for index, part in enumerate(location):
+        found, value = child(current, part)
+        if not found and index + 1 < len(location) and child(current, location[index + 1])[0]:
+            continue  # a branch's name: the data are one level up still
+        path.append(part)
+        current = value
+    return tuple(path)
+
+
 def _raise_pydantic(source: _Source, prefix: tuple[Any, ...],
                     error: pydantic.ValidationError,
                     allowed: Sequence[str] | None = None,
-                    schema: type[pydantic.BaseModel] | None = None) -> NoReturn:
+                    schema: type[pydantic.BaseModel] | None = None,
+                    data: Any = _NO_DATA) -> NoReturn:
     first = error.errors()[0]
-    location = prefix + tuple(part for part in first["loc"] if part not in
-                              ("function-after", "list[float]"))
+    parts = tuple(part for part in first["loc"] if part not in ("function-after",
+                                                                 "list[float]"))
+    location = prefix + (parts if data is _NO_DATA else _data_location(data, parts))
     message = _pydantic_message(dict(first))
     if first["type"] == "extra_forbidden":
         nested = _allowed_keys(schema, location[len(prefix):-1]) if schema else None

@@ -8,6 +8,7 @@ of the whole package.
 
 from __future__ import annotations
 
+import math
 import re
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -21,6 +22,9 @@ from stabmap.errors import CaseError
 MAX_CASE_BYTES = 1_000_000
 MAX_YAML_NODES = 200_000  # far beyond any real case; stops node bombs cold
 MAX_YAML_DEPTH = 64  # a case nests 4 levels; deeper input would exhaust the stack
+# Python's default limit on converting decimal digits to an int (CVE-2020-10735):
+# fixed here, so that a case reads the same whatever the interpreter's setting
+MAX_INTEGER_DIGITS = 4300
 
 
 # --------------------------------------------------------------------------
@@ -45,6 +49,15 @@ _CaseLoader.add_implicit_resolver(
 )
 
 
+class _LongInteger(yaml.constructor.ConstructorError):
+    """A decimal integer beyond Python's limit on converting digits (4300):
+    refused by :func:`_construct`, which knows the YAML path."""
+
+    def __init__(self, digits: int, mark: yaml.Mark) -> None:
+        super().__init__(None, None, f"an integer of {digits} digits", mark)
+        self.digits = digits
+
+
 def _construct_int(loader: yaml.SafeLoader, node: yaml.ScalarNode) -> int:
     """YAML 1.2 core integers: decimal (leading zeros allowed), 0o octal, 0x hex."""
     text = str(loader.construct_scalar(node))
@@ -52,6 +65,9 @@ def _construct_int(loader: yaml.SafeLoader, node: yaml.ScalarNode) -> int:
         return int(text[2:], 8)
     if text.startswith("0x"):
         return int(text[2:], 16)
+    digits = len(text.lstrip("+-"))
+    if digits > MAX_INTEGER_DIGITS and text.lstrip("+-").isdigit():
+        raise _LongInteger(digits, node.start_mark)
     try:
         return int(text, 10)
     except ValueError:  # an explicit !!int on a non-integer: not a plain value
@@ -138,11 +154,14 @@ class _Source:
 
 def _shown(value: Any, limit: int = 40) -> str:
     """A value for a message: a 300-digit integer is not printed in full."""
-    text = repr(value)
+    try:
+        text = repr(value)
+    except ValueError:  # an integer beyond Python's 4300-digit limit (written 0x...)
+        return f"an integer of about {int(value.bit_length() * math.log10(2)) + 1} digits"
     if len(text) <= limit:
         return text
     if isinstance(value, int) and not isinstance(value, bool):
-        return f"an integer of {len(str(abs(value)))} digits"
+        return f"an integer of {len(text.lstrip('-'))} digits"
     return text[:limit - 3] + "..."
 
 
@@ -194,7 +213,12 @@ def _construct(node: yaml.Node, loader: _CaseLoader, source: _Source,
     if isinstance(node, yaml.SequenceNode):
         return [_construct(item, loader, source, location + (index,), counter)
                 for index, item in enumerate(node.value)]
-    return loader.construct_object(node, deep=True)
+    try:
+        return loader.construct_object(node, deep=True)
+    except _LongInteger as error:
+        raise _fail(source, location, f"expected an integer of at most "
+                    f"{MAX_INTEGER_DIGITS} digits; got one of {error.digits} "
+                    "digits") from None
 
 
 def _refuse_aliases(text: str, source: _Source) -> None:
@@ -288,6 +312,8 @@ def load_yaml(text: str, path: str = "<case>") -> tuple[Any, _Source]:
 def read_case_text(path: str | Path) -> str:
     """Read a case file as UTF-8 text, with a one-line error otherwise."""
     file = Path(path)
+    if file.is_dir():
+        raise CaseError(f"{path}: is a directory; expected a case file (YAML)")
     if not file.is_file():
         raise CaseError(f"{path}: no such case file")
     size = file.stat().st_size  # before reading: a 3 GB file is not read at all

@@ -11,7 +11,6 @@ from __future__ import annotations
 import math
 import os
 import re
-import types
 import typing
 from collections.abc import Mapping
 from pathlib import Path
@@ -185,7 +184,7 @@ def _check_structured(parameter: Parameter, value: Any, source: _Source,
     try:
         return pydantic.TypeAdapter(schema).validate_python(value)
     except pydantic.ValidationError as error:
-        _raise_pydantic(source, location, error)
+        _raise_pydantic(source, location, error, data=value)
 
 
 def _validate_parameters(analysis: Analysis, spec: CaseSpec | PlainSpec, source: _Source,
@@ -308,20 +307,6 @@ def check_derived_names(path: Path, option: str) -> None:
         raise CaseError(f"{option} {_shown(str(path))}: {problem}")
 
 
-def _refuse_bool_numbers(schema: Any, values: Mapping[str, Any],
-                         source: _Source) -> None:
-    """A boolean where a solver setting is a number: `yes` would become 1."""
-    for key, value in values.items():
-        field_info = schema.model_fields.get(key)
-        if field_info is None or not isinstance(value, bool):
-            continue
-        annotation = field_info.annotation
-        kinds = set(typing.get_args(annotation)) if typing.get_origin(annotation) in (
-            typing.Union, types.UnionType) else {annotation}
-        if kinds and kinds <= {int, float, type(None)}:
-            raise _fail(source, ("solver", key), f"expected a number; got {value!r}")
-
-
 def _refuse_clobbering(output_file: Path, figure_file: Path, source: _Source,
                        working: Path) -> None:
     """The figure must not replace the result, and neither the case file."""
@@ -387,7 +372,11 @@ def _solver_options(schema: Any, values: Mapping[str, Any], source: _Source) -> 
 
         if not isinstance(error, pydantic.ValidationError):
             raise
-        _raise_pydantic(source, ("solver",), error, allowed=list(schema.model_fields))
+        # a pydantic schema names the keys of a nested mapping (solver.continuation)
+        nested = schema if isinstance(schema, type) and issubclass(
+            schema, pydantic.BaseModel) else None
+        _raise_pydantic(source, ("solver",), error, allowed=list(schema.model_fields),
+                        schema=nested)
 
 
 def validate_case(data: Any, source: _Source, text: str,
@@ -405,9 +394,10 @@ def validate_case(data: Any, source: _Source, text: str,
         raise _fail(source, ("model",), f"expected one of: {', '.join(known_models)}; "
                     f"got {got}")
     analysis_name = data.get("analysis")
-    if (model, analysis_name) not in _models.ANALYSES:
+    # a list or mapping is no name (and unhashable: the lookup would raise)
+    if not isinstance(analysis_name, str) or (model, analysis_name) not in _models.ANALYSES:
         got = "nothing (required field missing)" if analysis_name is None \
-            else repr(analysis_name)
+            else _shown(analysis_name)
         raise _fail(source, ("analysis",), f"expected one of: "
                     f"{', '.join(_models.analyses_of(model))}; got {got}")
     spec = plain_spec(data) or _schema_spec(data, source)
@@ -419,7 +409,6 @@ def validate_case(data: Any, source: _Source, text: str,
             fixed = analysis.prepare(dict(fixed))
         except ValueError as error:
             raise CaseError(f"{source.path}: {error}") from None
-    _refuse_bool_numbers(analysis.solver_options, spec.solver, source)
     solver = _solver_options(analysis.solver_options, spec.solver, source)
     if analysis.check_sweep is not None:
         try:

@@ -14,9 +14,9 @@ A case whose ``solver`` mapping holds only such values, each of its field's
 type and inside its bounds, is validated here.  Anything else (a value out of
 bounds, a string where a number goes, an unknown key, inf or NaN, an integer
 written as ``8.0``) is handed to a pydantic model built from the same
-declarations (:meth:`Options.pydantic_model`), which refuses it with
-pydantic's message, exactly as when the options were a pydantic model, or
-accepts it with pydantic's conversion.  The fast route accepts a mapping only
+declarations (:meth:`Options.pydantic_model`), strict and finite, which
+refuses it with pydantic's message or accepts it with pydantic's conversion
+(an integer beyond 2**53 for a float).  The fast route accepts a mapping only
 where pydantic would accept it and give the same values
 (``tests/unit/test_options.py`` holds the two routes together).
 """
@@ -207,7 +207,10 @@ class Options:
                       if getattr(field, key) is not None}
             definitions[name] = (field.annotation, pydantic.Field(field.default, **bounds))
         return pydantic.create_model(
-            cls.__name__, __config__=pydantic.ConfigDict(extra="forbid", frozen=True),
+            # strict: a boolean or a quoted number is no number (an int is a
+            # float: YAML writes 1 for 1.0); finite: inf or NaN is no setting
+            cls.__name__, __config__=pydantic.ConfigDict(extra="forbid", frozen=True,
+                                                         strict=True, allow_inf_nan=False),
             __doc__=cls.__doc__, __module__=cls.__module__, **definitions)
 
     def model_dump(self, mode: str = "python") -> dict[str, Any]:

@@ -86,7 +86,7 @@ class PointMass(pydantic.BaseModel):
 
     # validators built on first use (a few ms each): most cases give no structure
     model_config = pydantic.ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False,
-                                       defer_build=True)
+                                       strict=True, defer_build=True)
 
     station: float
     mass: float = pydantic.Field(ge=0.0, le=MAX_VALUE)
@@ -119,8 +119,10 @@ class Structure(pydantic.BaseModel):
         Concentrated masses on [0, l].
     """
 
+    # strict: `true` is not a length nor '8.0' a number (lax pydantic read
+    # them as 1.0 and 8.0); an integer is a float (YAML writes 1 for 1.0)
     model_config = pydantic.ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False,
-                                       defer_build=True)
+                                       strict=True, defer_build=True)
 
     length: float = pydantic.Field(gt=0.0, le=MAX_VALUE)
     stations: list[float] = pydantic.Field(min_length=2, max_length=MAX_STATIONS)

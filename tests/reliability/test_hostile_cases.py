@@ -46,7 +46,7 @@ HOSTILE: dict[str, tuple[int | None, str | None, str]] = {
     "wrong_type_integer_parameter": (5, "parameters.count", "expected an integer; got 1.5"),
     "wrong_type_bool_axis": (6, "sweep.a.start", "expected a valid number; got True"),
     "wrong_type_quoted_number": (5, "sweep.a.values[1]", "expected a valid number; got '4'"),
-    "wrong_type_bool_solver": (6, "solver.delay", "expected a number; got True"),
+    "wrong_type_bool_solver": (6, "solver.delay", "expected a valid number; got True"),
     "not_a_mapping": (1, None, "expected a mapping with model, analysis"),
     # missing required fields
     "missing_sweep": (1, "sweep", "required field missing; expected"),
@@ -239,3 +239,224 @@ def test_float_without_decimal_point_loads_as_float(tmp_path: Path,
     assert [type(data[k]) for k in "xyzwv"] == [float] * 4 + [int]
     result = CliRunner().invoke(app, ["validate", "case.yaml"])
     assert result.exit_code == 0, result.output
+
+
+# --------------------------------------------------------------------------
+# Structured values and solver options of the real models (issue val10):
+# NaN, inf, booleans and quoted numbers inside a structure, a station list,
+# an aerodynamic model or a nested solver mapping, unbounded exponents and
+# tolerances.  Each was accepted (and ran, or hung) before.
+# --------------------------------------------------------------------------
+
+def _spin(parameters: str = "", solver: str = "") -> str:
+    return ("model: spinning-rocket\nanalysis: boundary\n" + parameters +
+            "sweep: {spin: {start: 0.0, stop: 1.5, num: 4}, "
+            "speed: {start: 0.0, stop: 4.0, num: 4}}\n" + solver)
+
+
+def _stations(nose_cl: str) -> str:
+    return ("parameters:\n  stations:\n"
+            f"    - {{name: nose, CL: {nose_cl}, Cm: 0.9, mode: 1.2, mode_slope: 11.50625}}\n"
+            "    - {name: tail, CL: 8.0, Cm: -2.8, mode: 0.6, mode_slope: -9.8015625}\n")
+
+
+def _wing(term: str = "{coefficients: [0.0, -0.295, 0.1975], powers: {sideslip: 1}}",
+          solver: str = "{simulate: false, continuation: {enabled: false}}") -> str:
+    return ("model: wing-rock\nanalysis: amplitude\nparameters:\n  aero:\n"
+            f"    rolling_moment:\n      - {term}\n"
+            "      - {coefficients: [-0.22, 0.63, -0.797, 0.975], powers: {roll_rate: 1}}\n"
+            "    pitching_moment:\n      - {coefficients: [-0.68], powers: {alpha: 1}}\n"
+            "sweep: {alpha0_deg: {values: [30.0]}}\n"
+            f"solver: {solver}\n")
+
+
+def _beam(structure: str | None = None, solver: str = "") -> str:
+    given = "" if structure is None else f"  structure: {structure}\n"
+    return ("model: beam-thrust\nanalysis: pulsating\nparameters:\n" + given +
+            "  modes: 2\n  thrust_ratio: 0.1\n"
+            "sweep: {thrust: {start: 1.0e5, stop: 2.0e5, num: 2}, "
+            "forcing_frequency: {start: 50, stop: 100, num: 2}}\n" + solver)
+
+
+def _structure(length: str = "1.0", stations: str = "[0.0, 0.5, 1.0]",
+               mass: str = "[10.0, 10.0, 10.0]", points: str = "") -> str:
+    return (f"{{length: {length}, stations: {stations}, "
+            f"bending_stiffness: [1.0e6, 1.0e6, 1.0e6], mass_per_length: {mass}{points}}}")
+
+
+def _beam_solver(option: str) -> str:
+    return ("model: beam-thrust\nanalysis: pulsating\nparameters: {modes: 2, thrust_ratio: 0.1}\n"
+            "sweep: {thrust: {start: 1.0, stop: 2.0, num: 2}, "
+            "forcing_frequency: {start: 1.0, stop: 2.0, num: 2}}\n"
+            f"solver: {{{option}}}\n")
+
+
+# name -> (case text, YAML path the message names, fragment of what was expected)
+MODEL_CASES: dict[str, tuple[str, str, str]] = {
+    # 1. NaN and inf, and tolerances so large that they switch the check off
+    "tolerances_inf": (_spin(solver="solver: {boundary_tolerance: .inf, "
+                             "stability_tolerance: .inf}\n"),
+                       "solver.stability_tolerance", "expected a finite number; got inf"),
+    "boundary_tolerance_inf": (_spin(solver="solver: {boundary_tolerance: .inf}\n"),
+                               "solver.boundary_tolerance", "expected a finite number"),
+    "boundary_tolerance_above_step": (
+        _spin(solver="solver: {boundary_tolerance: 0.5}\n"), "solver.boundary_tolerance",
+        "expected less than the smallest grid step of speed (1.33333) and spin (0.5); got 0.5"),
+    "stability_tolerance_large": (_spin(solver="solver: {stability_tolerance: 0.01}\n"),
+                                  "solver.stability_tolerance",
+                                  "expected less than or equal to 0.000001; got 0.01"),
+    "eq85_nan": (_spin(solver="solver: {eq85_constant: .nan}\n"), "solver.eq85_constant",
+                 "expected a finite number; got nan"),
+    "eq85_inf": (_spin(solver="solver: {eq85_constant: .inf}\n"), "solver.eq85_constant",
+                 "expected a finite number; got inf"),
+    "eq85_large": (_spin(solver="solver: {eq85_constant: 5.0}\n"), "solver.eq85_constant",
+                   "expected less than or equal to 1; got 5.0"),
+    "station_cl_nan": (_spin(_stations(".nan")), "parameters.stations[0].CL",
+                       "expected a finite number; got nan"),
+    "station_cl_inf": (_spin(_stations(".inf")), "parameters.stations[0].CL",
+                       "expected a finite number; got inf"),
+    "aero_coefficient_nan": (_wing("{coefficients: [.nan, -0.295], powers: {sideslip: 1}}"),
+                             "parameters.aero.rolling_moment[0].coefficients[0]",
+                             "expected a finite number; got nan"),
+    "aero_coefficient_inf": (_wing("{coefficients: [.inf, -0.295], powers: {sideslip: 1}}"),
+                             "parameters.aero.rolling_moment[0].coefficients[0]",
+                             "expected a finite number; got inf"),
+    "max_duration_inf": (_wing(solver="{simulation: {max_duration: .inf}}"),
+                         "solver.simulation.max_duration", "expected a finite number"),
+    "segment_above_max_duration": (_wing(solver="{simulation: {segment: 1.0e5}}"),
+                                   "solver.simulation.segment",
+                                   "expected less than or equal to 3600"),
+    "max_z_error_inf": (_beam_solver("max_z_error: .inf"), "solver.max_z_error",
+                        "expected a finite number; got inf"),
+    "max_z_error_large": (_beam_solver("max_z_error: 0.5"), "solver.max_z_error",
+                          "expected less than or equal to 0.001; got 0.5"),
+    # the union branches pydantic names (aero's tagged `model`, `list[Station]`)
+    # are no part of the YAML path
+    "station_missing_slope": (_spin("parameters:\n  stations:\n    - {CL: 2.0, Cm: 0.9, "
+                                    "mode: 1.2}\n"), "parameters.stations[0].mode_slope",
+                              "required field missing"),
+    "aero_missing_coefficients": (_wing("{powers: {sideslip: 1}}"),
+                                  "parameters.aero.rolling_moment[0].coefficients",
+                                  "required field missing"),
+    # 2. booleans and quoted strings where a number is due
+    "structure_length_bool": (_beam(_structure(length="true")), "parameters.structure.length",
+                              "expected a valid number; got True"),
+    "structure_mass_yes": (_beam(_structure(mass="[yes, 10.0, 10.0]")),
+                           "parameters.structure.mass_per_length[0]",
+                           "expected a valid number; got True"),
+    "structure_length_quoted": (_beam(_structure(length="'8.0'")),
+                                "parameters.structure.length",
+                                "expected a valid number; got '8.0'"),
+    "structure_station_quoted": (_beam(_structure(stations="[0.0, '0.5', 1.0]")),
+                                 "parameters.structure.stations[1]",
+                                 "expected a valid number; got '0.5'"),
+    "point_mass_quoted": (_beam(_structure(points=", point_masses: [{station: 0.5, "
+                                           "mass: '15'}]")),
+                          "parameters.structure.point_masses[0].mass",
+                          "expected a valid number; got '15'"),
+    "station_cl_yes": (_spin(_stations("yes")), "parameters.stations[0].CL",
+                       "expected a valid number; got True"),
+    "station_cl_quoted": (_spin(_stations("'2.0'")), "parameters.stations[0].CL",
+                          "expected a valid number; got '2.0'"),
+    "aero_coefficient_yes": (_wing("{coefficients: [yes, -0.295], powers: {sideslip: 1}}"),
+                             "parameters.aero.rolling_moment[0].coefficients[0]",
+                             "expected a valid number; got True"),
+    "aero_coefficient_quoted": (_wing("{coefficients: ['0.0', -0.295], powers: {sideslip: 1}}"),
+                                "parameters.aero.rolling_moment[0].coefficients[0]",
+                                "expected a valid number; got '0.0'"),
+    "aero_power_bool": (_wing("{coefficients: [0.0, -0.295], powers: {sideslip: true}}"),
+                        "parameters.aero.rolling_moment[0].powers.sideslip",
+                        "expected a valid integer; got True"),
+    "simulate_quoted": (_wing(solver="{simulate: 'no'}"), "solver.simulate",
+                        "expected a valid boolean; got 'no'"),
+    "simulate_zero": (_wing(solver="{simulate: 0}"), "solver.simulate",
+                      "expected a valid boolean; got 0"),
+    "continuation_enabled_quoted": (_wing(solver="{continuation: {enabled: 'off'}}"),
+                                    "solver.continuation.enabled",
+                                    "expected a valid boolean; got 'off'"),
+    "onset_search_quoted": (_wing(solver="{onset_search_deg: ['20', '40']}"),
+                            "solver.onset_search_deg[0]", "expected a valid number; got '20'"),
+    "onset_search_bool": (_wing(solver="{onset_search_deg: [true, 40]}"),
+                          "solver.onset_search_deg[0]", "expected a valid number; got True"),
+    "segment_bool": (_wing(solver="{simulation: {segment: true}}"),
+                     "solver.simulation.segment", "expected a valid number; got True"),
+    "max_steps_quoted": (_beam_solver("max_steps: '100000'"), "solver.max_steps",
+                         "expected a valid integer; got '100000'"),
+    "loci_order_quoted": (_beam_solver("loci_order: '2'"), "solver.loci_order",
+                          "expected a valid integer; got '2'"),
+    "edge_tolerance_quoted": (_beam_solver("edge_tolerance: '1e-8'"), "solver.edge_tolerance",
+                              "expected a valid number; got '1e-8'"),
+    # 3. an exponent that no aerodynamic fit has (the run never finished a point)
+    "aero_power_huge": (_wing("{coefficients: [0.0, -0.295], powers: {sideslip: 100000000000}}"),
+                        "parameters.aero.rolling_moment[0].powers.sideslip",
+                        "expected less than or equal to 5"),
+    "aero_term_degree": (_wing("{coefficients: [0.0, -0.295], powers: {sideslip: 4, "
+                               "roll_rate: 4}}"),
+                         "parameters.aero.rolling_moment[0].powers",
+                         "expected a term of total degree at most 5 (the sum of its powers); "
+                         "got {'sideslip': 4, 'roll_rate': 4}"),
+    "aero_coefficients_too_many": (_wing("{coefficients: [" + ", ".join(["0.1"] * 12) +
+                                         "], powers: {sideslip: 1}}"),
+                                   "parameters.aero.rolling_moment[0].coefficients",
+                                   "should have at most 10 items after validation, not 12"),
+    # 4. a list or a mapping for analysis (a TypeError before)
+    "analysis_list": ("model: spinning-rocket\nanalysis: [boundary]\n"
+                      "sweep: {spin: {values: [0.0]}}\n", "analysis",
+                      "expected one of: boundary; got ['boundary']"),
+    "analysis_mapping": ("model: spinning-rocket\nanalysis: {a: 1}\n"
+                         "sweep: {spin: {values: [0.0]}}\n", "analysis",
+                         "expected one of: boundary; got {'a': 1}"),
+    "model_list": ("model: [spinning-rocket]\nanalysis: boundary\n"
+                   "sweep: {spin: {values: [0.0]}}\n", "model",
+                   "expected one of: beam-thrust, spinning-rocket, "),
+    # 6. messages
+    "modes_5000_digits": ("model: beam-thrust\nanalysis: constant\nparameters:\n  modes: " +
+                          "9" * 5000 + "\nsweep: {thrust: {values: [1.0]}}\n",
+                          "parameters.modes", "expected an integer of at most 4300 digits; "
+                          "got one of 5000"),
+    "modes_hex_huge": ("model: beam-thrust\nanalysis: constant\nparameters:\n  modes: 0x" +
+                       "f" * 4000 + "\nsweep: {thrust: {values: [1.0]}}\n", "parameters.modes",
+                       "expected an integer <= 40; got an integer of about 4817 digits"),
+    "max_steps_hex_huge": (_beam_solver("max_steps: 0x" + "f" * 4000), "solver.max_steps",
+                           "expected less than or equal to 100000000; got an integer of "
+                           "about 4817 digits"),
+    "nested_unknown_key": (_wing(solver="{continuation: {enabled: false, foo: 1}}"),
+                           "solver.continuation.foo",
+                           "unknown key; expected one of: asymmetric_branch, atol, enabled, "
+                           "max_points, period_doubled_branch, rtol, step_deg, tolerance"),
+}
+
+
+@pytest.mark.parametrize("name", sorted(MODEL_CASES))
+@pytest.mark.parametrize("command", ["validate", "run"])
+def test_hostile_model_case(name: str, command: str, tmp_path: Path,
+                            monkeypatch: pytest.MonkeyPatch) -> None:
+    text, field, expected = MODEL_CASES[name]
+    work = tmp_path / "work"
+    work.mkdir()
+    (work / f"{name}.yaml").write_text(text)
+    before = _listing(tmp_path)
+    monkeypatch.chdir(work)
+    started = time.perf_counter()
+    result = CliRunner().invoke(app, [command, f"{name}.yaml"] +
+                                (["--no-plot"] if command == "run" else []))
+    assert time.perf_counter() - started < HANG_SECONDS
+    assert result.exit_code == 2, result.output
+    assert result.stdout == ""
+    lines = [text for text in result.stderr.splitlines() if text.strip()]
+    assert len(lines) == 1, result.stderr
+    assert len(lines[0]) < 400, lines[0]  # one short line, not a 5000-digit echo
+    assert lines[0].startswith(f"error: {name}.yaml:"), lines[0]
+    assert f": {field}: " in lines[0], lines[0]
+    assert expected in lines[0], lines[0]
+    assert _listing(tmp_path) == before
+
+
+def test_directory_given_as_the_case_file(tmp_path: Path,
+                                          monkeypatch: pytest.MonkeyPatch) -> None:
+    (tmp_path / "cases").mkdir()
+    monkeypatch.chdir(tmp_path)
+    result = CliRunner().invoke(app, ["validate", "cases"])
+    assert result.exit_code == 2
+    assert result.stderr.strip() == ("error: cases: is a directory; expected a case file "
+                                     "(YAML)")

@@ -122,7 +122,7 @@ def test_oversized_file_refused(tmp_path: Path) -> None:
 
 
 def test_directory_as_case_file_refused(tmp_path: Path) -> None:
-    with pytest.raises(CaseError, match="no such case file"):
+    with pytest.raises(CaseError, match="is a directory; expected a case file"):
         read_case_text(tmp_path)
 
 

@@ -25,17 +25,20 @@ from stabmap.models.options import Options, option
 
 def _reference() -> type[pydantic.BaseModel]:
     """PulsatingOptions as the pydantic model it was (main 4192cbe), under its
-    own name (pydantic's messages name the class)."""
+    own name (pydantic's messages name the class), made strict and finite and
+    ``max_z_error`` bounded (val10: ``true``, ``'100000'`` and inf had been
+    accepted as numbers)."""
 
     class PulsatingOptions(pydantic.BaseModel):
-        model_config = pydantic.ConfigDict(extra="forbid", frozen=True)
+        model_config = pydantic.ConfigDict(extra="forbid", frozen=True, strict=True,
+                                           allow_inf_nan=False)
 
         method: Literal["floquet", "hill"] = "floquet"
         steps_per_radian: float = pydantic.Field(1.5, gt=0.0, le=100.0)
         minimum_steps: int = pydantic.Field(8, ge=2, le=10_000)
         extra_harmonics: int = pydantic.Field(8, ge=1, le=200)
         check_harmonics: int = pydantic.Field(4, ge=1, le=50)
-        max_z_error: float = pydantic.Field(1e-7, gt=0.0)
+        max_z_error: float = pydantic.Field(1e-7, gt=0.0, le=1e-3)
         refinements: int = pydantic.Field(3, ge=0, le=10)
         max_steps: int = pydantic.Field(100_000, ge=16, le=100_000_000)
         max_matrix_size: int = pydantic.Field(1200, ge=16, le=20_000)
@@ -130,7 +133,7 @@ def test_options_accept_and_refuse_as_the_pydantic_model_did() -> None:
 
 def test_options_dump_as_the_pydantic_model_did_in_both_modes() -> None:
     data = {"method": "hill", "edge_tolerance": 1e-9, "minimum_steps": 12,
-            "max_z_error": math.inf, "search_window": 2}
+            "max_z_error": 1e-4, "search_window": 2}
     reference = PydanticPulsatingOptions.model_validate(data)
     options = PulsatingOptions.model_validate(data)
     for mode in ("python", "json"):
@@ -185,7 +188,7 @@ def test_model_validate_returns_an_instance_it_is_given_as_pydantic_did() -> Non
 
 
 def test_options_repr_and_str_are_the_pydantic_models() -> None:
-    data = {"method": "hill", "edge_tolerance": 1e-9, "max_z_error": math.inf}
+    data = {"method": "hill", "edge_tolerance": 1e-9, "max_z_error": 1e-4}
     reference = PydanticPulsatingOptions.model_validate(data)
     options = PulsatingOptions.model_validate(data)
     assert repr(options) == repr(reference)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import re
+from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
@@ -59,3 +60,45 @@ def test_shipped_config_validates(config: Path) -> None:
     case = load_case(config, working=ROOT)
     assert str(case.output_file).startswith("results/")
     assert case.size >= 1
+
+
+def _pydantic_models(annotation: object, seen: set[type]) -> Iterator[type]:
+    """Every pydantic model reachable from a type annotation (unions, lists,
+    Annotated, nested fields)."""
+    import typing
+
+    import pydantic
+
+    if isinstance(annotation, type) and issubclass(annotation, pydantic.BaseModel):
+        if annotation in seen:
+            return
+        seen.add(annotation)
+        yield annotation
+        for field in annotation.model_fields.values():
+            yield from _pydantic_models(field.annotation, seen)
+        return
+    for argument in typing.get_args(annotation):
+        yield from _pydantic_models(argument, seen)
+
+
+@pytest.mark.parametrize("key", sorted(ANALYSES), ids="/".join)
+def test_every_schema_is_strict_and_finite(key: tuple[str, str]) -> None:
+    """No lax pydantic model behind a case value (val10): lax, `yes` read as
+    1.0 and '8.0' as 8.0, and inf or NaN passed for a coefficient or a
+    tolerance.  One mechanism, declared on each model: a new one that forgets
+    it fails here."""
+    from stabmap.models.options import Options
+
+    analysis = get_analysis(*key)
+    schemas: list[object] = [parameter.schema_loader() if parameter.schema_loader else
+                             parameter.schema for parameter in analysis.parameters]
+    solver = analysis.solver_options
+    schemas.append(solver.pydantic_model() if issubclass(solver, Options) else solver)
+    seen: set[type] = set()
+    models = [model for schema in schemas for model in _pydantic_models(schema, seen)]
+    assert models  # at least the solver options
+    for model in models:
+        config = model.model_config
+        assert config.get("strict") is True, model
+        assert config.get("allow_inf_nan") is False, model
+        assert config.get("extra") == "forbid", model

@@ -55,7 +55,8 @@ class CriticalOptions(pydantic.BaseModel):
         Sizes of the ``interval`` and ``event`` dimensions.
     """
 
-    model_config = pydantic.ConfigDict(extra="forbid", frozen=True)
+    model_config = pydantic.ConfigDict(extra="forbid", frozen=True, strict=True,
+                                       allow_inf_nan=False)
 
     max_thrust: float = pydantic.Field(1000.0, gt=0.0)
     thrust_step: float = pydantic.Field(0.5, gt=0.0)

@@ -74,7 +74,9 @@ class PulsatingOptions(Options):
     minimum_steps: int = option(8, ge=2, le=10_000)
     extra_harmonics: int = option(8, ge=1, le=200)
     check_harmonics: int = option(4, ge=1, le=50)
-    max_z_error: float = option(1e-7, gt=0.0)
+    # at 1e-3 relative error in Z the stability test |trace| <= 2 is no
+    # longer decided by the monodromy (inf switched the check off)
+    max_z_error: float = option(1e-7, gt=0.0, le=1e-3)
     refinements: int = option(3, ge=0, le=10)
     # ~3 s per point at two modes; the Fig. 7-9 charts need at most 236
     # (1.9e3 after three refinements), far inside the budget

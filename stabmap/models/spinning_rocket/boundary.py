@@ -40,6 +40,7 @@ from stabmap.models.spinning_rocket.parameters import (
     STRUCTURED_NAMES,
     SUM_NAMES,
     BoundarySolver,
+    check_sweep,
     prepare,
 )
 from stabmap.models.spinning_rocket.roots import ROOT_METHODS, rigid_block_roots
@@ -430,6 +431,7 @@ BOUNDARY = Analysis(
     evaluate=evaluate,
     solver_options=BoundarySolver,
     finalize=finalize,
+    check_sweep=check_sweep,
     finalize_stage="locating edges and closed-form boundaries",
     prepare=prepare,
     status_codes=STATUS_CODES,

@@ -11,6 +11,7 @@ Institute, University of Tokyo (1964), Eqs. (23)-(85).
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from typing import Any, Literal
 
 import numpy as np
@@ -37,6 +38,21 @@ SUM_NAMES: tuple[str, ...] = (
 )
 
 
+# strict: a boolean or a quoted number is not a coefficient (YAML's `yes`
+# would become 1.0; an integer is a float, as YAML writes 1 for 1.0); finite:
+# a NaN or inf coefficient makes every sum NaN and the map meaningless
+_CONFIG = pydantic.ConfigDict(extra="forbid", frozen=True, strict=True, allow_inf_nan=False)
+
+#: Largest ``stability_tolerance``: ten orders above the ~1e-16 round-off of
+#: the exactly neutral modes it exists for; at the shallowest growth-rate
+#: slope (~1e-4 per unit speed) it moves an edge by 1e-2.  A larger one
+#: counts growing modes stable (inf called every point of a map stable).
+MAX_STABILITY_TOLERANCE = 1e-6
+
+#: Largest ``eq85_constant`` K: five times the paper's 0.1-0.2.
+MAX_EQ85_CONSTANT = 1.0
+
+
 class Station(pydantic.BaseModel):
     """One lifting station (nose, tail, ...) of the station description.
 
@@ -46,7 +62,7 @@ class Station(pydantic.BaseModel):
     ``mode_slope`` f' the bending mode and its slope d f/d(x/l) there.
     """
 
-    model_config = pydantic.ConfigDict(extra="forbid", frozen=True)
+    model_config = _CONFIG
 
     name: str | None = None
     CL: float
@@ -114,25 +130,53 @@ class BoundarySolver(pydantic.BaseModel):
         roots); ``eigenvalues``: LAPACK eigenvalues of the 4x4 state matrix.
         The two routes agree to ~1e-11 (tests hold them together).
     stability_tolerance
-        Largest real part (per unit omega_B-time) still counted stable: the
+        Largest real part (per unit omega_B-time) still counted stable, at
+        most :data:`MAX_STABILITY_TOLERANCE`: the
         U = 0 line and decoupled bending modes are exactly neutral, and their
         computed real parts are ~1e-16; an edge moves by this tolerance over
         the slope of the growth rate (~1e-4 per unit speed at the least).
     boundary_tolerance
-        Width in ``speed`` (and ``spin``) to which every edge is bisected.
+        Width in ``speed`` (and ``spin``) to which every edge is bisected:
+        below the grid step of each (:func:`check_sweep`), else nothing is
+        bisected and grid values would pass for located edges.
     overlay_points
         Number of points of each closed-form overlay curve.
     eq85_constant
-        The constant K of Eq. (85) (the paper: 0.1-0.2).
+        The constant K of Eq. (85) (the paper: 0.1-0.2), 0 to
+        :data:`MAX_EQ85_CONSTANT`.
     """
 
-    model_config = pydantic.ConfigDict(extra="forbid", frozen=True)
+    model_config = _CONFIG
 
     method: Literal["quartic", "eigenvalues"] = "quartic"
-    stability_tolerance: float = pydantic.Field(1e-12, ge=0.0)
+    stability_tolerance: float = pydantic.Field(1e-12, ge=0.0, le=MAX_STABILITY_TOLERANCE)
     boundary_tolerance: float = pydantic.Field(1e-8, gt=0.0)
     overlay_points: int = pydantic.Field(201, ge=2, le=100_000)
-    eq85_constant: float = 0.15
+    eq85_constant: float = pydantic.Field(0.15, ge=0.0, le=MAX_EQ85_CONSTANT)
+
+
+#: The axes whose edges finalize bisects to ``boundary_tolerance``.
+BISECTED_AXES: tuple[str, ...] = ("speed", "spin")
+
+
+def check_sweep(fixed: Mapping[str, Any], axes: Mapping[str, np.ndarray],
+                solver: BoundarySolver) -> None:
+    """Refuse a ``boundary_tolerance`` not below the grid step of a bisected axis.
+
+    A bracket already narrower than the tolerance is not bisected: the edges
+    would be the midpoints of grid steps, stored as located ones.
+
+    Raises
+    ------
+    ValueError
+        ``"solver.boundary_tolerance: ..."`` naming each axis's smallest step.
+    """
+    steps = {name: float(np.min(np.abs(np.diff(np.asarray(axes[name], dtype=float)))))
+             for name in BISECTED_AXES if name in axes and len(axes[name]) > 1}
+    if steps and not solver.boundary_tolerance < min(steps.values()):
+        shown = " and ".join(f"{name} ({step:g})" for name, step in steps.items())
+        raise ValueError(f"solver.boundary_tolerance: expected less than the smallest grid "
+                         f"step of {shown}; got {solver.boundary_tolerance!r}")
 
 
 def station_sums(stations: list[Station]) -> dict[str, float]:

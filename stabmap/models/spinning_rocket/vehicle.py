@@ -41,7 +41,8 @@ class AerodynamicStation(pydantic.BaseModel):
     d = (x_cg − x)/l ahead of the C.G.).
     """
 
-    model_config = pydantic.ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+    model_config = pydantic.ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False,
+                                       strict=True)
 
     name: str | None = None
     position: float
@@ -55,7 +56,8 @@ class Aerodynamics(pydantic.BaseModel):
     ``air_density`` ρ [kg/m³] and ``reference_area`` S [m²] give μ = ρ S l/(2M).
     """
 
-    model_config = pydantic.ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+    model_config = pydantic.ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False,
+                                       strict=True)
 
     air_density: float = pydantic.Field(gt=0.0, le=MAX_VALUE)
     reference_area: float = pydantic.Field(gt=0.0, le=MAX_VALUE)

@@ -38,6 +38,7 @@ from __future__ import annotations
 from typing import Annotated, Literal
 
 import pydantic
+from pydantic_core import PydanticCustomError
 
 MOTION_VARIABLES: tuple[str, ...] = (
     "sideslip",
@@ -60,27 +61,56 @@ MotionVariable = Literal[
 ]
 
 
+#: Highest total degree of a term in the motion variables (the sum of its
+#: powers).  Aerodynamic fits of wind-tunnel and flight data stop at cubic or
+#: quintic terms (Appendix B: 3): beyond, a least-squares polynomial
+#: oscillates between its data points and its coefficients are not
+#: determined.  The work of a point grows with it (the simulation's monomial
+#: table, equations.py ExactSystem): an exponent of 1e11 never finished one.
+MAX_TERM_DEGREE = 5
+
+#: Most coefficients of a polynomial in α0 (degree 9): Appendix B uses 4
+#: (a cubic over 20-40 deg); higher degrees fit noise, not aerodynamics.
+MAX_ALPHA_COEFFICIENTS = 10
+
+# strict: a boolean or a quoted number is not a coefficient (YAML's `yes`
+# would become 1.0); an integer is (YAML writes 1 for 1.0).  The tuple
+# itself is lax: YAML gives a list.
+_CONFIG = pydantic.ConfigDict(extra="forbid", frozen=True, strict=True, allow_inf_nan=False)
+
+
 class AeroTerm(pydantic.BaseModel):
     """One term ``P(α0) · Π v_k^{e_k}`` of a moment coefficient.
 
     ``coefficients`` are those of the polynomial P in ascending powers of
-    α0 [rad]; ``powers`` maps motion-variable names to positive exponents
-    (an empty mapping is a constant term).
+    α0 [rad], finite, at most :data:`MAX_ALPHA_COEFFICIENTS`; ``powers`` maps
+    motion-variable names to positive exponents of total degree at most
+    :data:`MAX_TERM_DEGREE` (an empty mapping is a constant term).
     """
 
-    model_config = pydantic.ConfigDict(extra="forbid", frozen=True)
+    model_config = _CONFIG
 
-    coefficients: tuple[float, ...] = pydantic.Field(min_length=1)
-    powers: dict[MotionVariable, pydantic.PositiveInt] = pydantic.Field(default_factory=dict)
+    coefficients: Annotated[tuple[float, ...], pydantic.Strict(False)] = pydantic.Field(
+        min_length=1, max_length=MAX_ALPHA_COEFFICIENTS)
+    powers: dict[MotionVariable, Annotated[int, pydantic.Field(ge=1, le=MAX_TERM_DEGREE)]] = \
+        pydantic.Field(default_factory=dict)
+
+    @pydantic.field_validator("powers")
+    @classmethod
+    def _total_degree(cls, powers: dict[str, int]) -> dict[str, int]:
+        if sum(powers.values()) > MAX_TERM_DEGREE:
+            raise PydanticCustomError("aero", f"a term of total degree at most "
+                                      f"{MAX_TERM_DEGREE} (the sum of its powers)")
+        return powers
 
 
 class AeroModel(pydantic.BaseModel):
     """Rolling- and pitching-moment coefficient models (lists of terms)."""
 
-    model_config = pydantic.ConfigDict(extra="forbid", frozen=True)
+    model_config = _CONFIG
 
-    rolling_moment: tuple[AeroTerm, ...]
-    pitching_moment: tuple[AeroTerm, ...]
+    rolling_moment: Annotated[tuple[AeroTerm, ...], pydantic.Strict(False)]
+    pitching_moment: Annotated[tuple[AeroTerm, ...], pydantic.Strict(False)]
 
 
 def _term(coefficients: tuple[float, ...], **powers: int) -> AeroTerm:

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Annotated, Any
 
 import numpy as np
 import pydantic
@@ -99,25 +99,39 @@ def prepare(fixed: dict[str, Any]) -> dict[str, Any]:
     return fixed
 
 
+# strict: `yes`, 0 or 'off' is not a switch and a quoted number not a number
+# (an integer is a float: YAML writes 1 for 1.0); finite: inf or NaN is no
+# tolerance or duration
+_CONFIG = pydantic.ConfigDict(extra="forbid", frozen=True, strict=True, allow_inf_nan=False)
+
+#: Longest simulated time [s]: wing rock builds up over tens of seconds
+#: (Fig. 6: 40 s); an hour is far past any transient.
+MAX_SIMULATED_SECONDS = 3600.0
+
+
 class SimulationOptions(pydantic.BaseModel):
     """Numerics of the long-time simulation (DOP853, per-point step control)."""
 
-    model_config = pydantic.ConfigDict(extra="forbid", frozen=True)
+    model_config = _CONFIG
 
     rtol: float = pydantic.Field(default=1e-10, gt=0, lt=1e-3)
     atol: float = pydantic.Field(default=1e-12, gt=0, lt=1e-3)
-    segment: float = pydantic.Field(default=20.0, gt=0, description="settling check interval [s]")
-    max_duration: float = pydantic.Field(default=600.0, gt=0, description="longest simulation [s]")
+    segment: float = pydantic.Field(default=20.0, gt=0, le=MAX_SIMULATED_SECONDS,
+                                    description="settling check interval [s]")
+    max_duration: float = pydantic.Field(default=600.0, gt=0, le=MAX_SIMULATED_SECONDS,
+                                         description="longest simulation [s]")
     sample_interval: float = pydantic.Field(default=0.02, gt=0, le=0.1, description="[s]")
     settle_tolerance: float = pydantic.Field(default=1e-4, gt=0, lt=1)
-    settle_floor_deg: float = pydantic.Field(default=0.01, gt=0)
+    # the settling test is settle_tolerance * max(A, floor): a floor of
+    # degrees would call any small cycle settled at once
+    settle_floor_deg: float = pydantic.Field(default=0.01, gt=0, le=1.0)
     divergence_bound_deg: float = pydantic.Field(default=60.0, gt=0, le=180)
 
 
 class ContinuationOptions(pydantic.BaseModel):
     """Periodic-orbit continuation in α0 from the Hopf point (shooting + Floquet)."""
 
-    model_config = pydantic.ConfigDict(extra="forbid", frozen=True)
+    model_config = _CONFIG
 
     enabled: bool = True
     step_deg: float = pydantic.Field(default=0.25, gt=0, le=2.0)
@@ -136,7 +150,7 @@ class ContinuationOptions(pydantic.BaseModel):
 class AmplitudeOptions(pydantic.BaseModel):
     """Solver options of the ``amplitude`` analysis."""
 
-    model_config = pydantic.ConfigDict(extra="forbid", frozen=True)
+    model_config = _CONFIG
 
     simulate: bool = True
     p1_by_normal_form: bool = pydantic.Field(
@@ -144,13 +158,14 @@ class AmplitudeOptions(pydantic.BaseModel):
     )
     simulation: SimulationOptions = SimulationOptions()
     continuation: ContinuationOptions = ContinuationOptions()
-    onset_search_deg: tuple[float, float] = (20.0, 40.0)
+    # the pair itself is lax (YAML gives a list), its numbers strict
+    onset_search_deg: Annotated[tuple[float, float], pydantic.Strict(False)] = (20.0, 40.0)
 
 
 class ResponseOptions(pydantic.BaseModel):
     """Solver options of the ``response`` analysis."""
 
-    model_config = pydantic.ConfigDict(extra="forbid", frozen=True)
+    model_config = _CONFIG
 
     duration: float = pydantic.Field(default=40.0, gt=0, le=3600, description="[s]")
     samples: int = pydantic.Field(default=2001, ge=2, le=200_001)
