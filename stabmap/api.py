@@ -48,18 +48,38 @@ DICT_SOURCE = "<case dict>"
 # --------------------------------------------------------------------------
 
 
-def _plain(value: Any, location: str) -> Any:
-    """A case dict's values as YAML-able Python (numpy arrays and scalars too)."""
-    if isinstance(value, Mapping):
-        plain = {}
-        for key, item in value.items():
-            if not isinstance(key, str):
-                raise CaseError(f"{DICT_SOURCE}: {location or 'case'}: key {key!r}: expected "
-                                "string keys")
-            plain[key] = _plain(item, f"{location}.{key}" if location else key)
-        return plain
-    if isinstance(value, (list, tuple, np.ndarray)):
-        return [_plain(item, f"{location}[{index}]") for index, item in enumerate(value)]
+def _plain(value: Any, location: str, depth: int = 0,
+           containing: tuple[int, ...] = ()) -> Any:
+    """A case dict's values as YAML-able Python (numpy arrays and scalars too).
+
+    ``containing``: the ids of the dicts and lists that hold ``value`` (a
+    value among them is a cycle); ``depth`` their number, at most the YAML
+    reader's :data:`~stabmap.case.source.MAX_YAML_DEPTH`.
+    """
+    if isinstance(value, np.ndarray) and value.ndim == 0:
+        return _plain(value.item(), location, depth, containing)  # a 0-d array: its scalar
+    if isinstance(value, (Mapping, list, tuple, np.ndarray)):
+        from stabmap.case.source import MAX_YAML_DEPTH
+
+        where = location or "case"
+        if id(value) in containing:
+            raise CaseError(f"{DICT_SOURCE}: {where}: holds itself (a cycle); expected a "
+                            "tree of values")
+        if depth >= MAX_YAML_DEPTH:
+            raise CaseError(f"{DICT_SOURCE}: {where}: nested more than {MAX_YAML_DEPTH} "
+                            "levels deep; expected a small case")
+        inside = containing + (id(value),)
+        if isinstance(value, Mapping):
+            plain = {}
+            for key, item in value.items():
+                if not isinstance(key, str):
+                    raise CaseError(f"{DICT_SOURCE}: {where}: key {key!r}: expected string "
+                                    "keys")
+                plain[str(key)] = _plain(item, f"{location}.{key}" if location else key,
+                                         depth + 1, inside)
+            return plain
+        return [_plain(item, f"{location}[{index}]", depth + 1, inside)
+                for index, item in enumerate(value)]
     if isinstance(value, np.bool_):
         return bool(value)
     if isinstance(value, np.integer):
@@ -68,7 +88,12 @@ def _plain(value: Any, location: str) -> Any:
         return float(value)
     if isinstance(value, Path):
         return str(value)
-    if value is None or isinstance(value, (bool, int, float, str)):
+    # subclasses (np.str_, an IntEnum) as their base type: the YAML dumper
+    # represents exact types only
+    for kind in (bool, int, float, str):
+        if isinstance(value, kind):
+            return kind(value)
+    if value is None:
         return value
     raise CaseError(f"{DICT_SOURCE}: {location}: {type(value).__name__} is not a case "
                     "value; expected numbers, strings, lists and dicts")

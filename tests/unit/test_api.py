@@ -88,6 +88,51 @@ def test_a_bad_dict_field_raises_case_error_naming_its_key_path(
     assert list(work.iterdir()) == []
 
 
+def test_zero_dimensional_arrays_and_numpy_strings_are_their_scalars(work: Path) -> None:
+    """A 0-d array is its scalar and np.str_ a str (val10: TypeError and
+    yaml's RepresenterError before)."""
+    case = {**TOY, "model": np.str_("toy"), "parameters": {"b": np.array(2.0)},
+            "sweep": {"a": {"values": np.array(1.0)}, "count": {"values": [1]}}}
+    # a single value for values is refused by the schema as a list would be,
+    # with a CaseError naming it, not a TypeError from iterating a 0-d array
+    with pytest.raises(stabmap.CaseError, match=r"sweep\.a\.values: expected a valid list"):
+        load(case)
+    case["sweep"]["a"] = {"values": [np.array(1.0), np.array(3.0)]}
+    validated = load(case)
+    assert validated.model == "toy" and type(validated.model) is str
+    assert validated.fixed["b"] == 2.0
+    np.testing.assert_array_equal(validated.axes["a"], [1.0, 3.0])
+
+
+def _nested(depth: int) -> dict[str, object]:
+    inner: dict[str, object] = {}
+    outer = inner
+    for _ in range(depth):
+        inner["x"] = {}
+        inner = inner["x"]  # type: ignore[assignment]
+    return outer
+
+
+def test_a_dict_nested_too_deep_or_holding_itself_is_a_case_error(work: Path) -> None:
+    """RecursionError before (val10)."""
+    with pytest.raises(stabmap.CaseError, match=r"^<case dict>: parameters(\.x)+: nested "
+                       r"more than 64 levels deep; expected a small case$"):
+        load({**TOY, "parameters": _nested(3000)})
+    looped: dict[str, object] = {"b": 2.0}
+    looped["self"] = looped
+    with pytest.raises(stabmap.CaseError, match=r"^<case dict>: parameters\.self: holds "
+                       r"itself \(a cycle\); expected a tree of values$"):
+        load({**TOY, "parameters": looped})
+    listed: list[object] = [1.0]
+    listed.append(listed)
+    with pytest.raises(stabmap.CaseError, match=r"sweep\.a\.values\[1\]: holds itself"):
+        load({**TOY, "sweep": {"a": {"values": listed}}})
+    # the same dict twice, side by side, is no cycle
+    shared = {"start": 1.0, "stop": 2.0, "num": 2}
+    assert load({**TOY, "sweep": {"a": shared, "count": {"values": [1]}}}).axes["a"].size == 2
+    assert load({**TOY, "parameters": _nested(0) | {"b": 2.0}}).fixed["b"] == 2.0
+
+
 def test_output_resume_overwrite_and_plot(work: Path) -> None:
     first = stabmap.run(TOY, output="out/toy.h5", plot=True)
     assert (work / "out" / "toy.png").is_file()
