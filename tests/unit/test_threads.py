@@ -52,9 +52,10 @@ def test_library_loaded_meanwhile_is_held_and_pure_imports_do_not_rescan() -> No
 # the limit by that call) and again, printed as the hash of their bits.
 MODES = """
 import hashlib, sys
-import numpy, yaml
+import numpy
 from stabmap.models import structure
-case = yaml.safe_load(open(sys.argv[1]))
+from stabmap.case import load_yaml  # YAML 1.2: 3.0e5 is a number (1.1: a string)
+case = load_yaml(open(sys.argv[1]).read())[0]
 model = structure.build(structure.Structure.model_validate(case["parameters"]["structure"]))
 for _ in range(2):
     omega_sq, shapes = model.free_free_modes(4)
