@@ -86,8 +86,11 @@ HOSTILE: dict[str, tuple[int | None, str | None, str]] = {
     **{f"onset_search_{kind}": (8, "solver.onset_search_deg",
                                 "expected two finite ascending angles [lower, upper] in degree "
                                 f"with 0 < lower < upper < 90 (the range of alpha0_deg); got {got}")
-       for kind, got in (("reversed", "[40.0, 20.0]"), ("nan", "[nan, 40.0]"),
-                         ("infinite", "[20.0, inf]"), ("huge", "[-1e+308, 1e+308]"))},
+       for kind, got in (("reversed", "[40.0, 20.0]"), ("huge", "[-1e+308, 1e+308]"))},
+    # a NaN or infinite end is refused by the options' finiteness, naming the end
+    "onset_search_nan": (8, "solver.onset_search_deg[0]", "expected a finite number; got nan"),
+    "onset_search_infinite": (8, "solver.onset_search_deg[1]",
+                              "expected a finite number; got inf"),
     # names and paths that no file system holds (issue 10)
     "name_too_long": (1, "name", "expected at most 239"),
     "output_path_too_long": (6, "output.file", "expected at most 4032"),
