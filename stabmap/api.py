@@ -77,8 +77,9 @@ def _plain(value: Any, location: str, depth: int = 0,
                 if not isinstance(key, str):
                     raise CaseError(f"{DICT_SOURCE}: {where}: key {key!r}: expected string "
                                     "keys")
-                plain[str(key)] = _plain(item, f"{location}.{key}" if location else key,
-                                         depth + 1, inside)
+                key = str.__str__(key)  # a str-mixin Enum's str() is its name
+                plain[key] = _plain(item, f"{location}.{key}" if location else key,
+                                    depth + 1, inside)
             return plain
         return [_plain(item, f"{location}[{index}]", depth + 1, inside)
                 for index, item in enumerate(value)]
@@ -92,7 +93,9 @@ def _plain(value: Any, location: str, depth: int = 0,
         return str(value)
     # subclasses (np.str_, an IntEnum) as their base type: the YAML dumper
     # represents exact types only
-    for kind in (bool, int, float, str):
+    if isinstance(value, str):
+        return str.__str__(value)  # str() of a str-mixin Enum is its member's name
+    for kind in (bool, int, float):
         if isinstance(value, kind):
             return kind(value)
     if value is None:
@@ -222,7 +225,11 @@ def _locked(target: Path, fcntl: Any) -> Iterator[None]:
     lock_path = target.with_name(f".{target.name}.lock")
     while True:
         _check_lock_path(lock_path)
-        handle = open(lock_path, "a+")  # noqa: SIM115 - held for the whole run
+        try:
+            handle = open(lock_path, "a+")  # noqa: SIM115 - held for the whole run
+        except FileNotFoundError:  # a refused run beside this one removed the new folder
+            target.parent.mkdir(parents=True, exist_ok=True)
+            handle = open(lock_path, "a+")  # noqa: SIM115 - as above
         try:
             fcntl.flock(handle.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
@@ -447,6 +454,11 @@ def run(case: str | os.PathLike[str] | Mapping[str, Any], *,
         Bad input: the message names the file and line, or the dict's key path.
     """
     validated = load(case, strict=strict)
+    if chunk_size is not None and (isinstance(chunk_size, (bool, np.bool_)) or not isinstance(
+            chunk_size, (int, np.integer)) or chunk_size < 1):
+        raise CaseError(f"chunk_size={chunk_size!r}: expected an integer >= 1 (or None: up "
+                        "to 2048 points, at least 16 chunks), as --chunk-size")
+    chunk_size = None if chunk_size is None else int(chunk_size)
     if output is None:
         if resume:
             raise CaseError("resume=True: an in-memory run has no checkpoint to resume; "

@@ -81,7 +81,24 @@ def _pydantic_message(error: dict[str, Any]) -> str:
         return "required field missing; expected a value here"
     if text.startswith("input should be "):
         text = text[len("input should be "):]
-    return f"expected {text}; got {_shown(got, 60)}"
+    return f"expected {text}; got {_shown(got, 60)}{_number_text_hint(error)}"
+
+
+_NUMBER_TYPES = ("float_type", "int_type", "float_parsing", "int_parsing")
+
+
+def _number_text_hint(error: dict[str, Any]) -> str:
+    """Why a number arrived as text, where it reads as one: quoted, or a case
+    dict from a YAML 1.1 reader (``yaml.safe_load`` reads ``3.0e5`` as text)."""
+    got = error.get("input")
+    if error["type"] not in _NUMBER_TYPES or not isinstance(got, str):
+        return ""
+    try:
+        float(got)
+    except ValueError:
+        return ""
+    return (" (text that reads as a number: write it unquoted; yaml.safe_load, a YAML 1.1 "
+            "reader, reads 3.0e5 as text: write 3.0e+5, or give stabmap the file's path)")
 
 
 def _allowed_keys(schema: type[pydantic.BaseModel], location: Sequence[Any]

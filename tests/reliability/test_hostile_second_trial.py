@@ -347,3 +347,44 @@ def test_run_refuses_a_figure_name_for_the_result(work: Path, name: str) -> None
     _one_line(invoke("run", "case.yaml", "--no-plot", "-o", name), 2,
               f"--output {name}: a figure's name; expected an HDF5 path")
     assert sorted(p.name for p in work.iterdir()) == ["case.yaml"]
+
+
+# --------------------------------------------------------------------------
+# Found by the review of the fixes
+# --------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("chunk_size", [0, -3, True, 2.7, "7", float("inf")])
+def test_api_run_refuses_a_chunk_size_that_is_no_count(work: Path, chunk_size: object) -> None:
+    """``int(requested)`` made 0 and -3 one point per chunk (millions of files
+    on a large grid), "7" seven, and inf an OverflowError."""
+    with pytest.raises(CaseError, match=r"chunk_size=.*: expected an integer >= 1"):
+        stabmap.run(CASE_DICT, output="r.h5", chunk_size=chunk_size)  # type: ignore[arg-type]
+    assert sorted(p.name for p in work.iterdir()) == ["case.yaml"]
+
+
+def test_a_str_enum_in_a_case_dict_is_its_value() -> None:
+    from enum import Enum
+
+    from stabmap.api import _plain
+
+    class Colour(str, Enum):
+        RED = "red"
+
+    assert _plain({"x": Colour.RED, Colour.RED: 1}, "") == {"x": "red", "red": 1}
+
+
+def test_a_number_read_as_text_says_why() -> None:
+    """A case dict from ``yaml.safe_load`` (YAML 1.1) holds 3.0e5 as text,
+    which the strict structure refuses: the message says why."""
+    from stabmap.api import load
+
+    case = {"model": "beam-thrust", "analysis": "critical",
+            "parameters": {"structure": {"length": 10.0, "stations": [0.0, 10.0],
+                                         "bending_stiffness": ["3.0e5", 3.0e5],
+                                         "mass_per_length": [50.0, 50.0]}},
+            "sweep": {"control_gain": {"values": [0.5]}}}
+    with pytest.raises(CaseError, match=r"parameters\.structure\.bending_stiffness\[0\]: "
+                                        r"expected .*; got '3\.0e5' \(text that reads as a "
+                                        r"number: .*yaml\.safe_load"):
+        load(case)
