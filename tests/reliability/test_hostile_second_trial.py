@@ -16,40 +16,14 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from typer.testing import CliRunner, Result
+from typer.testing import CliRunner
 
 import stabmap
-from stabmap.cli import PROGRESS_PREFIX, app
+from stabmap.cli import app
 from stabmap.errors import CaseError
 from stabmap.sweep.checkpoint import partial_directory
 from tests import toy_model
-
-CASE = """\
-model: toy
-analysis: map
-parameters: {b: 2.0}
-sweep:
-  a: {start: 1, stop: 10, num: 10}
-  count: {values: [1, 2]}
-output: {file: results/toy.h5}
-"""
-PNG = b"\x89PNG\r\n\x1a\n"
-DEAD_PID = 2**31 - 2  # above any pid_max: os.kill gives ProcessLookupError
-
-
-def invoke(*args: str) -> Result:
-    return CliRunner().invoke(app, list(args))
-
-
-def _one_line(result: Result, code: int, *fragments: str) -> str:
-    assert result.exit_code == code, (result.exit_code, result.output)
-    lines = [line for line in result.stderr.splitlines()
-             if line.strip() and not line.startswith(PROGRESS_PREFIX)]
-    assert len(lines) == 1, result.stderr
-    assert "Traceback" not in result.stderr and "internal error" not in result.stderr
-    for fragment in fragments:
-        assert fragment in lines[0], lines[0]
-    return lines[0]
+from tests.reliability.test_hostile_io import CASE, DEAD_PID, PNG, _one_line, invoke
 
 
 def _listing(root: Path) -> dict[str, bytes]:
@@ -218,18 +192,23 @@ def _no_space(*args: object, **kwargs: object) -> None:
     raise OSError(errno.ENOSPC, "No space left on device")  # as a buffered write's
 
 
-def test_disk_full_at_a_chunk_names_it(work: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+def _full_disk_at(monkeypatch: pytest.MonkeyPatch, name: str, method: str) -> None:
+    """The checkpoint's writes of files named ``name`` fail as a full disk's do."""
     import stabmap.sweep.checkpoint as checkpoint
 
     real_open = open
 
     def full_open(path, mode="r", *args, **kwargs):  # noqa: ANN001, ANN202 - open's
         handle = real_open(path, mode, *args, **kwargs)
-        if ".chunk_000002." in str(path) and "w" in mode:
-            handle.writelines = _no_space
+        if name in str(path) and "w" in mode:
+            setattr(handle, method, _no_space)
         return handle
 
     monkeypatch.setattr(checkpoint, "open", full_open, raising=False)
+
+
+def test_disk_full_at_a_chunk_names_it(work: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    _full_disk_at(monkeypatch, ".chunk_000002.", "writelines")
     _one_line(invoke("run", "case.yaml", "--jobs", "1", "--chunk-size", "3"), 2,
               "results/toy.h5.partial/chunk_000002.npz: No space left on device",
               "the finished chunks are kept in results/toy.h5.partial")
@@ -237,17 +216,7 @@ def test_disk_full_at_a_chunk_names_it(work: Path, monkeypatch: pytest.MonkeyPat
 
 def test_disk_full_at_the_manifest_names_it_and_leaves_no_folder(
         work: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    import stabmap.sweep.checkpoint as checkpoint
-
-    real_open = open
-
-    def full_open(path, mode="r", *args, **kwargs):  # noqa: ANN001, ANN202 - open's
-        handle = real_open(path, mode, *args, **kwargs)
-        if "manifest.json" in str(path) and "w" in mode:
-            handle.write = _no_space
-        return handle
-
-    monkeypatch.setattr(checkpoint, "open", full_open, raising=False)
+    _full_disk_at(monkeypatch, "manifest.json", "write")
     _one_line(invoke("run", "case.yaml", "--jobs", "1"), 2,
               "results/toy.h5.partial/manifest.json: No space left on device")
     assert sorted(p.name for p in work.iterdir()) == ["case.yaml"]  # results/ was its
@@ -368,7 +337,7 @@ def test_a_str_enum_in_a_case_dict_is_its_value() -> None:
 
     from stabmap.api import _plain
 
-    class Colour(str, Enum):
+    class Colour(str, Enum):  # noqa: UP042 - the mixin whose str() is its name
         RED = "red"
 
     assert _plain({"x": Colour.RED, Colour.RED: 1}, "") == {"x": "red", "red": 1}
