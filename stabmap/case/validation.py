@@ -415,7 +415,8 @@ def validate_case(data: Any, source: _Source, text: str,
             analysis.check_sweep(fixed, axes, solver)
         except ValueError as error:
             raise _field_error(source, str(error)) from None
-    name = spec.name or Path(source.path).stem
+    # an empty name is no name: refused, not silently the file's stem
+    name = spec.name if spec.name is not None else Path(source.path).stem
     if not re.fullmatch(r"[A-Za-z0-9_.\-]+", name):
         raise _fail(source, ("name",), f"expected letters, digits, '-', '_' or '.'; "
                     f"got {_shown(name)}")

@@ -357,3 +357,11 @@ def test_a_number_read_as_text_says_why() -> None:
                                         r"expected .*; got '3\.0e5' \(text that reads as a "
                                         r"number: .*yaml\.safe_load"):
         load(case)
+
+
+def test_an_empty_name_is_refused_not_replaced(work: Path) -> None:
+    (work / "case.yaml").write_text('name: ""\n' + CASE)
+    _one_line(invoke("validate", "case.yaml"), 2, "name", "expected letters, digits",
+              "got ''")
+    _one_line(invoke("run", "case.yaml"), 2, "name", "got ''")
+    assert sorted(p.name for p in work.iterdir()) == ["case.yaml"]
