@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 import os
 import re
+import types
 import typing
 from collections.abc import Mapping
 from pathlib import Path
@@ -184,7 +185,16 @@ def _check_structured(parameter: Parameter, value: Any, source: _Source,
     try:
         return pydantic.TypeAdapter(schema).validate_python(value)
     except pydantic.ValidationError as error:
-        _raise_pydantic(source, location, error, data=value)
+        # an unknown key's message lists the keys of the model it is in
+        _raise_pydantic(source, location, error, data=value, schema=_without_none(schema))
+
+
+def _without_none(schema: Any) -> Any:
+    """``X`` of an optional ``X | None`` schema (the model whose keys are listed)."""
+    if typing.get_origin(schema) in (typing.Union, types.UnionType):
+        kept = [arg for arg in typing.get_args(schema) if arg is not type(None)]
+        return kept[0] if len(kept) == 1 else None
+    return schema
 
 
 def _validate_parameters(analysis: Analysis, spec: CaseSpec | PlainSpec, source: _Source,

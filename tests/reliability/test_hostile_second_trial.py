@@ -365,3 +365,25 @@ def test_an_empty_name_is_refused_not_replaced(work: Path) -> None:
               "got ''")
     _one_line(invoke("run", "case.yaml"), 2, "name", "got ''")
     assert sorted(p.name for p in work.iterdir()) == ["case.yaml"]
+
+
+_STRUCTURE = ("{length: 10.0, stations: [0.0, 10.0], bending_stiffness: [5.0e6, 5.0e6], "
+              "mass_per_length: [50.0, 50.0]%s}")
+
+
+@pytest.mark.parametrize("model, parameters, where, keys", [
+    ("beam-thrust", "structure: " + _STRUCTURE % ", colour: red", "parameters.structure.colour",
+     "axial_stiffness, bending_stiffness, length, mass_per_length, point_masses, stations"),
+    ("beam-thrust", "structure: " + _STRUCTURE % ", point_masses: [{station: 1.0, mass: 2.0, "
+     "size: 3}]", "parameters.structure.point_masses[0].size", "mass, rotary_inertia, station"),
+    ("spinning-rocket", "stations: [{x: 0.1, CL: 2.0, mode: 1.0, mode_slope: 0.5}]",
+     "parameters.stations[0].x", "CL, Cm, arm, mode, mode_slope, name"),
+])
+def test_an_unknown_key_in_a_structured_value_lists_the_keys(
+        work: Path, model: str, parameters: str, where: str, keys: str) -> None:
+    analysis, axis = (("critical", "control_gain: {values: [0.5]}") if model == "beam-thrust"
+                      else ("boundary", "spin: {values: [0.0]}"))
+    (work / "case.yaml").write_text(f"model: {model}\nanalysis: {analysis}\nparameters:\n"
+                                    f"  {parameters}\nsweep:\n  {axis}\n")
+    _one_line(invoke("validate", "case.yaml"), 2,
+              f"{where}: unknown key; expected one of: {keys}")
