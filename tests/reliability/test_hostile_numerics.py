@@ -484,3 +484,23 @@ def test_beam_thrust_critical_huge_thrust_step(tmp_path: Path) -> None:
                                ordinary.variables["critical_thrust"], rtol=2e-8)
     np.testing.assert_allclose(ordinary.variables["critical_thrust"], [116.0969, 26.5770],
                                atol=1e-4)
+
+
+def test_no_onset_without_an_oscillatory_roll_mode(tmp_path: Path) -> None:
+    """A huge C_l_beta makes the roll mode statically divergent (omega^2 <= 0,
+    status 11 at every point): the sign change of the roll damping is then no
+    Hopf onset, and onset_alpha0_deg said 26.79 deg all the same."""
+    case = {
+        "model": "wing-rock", "analysis": "amplitude",
+        "parameters": {"aero": {
+            "rolling_moment": [
+                {"coefficients": [1.0e308, -0.295, 0.1975], "powers": {"sideslip": 1}},
+                {"coefficients": [-0.22, 0.63, -0.797, 0.975], "powers": {"roll_rate": 1}}],
+            "pitching_moment": [{"coefficients": [-0.68], "powers": {"alpha": 1}}]}},
+        "sweep": {"alpha0_deg": {"values": [25.0, 30.0]}},
+        "solver": {"simulate": False, "continuation": {"enabled": False}},
+    }
+    result = run_case(tmp_path, case)
+    assert (result.variables["status"] == 11).all()
+    assert np.isnan(result.attributes["onset_alpha0_deg"])
+    assert result.attributes["onset_alpha0_deg_all"].size == 0

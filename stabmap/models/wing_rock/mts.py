@@ -234,7 +234,10 @@ def onset_angles(
     """Angles of attack [deg] where μ̃ changes from negative to positive (Hopf onset).
 
     Brackets from a scan of μ̃(α0) on ``samples`` points, refined by the batched
-    Illinois root finder to 1e-12 rad.
+    Illinois root finder to 1e-12 rad.  Only where the roll mode oscillates
+    (ω² > 0): a sign change of μ̃ on a statically divergent roll mode is no
+    Hopf bifurcation (a huge C_l_β made every point status 11 and the onset
+    26.79° all the same).
     """
     grid = np.radians(np.linspace(lower_deg, upper_deg, samples))
 
@@ -245,4 +248,7 @@ def onset_angles(
     if brackets.lower.size == 0:
         return np.array([])
     root, converged = brent_batched(damping, brackets.lower, brackets.upper, xtol=1e-12)
-    return np.degrees(root[converged & brackets.rising])
+    found = root[converged & brackets.rising]
+    with np.errstate(all="ignore"):  # an overflowing ω² is no oscillation either
+        oscillating = cubic_model(aero, vehicle, found).omega_sq > 0
+    return np.degrees(found[oscillating])
