@@ -599,10 +599,9 @@ def plot(result: xarray.Dataset | str | os.PathLike[str],
     from stabmap import plots
 
     if path is not None:  # before any work, as `stabmap plot -o`
-        from stabmap.plots.files import check_figure_target
+        from stabmap.plots.files import check_figure_path
 
-        refuse_non_directory_parents(Path(path), f"path {path}")
-        check_figure_target(Path(path), "path", overwrite, "overwrite=True")
+        check_figure_path(Path(path), "path", overwrite, "overwrite=True")
     if isinstance(result, (str, os.PathLike)):
         from stabmap.store import read_result
 

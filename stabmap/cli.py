@@ -45,7 +45,6 @@ from stabmap.cli_run import (  # noqa: F401 - the exit codes and PROGRESS_PREFIX
     draw_figure,
     echo,
     guard,
-    refuse_non_directory_parents,
     reopen_closed_streams,
     run_case,
     warn,
@@ -211,7 +210,7 @@ def plot(
     """Redraw the figure of a stored result (no recomputation)."""
 
     def body() -> int:
-        from stabmap.plots.files import check_figure_target
+        from stabmap.plots.files import check_figure_path
         from stabmap.store import _check_regular_file
 
         target = figure if figure is not None else result_file.with_suffix(".png")
@@ -219,8 +218,7 @@ def plot(
         if target.resolve() == result_file.resolve():
             raise CaseError(f"--output {target}: the figure would replace the result; "
                             "expected a .png, .pdf or .svg path")
-        refuse_non_directory_parents(target, f"--output {target}")
-        check_figure_target(target, "--output", overwrite)
+        check_figure_path(target, "--output", overwrite)
         draw_figure(result_file, target)
         echo(str(target))
         return EXIT_OK

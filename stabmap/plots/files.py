@@ -19,6 +19,7 @@ from typing import Any
 
 from stabmap.case import FIGURE_SUFFIXES
 from stabmap.errors import CaseError
+from stabmap.paths import refuse_non_directory_parents
 from stabmap.sweep.checkpoint import fsync_directory, naming, remove_stale_temporaries
 
 __all__ = ["FIGURE_SUFFIXES", "check_figure_target", "is_stabmap_figure", "write_figure"]
@@ -81,6 +82,14 @@ def check_figure_target(path: Path, option: str, overwrite: bool,
                         "expected a new path (it is never replaced)")
     if not overwrite:
         raise CaseError(f"{option} {path}: exists; expected {overwrite_option} to replace it")
+
+
+def check_figure_path(path: Path, option: str, overwrite: bool,
+                      overwrite_option: str = "--overwrite") -> None:
+    """:func:`check_figure_target`, and no folder on the way that is a file:
+    what ``stabmap plot -o`` and ``stabmap.plot(result, path)`` check first."""
+    refuse_non_directory_parents(path, f"{option} {path}")
+    check_figure_target(path, option, overwrite, overwrite_option)
 
 
 def temporary_figure(path: Path) -> Path:
